@@ -450,3 +450,51 @@ fn tuan_relaxation_contains_tanaka_wang_for_theorem4() {
     }
     assert!(tw_count > 0, "the sample must contain feasible models");
 }
+
+/// The warm-started interior-point solver on the quad's online attitude MPC along a
+/// sequence of nearby states (as in a simulation): every step verified, the optimal cost γ
+/// equal to Clarabel's (γ is the unique part of the answer, theory.md §7), and after the
+/// first step the warm starts take fewer iterations than the cold one.
+#[test]
+fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let d = s.designs.iter().find(|d| d.name == "attitude_mpc").unwrap();
+    let model = &synth::models(&s).unwrap()[d.subsystem];
+    let TheoremSpec::FengMpc(m) = &d.theorem else { panic!() };
+    let online = OnlineMpc::new(model, m).unwrap();
+    let clarabel = ClarabelSolver::default();
+    let warm = tsfc::lmi::ipm::WarmStarted::default();
+    let r = model.rules.len();
+    let mut iterations = Vec::new();
+    for k in 0..12 {
+        let t = k as f64 * 0.05;
+        // a decaying roll/pitch/yaw transient, memberships drifting between the rules
+        let x: Vec<f64> = (0..6)
+            .map(|i| (0.8 - 0.05 * i as f64) * (-t).exp() * (1.0 + 0.3 * (t + i as f64).sin()))
+            .collect();
+        let h: Vec<f64> = {
+            let raw: Vec<f64> = (0..r).map(|j| 1.0 + 0.5 * (t * (j + 1) as f64).cos()).collect();
+            let sum: f64 = raw.iter().sum();
+            raw.iter().map(|v| v / sum).collect()
+        };
+        let a = online.step(&x, &h, &clarabel).unwrap();
+        let b = online.step(&x, &h, &warm).unwrap();
+        assert!(a.verified && b.verified, "step {k}: {:?} / {:?}", a.status, b.status);
+        // The interior-point answer is strictly feasible (S ≻ 0 at every iterate) and never
+        // below Clarabel's γ; it agrees to 1e-4 (measured up to 6e-5: it often ends "almost
+        // solved", when the dual residual stalls near the optimum, see lmi::ipm).
+        assert!(
+            b.gamma >= a.gamma * (1.0 - 1e-6) && b.gamma <= a.gamma * (1.0 + 1e-4),
+            "step {k}: gamma {} (Clarabel) vs {} (ipm)",
+            a.gamma,
+            b.gamma
+        );
+        iterations.push(b.iterations);
+    }
+    let warm_mean = iterations[1..].iter().sum::<u32>() as f64 / (iterations.len() - 1) as f64;
+    assert!(
+        warm_mean < iterations[0] as f64,
+        "warm starts took {warm_mean} iterations on average, the cold start {}",
+        iterations[0]
+    );
+}

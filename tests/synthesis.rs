@@ -176,3 +176,31 @@ fn pendulum_example_is_feasible_with_distinct_b() {
     assert!((a[0].a[1][0] - 17.294).abs() < 1e-3 && (a[1].a[1][0] - 9.360).abs() < 1e-3);
     assert!((a[0].b[1][0] + 0.17647).abs() < 1e-4 && (a[1].b[1][0] + 0.005235).abs() < 1e-5);
 }
+
+/// tsfc's own interior-point solver is a general `SdpSolver`: on every design of the quad
+/// spec it reaches the same verdict as Clarabel, its answers pass the same independent
+/// verification, and the optimal objectives agree.
+#[test]
+fn interior_point_solver_agrees_with_clarabel_on_the_quad_designs() {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let clarabel = synth::run(&s, &[], &ClarabelSolver::default(), "test").unwrap().designs;
+    let ipm = synth::run(&s, &[], &tsfc::lmi::ipm::InteriorPointSolver::default(), "test")
+        .unwrap()
+        .designs;
+    assert_eq!(clarabel.len(), ipm.len());
+    let mut compared = 0;
+    for (c, i) in clarabel.iter().zip(&ipm) {
+        assert_eq!(c.verdict, i.verdict, "{}: {:?} vs {:?}", c.name, c.solver, i.solver);
+        let converged = |st: &str| st == "solved" || st == "almost-solved";
+        if converged(&c.solver.status) && converged(&i.solver.status) {
+            let (a, b) = (c.solver.objective, i.solver.objective);
+            assert!(
+                (a - b).abs() <= 1e-4 * a.abs().max(1.0),
+                "{}: objective {a} (Clarabel) vs {b} (tsfc-ipm)",
+                c.name
+            );
+            compared += 1;
+        }
+    }
+    assert!(compared >= 15, "only {compared} objectives compared");
+}

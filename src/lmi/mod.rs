@@ -3,6 +3,7 @@
 //! adapter in [`clarabel`]) solves it. Nothing here names solver types.
 pub mod clarabel;
 mod expr;
+pub mod ipm;
 pub mod svec;
 
 pub use expr::AffineMat;

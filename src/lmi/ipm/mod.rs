@@ -1,0 +1,588 @@
+//! A small dense primal–dual interior-point solver for tsfc's LMI problems.
+//!
+//! Why: Clarabel factors a sparse KKT system in which every PSD cone brings a dense
+//! `d × d` block (`d = n(n+1)/2`), so a problem with a few 21×21 LMIs and ~100 scalars
+//! costs ~4 ms per iteration (the online MPC step of theory.md §7). Eliminating the cones
+//! first leaves the classical Schur-complement system `M Δy = r` in the scalars only
+//! (100×100 here), which is assembled from the sparse LMI coefficients in a fraction of that.
+//! This solver is used where that matters (one SDP per sample); everything it returns is
+//! verified independently like any other solver's answer, and callers fall back to Clarabel
+//! when the verification fails.
+//!
+//! Problem (tsfc's LMI form, the "dual" standard form):
+//!   minimize c'y  subject to  S_b = F_b0 + Σ_k y_k F_bk ⪰ 0  for every block b,
+//! with Lagrange dual
+//!   maximize −Σ_b ⟨F_b0, Z_b⟩  subject to  Σ_b ⟨F_bk, Z_b⟩ = c_k,  Z_b ⪰ 0.
+//! Method: infeasible-start path following with the HKM search direction and Mehrotra's
+//! predictor–corrector (Helmberg–Rendl–Vanderbei–Wolkowicz 1996; Kojima–Shindoh–Hara 1997;
+//! the variant SDPT3 uses). `M_kj = Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` is symmetric positive
+//! definite for an interior iterate.
+mod dense;
+
+use super::{LmiProblem, SdpSolution, SdpSolver, SolverStatus};
+use crate::error::Result;
+use dense::{axpy, cholesky_inverse_factor, dot, identity, inverse_from_factor, matmul, max_step, symmetrize};
+use faer::linalg::solvers::Solve;
+use faer::{Mat, Side};
+use std::sync::Mutex;
+use std::time::Instant;
+
+/// Settings of the interior-point solver.
+#[derive(Debug, Clone)]
+pub struct InteriorPointSolver {
+    pub max_iter: u32,
+    /// Relative duality gap `⟨S, Z⟩ / (1 + |c'y| + |dual objective|)` at which it stops.
+    pub tol_gap: f64,
+    /// Relative primal and dual residuals at which it stops.
+    pub tol_feas: f64,
+    /// Gap and primal residual (10× this for the dual residual) below which a run that
+    /// cannot make further progress ends `AlmostSolved` instead of with an error.
+    pub tol_reduced: f64,
+    /// Relative size of `Σ⟨F_k, Z⟩` against the dual objective below which `Z` is taken as a
+    /// certificate that the LMIs have no solution.
+    pub tol_infeasible: f64,
+}
+
+impl Default for InteriorPointSolver {
+    fn default() -> Self {
+        InteriorPointSolver {
+            max_iter: 100,
+            tol_gap: 1e-8,
+            tol_feas: 1e-8,
+            tol_reduced: 1e-6,
+            tol_infeasible: 1e-8,
+        }
+    }
+}
+
+/// `(row, column, value)` of a nonzero coefficient.
+type Entry = (usize, usize, f64);
+
+/// One LMI: size, constant term, and the nonzero coefficients of each scalar it involves
+/// (both triangles, so `⟨F_k, G⟩ = Σ f·G[p,q]` for any matrix G).
+struct Block {
+    n: usize,
+    f0: Vec<f64>,
+    vars: Vec<(usize, Vec<Entry>)>,
+}
+
+impl Block {
+    fn from_constraint(expr: &super::AffineMat) -> Block {
+        let n = expr.rows();
+        let sym = |m: &Mat<f64>, p: usize, q: usize| 0.5 * (m[(p, q)] + m[(q, p)]);
+        let c0 = expr.constant_part();
+        let f0 = (0..n * n).map(|i| sym(c0, i % n, i / n)).collect();
+        let vars = expr
+            .terms()
+            .filter_map(|(k, m)| {
+                let e: Vec<Entry> = (0..n)
+                    .flat_map(|q| (0..n).map(move |p| (p, q)))
+                    .filter_map(|(p, q)| {
+                        let v = sym(m, p, q);
+                        (v != 0.0).then_some((p, q, v))
+                    })
+                    .collect();
+                (!e.is_empty()).then_some((k, e))
+            })
+            .collect();
+        Block { n, f0, vars }
+    }
+
+    /// `Σ_k d_k F_k` (linear part only), column-major.
+    fn linear(&self, d: &[f64]) -> Vec<f64> {
+        let n = self.n;
+        let mut out = vec![0.0; n * n];
+        for (k, e) in &self.vars {
+            let dk = d[*k];
+            if dk != 0.0 {
+                for &(p, q, f) in e {
+                    out[p + q * n] += f * dk;
+                }
+            }
+        }
+        out
+    }
+
+    /// `⟨F_k, G⟩` for every scalar of the block, added into `out`.
+    fn adjoint_into(&self, g: &[f64], scale: f64, out: &mut [f64]) {
+        let n = self.n;
+        for (k, e) in &self.vars {
+            out[*k] += scale * e.iter().map(|&(p, q, f)| f * g[p + q * n]).sum::<f64>();
+        }
+    }
+}
+
+fn norm2(a: &[f64]) -> f64 {
+    dot(a, a)
+}
+
+/// Per-block quantities of one iteration.
+struct Factored {
+    /// Inverse Cholesky factors of S and Z (step lengths), and S⁻¹.
+    s_linv: Vec<f64>,
+    z_linv: Vec<f64>,
+    s_inv: Vec<f64>,
+}
+
+/// A primal–dual point of the solver, kept to warm-start a problem of the same shape.
+#[derive(Debug, Clone)]
+pub struct Iterate {
+    y: Vec<f64>,
+    s: Vec<Vec<f64>>,
+    z: Vec<Vec<f64>>,
+}
+
+impl Iterate {
+    fn fits(&self, blocks: &[Block], nvar: usize) -> bool {
+        self.y.len() == nvar
+            && self.s.len() == blocks.len()
+            && blocks.iter().zip(&self.s).all(|(b, s)| s.len() == b.n * b.n)
+    }
+}
+
+/// What one run of the method produced.
+struct Run {
+    status: SolverStatus,
+    y: Vec<f64>,
+    iterations: u32,
+    /// The first iterate whose relative gap fell below [`WARM_GAP`] (a well-centred point
+    /// that a slightly different problem can start from).
+    saved: Option<Iterate>,
+}
+
+/// Relative gap of the iterate saved for warm starts: early enough on the central path to
+/// absorb the change of the online problem from one sample to the next.
+const WARM_GAP: f64 = 1e-1;
+
+/// A saved iterate moved into the interior, `S + δI`, `Z + δI` with `δ = 0.1 √μ`: the new
+/// problem's residuals need room to be absorbed before Z reaches its boundary. Measured on
+/// the quad's hybrid scenario (201 attitude steps): 7.7 iterations per step on average,
+/// against 8.6 without the shift and 18 from the default point.
+fn recentred(it: &Iterate, blocks: &[Block]) -> Iterate {
+    let mut it = it.clone();
+    let total: usize = blocks.iter().map(|b| b.n).sum();
+    let mu = it.s.iter().zip(&it.z).map(|(a, b)| dot(a, b)).sum::<f64>() / total as f64;
+    let delta = 0.1 * mu.max(0.0).sqrt();
+    for (b, (sb, zb)) in blocks.iter().zip(it.s.iter_mut().zip(it.z.iter_mut())) {
+        for i in 0..b.n {
+            sb[i + i * b.n] += delta;
+            zb[i + i * b.n] += delta;
+        }
+    }
+    it
+}
+
+impl SdpSolver for InteriorPointSolver {
+    fn name(&self) -> &str {
+        "tsfc-ipm"
+    }
+
+    fn solve(&self, problem: &LmiProblem) -> Result<SdpSolution> {
+        Ok(self.solve_from(problem, None).0)
+    }
+}
+
+impl InteriorPointSolver {
+    /// Solves from `start` when it has the problem's shape (else from the default point),
+    /// returning the solution and the iterate to warm-start the next, similar problem.
+    pub fn solve_from(&self, problem: &LmiProblem, start: Option<&Iterate>) -> (SdpSolution, Option<Iterate>) {
+        let t0 = Instant::now();
+        let blocks: Vec<Block> = problem
+            .constraints()
+            .iter()
+            .map(|c| Block::from_constraint(&c.expr))
+            .collect();
+        let c = problem.objective();
+        let start = start.filter(|it| it.fits(&blocks, problem.n_scalars()));
+        let run = self.run(&blocks, &c, problem.n_scalars(), start);
+        let objective = dot(&c, &run.y);
+        (
+            SdpSolution {
+                status: run.status,
+                x: run.y,
+                objective,
+                iterations: run.iterations,
+                solve_time_s: t0.elapsed().as_secs_f64(),
+            },
+            run.saved,
+        )
+    }
+
+    fn run(&self, blocks: &[Block], c: &[f64], nvar: usize, start: Option<&Iterate>) -> Run {
+        let total: usize = blocks.iter().map(|b| b.n).sum();
+        let done = |status, y, iterations, saved| Run {
+            status,
+            y,
+            iterations,
+            saved,
+        };
+        if total == 0 {
+            return done(SolverStatus::Solved, vec![0.0; nvar], 0, None);
+        }
+        let c_norm = norm2(c).sqrt();
+        let f0_norm = blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt();
+        let Iterate { mut y, mut s, mut z } = match start {
+            Some(it) => recentred(it, blocks),
+            None => default_start(blocks, c, nvar),
+        };
+        let mut saved: Option<Iterate> = None;
+        let mut best: Option<(f64, Vec<f64>, f64)> = None;
+        // (iteration, value) of the last halving of the dual residual
+        let mut pinf_progress = (0u32, f64::INFINITY);
+        for iter in 0..self.max_iter {
+            // Residuals and measures.
+            let rd: Vec<Vec<f64>> = blocks
+                .iter()
+                .zip(&s)
+                .map(|(b, sb)| {
+                    let mut r = b.linear(&y);
+                    axpy(&mut r, 1.0, &b.f0);
+                    axpy(&mut r, -1.0, sb);
+                    r
+                })
+                .collect();
+            let mut az = vec![0.0; nvar];
+            for (b, zb) in blocks.iter().zip(&z) {
+                b.adjoint_into(zb, 1.0, &mut az);
+            }
+            let rp: Vec<f64> = c.iter().zip(&az).map(|(ck, a)| ck - a).collect();
+            let gap: f64 = s.iter().zip(&z).map(|(a, b)| dot(a, b)).sum();
+            let mu = gap / total as f64;
+            let pobj = dot(c, &y);
+            let dobj = -blocks.iter().zip(&z).map(|(b, zb)| dot(&b.f0, zb)).sum::<f64>();
+            let pinf = norm2(&rp).sqrt() / (1.0 + c_norm);
+            let dinf = rd.iter().map(|r| norm2(r)).sum::<f64>().sqrt() / (1.0 + f0_norm);
+            let relgap = gap / (1.0 + pobj.abs() + dobj.abs());
+            if saved.is_none() && relgap < WARM_GAP && pinf < WARM_GAP && dinf < WARM_GAP {
+                saved = Some(Iterate {
+                    y: y.clone(),
+                    s: s.clone(),
+                    z: z.clone(),
+                });
+            }
+            if relgap < self.tol_gap && pinf < self.tol_feas && dinf < self.tol_feas {
+                return done(SolverStatus::Solved, y, iter, saved);
+            }
+            // The best iterate within the reduced tolerances: a run that breaks down or
+            // stalls later returns it as almost solved.
+            let merit = relgap.max(pinf / 10.0).max(dinf);
+            if merit < self.tol_reduced && best.as_ref().is_none_or(|b| merit < b.0) {
+                best = Some((merit, y.clone(), pinf));
+            }
+            let stop = |status: SolverStatus, y: Vec<f64>, saved: Option<Iterate>| match best.clone() {
+                Some((_, yb, _)) => done(SolverStatus::AlmostSolved, yb, iter, saved),
+                None => done(status, y, iter, None),
+            };
+            // Near the optimum the HKM update of Z loses accuracy (S⁻¹ grows like 1/μ): once
+            // the dual residual jumps above the best iterate's, or stops shrinking while the
+            // gap and y's residual are converged, more iterations do not help.
+            if let Some((_, _, best_pinf)) = &best
+                && pinf > 10.0 * best_pinf.max(self.tol_feas)
+            {
+                return stop(SolverStatus::InsufficientProgress, y, saved);
+            }
+            if pinf < 0.5 * pinf_progress.1 {
+                pinf_progress = (iter, pinf);
+            }
+            if best.is_some() && relgap < self.tol_gap && dinf < self.tol_feas && iter >= pinf_progress.0 + 3 {
+                return stop(SolverStatus::InsufficientProgress, y, saved);
+            }
+            // Z ⪰ 0 with Σ⟨F_k, Z⟩ ≈ 0 and ⟨F_0, Z⟩ < 0 proves that no y has F(y) ⪰ 0.
+            if dobj > 0.0 && norm2(&az).sqrt() < self.tol_infeasible * dobj {
+                return done(SolverStatus::PrimalInfeasible, y, iter, None);
+            }
+            if !pobj.is_finite() || !dobj.is_finite() {
+                return done(SolverStatus::NumericalError, y, iter, None);
+            }
+            let stop = |status, y| stop(status, y, saved.clone());
+            // Factor the blocks and assemble M.
+            let mut fac = Vec::with_capacity(blocks.len());
+            for ((b, sb), zb) in blocks.iter().zip(&s).zip(&z) {
+                let (Some(s_linv), Some(z_linv)) = (cholesky_inverse_factor(sb, b.n), cholesky_inverse_factor(zb, b.n))
+                else {
+                    return stop(SolverStatus::NumericalError, y);
+                };
+                let s_inv = inverse_from_factor(&s_linv, b.n);
+                fac.push(Factored { s_linv, z_linv, s_inv });
+            }
+            let mut m = Mat::<f64>::zeros(nvar, nvar);
+            for ((b, f), zb) in blocks.iter().zip(&fac).zip(&z) {
+                schur_block(b, &f.s_inv, zb, &mut m);
+            }
+            // Variables in no LMI would make M singular; pin them (a zero step).
+            for k in 0..nvar {
+                if m[(k, k)] == 0.0 {
+                    m[(k, k)] = 1.0;
+                }
+            }
+            // Near the optimum M is ill-conditioned and round-off can make it numerically
+            // indefinite: factor it with a tiny diagonal shift then, and refine each solve
+            // against the unshifted M.
+            let m_llt = match m.llt(Side::Lower) {
+                Ok(f) => f,
+                Err(_) => {
+                    let top = (0..nvar).map(|k| m[(k, k)]).fold(0.0, f64::max);
+                    let mut shifted = m.clone();
+                    for k in 0..nvar {
+                        shifted[(k, k)] += 1e-13 * top;
+                    }
+                    let Ok(f) = shifted.llt(Side::Lower) else {
+                        return stop(SolverStatus::NumericalError, y);
+                    };
+                    f
+                }
+            };
+            // Base right-hand side: Σ⟨F_k, −S⁻¹ Rd Z⟩ − c_k (the σμS⁻¹ and corrector terms
+            // are added per direction).
+            let s_rd_z: Vec<Vec<f64>> = blocks
+                .iter()
+                .zip(&fac)
+                .zip(rd.iter().zip(&z))
+                .map(|((b, f), (r, zb))| {
+                    // Zero after a full primal step: skip the two products.
+                    if r.iter().all(|v| *v == 0.0) {
+                        vec![0.0; r.len()]
+                    } else {
+                        matmul(&matmul(&f.s_inv, r, b.n), zb, b.n)
+                    }
+                })
+                .collect();
+            let direction = |sigma_mu: f64, corr: Option<&[Vec<f64>]>| -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
+                let mut rhs: Vec<f64> = c.iter().map(|v| -v).collect();
+                for (i, b) in blocks.iter().enumerate() {
+                    let mut g = s_rd_z[i].iter().map(|v| -v).collect::<Vec<f64>>();
+                    axpy(&mut g, sigma_mu, &fac[i].s_inv);
+                    if let Some(cr) = corr {
+                        axpy(&mut g, -1.0, &cr[i]);
+                    }
+                    b.adjoint_into(&g, 1.0, &mut rhs);
+                }
+                let rhs_m = Mat::from_fn(nvar, 1, |i, _| rhs[i]);
+                let mut dy_m = m_llt.solve(&rhs_m);
+                for _ in 0..2 {
+                    let residual = &rhs_m - &m * &dy_m;
+                    dy_m += m_llt.solve(&residual);
+                }
+                let dy: Vec<f64> = (0..nvar).map(|i| dy_m[(i, 0)]).collect();
+                let mut ds = Vec::with_capacity(blocks.len());
+                let mut dz = Vec::with_capacity(blocks.len());
+                for (i, b) in blocks.iter().enumerate() {
+                    let n = b.n;
+                    let mut dsb = b.linear(&dy);
+                    axpy(&mut dsb, 1.0, &rd[i]);
+                    let mut dzb = matmul(&matmul(&fac[i].s_inv, &dsb, n), &z[i], n);
+                    if let Some(cr) = corr {
+                        axpy(&mut dzb, 1.0, &cr[i]);
+                    }
+                    symmetrize(&mut dzb, n);
+                    for v in dzb.iter_mut() {
+                        *v = -*v;
+                    }
+                    axpy(&mut dzb, sigma_mu, &fac[i].s_inv);
+                    axpy(&mut dzb, -1.0, &z[i]);
+                    ds.push(dsb);
+                    dz.push(dzb);
+                }
+                (dy, ds, dz)
+            };
+            let steps = |ds: &[Vec<f64>], dz: &[Vec<f64>]| -> (f64, f64) {
+                let mut ap = f64::INFINITY;
+                let mut ad = f64::INFINITY;
+                for (i, b) in blocks.iter().enumerate() {
+                    ap = ap.min(max_step(&fac[i].s_linv, &ds[i], b.n));
+                    ad = ad.min(max_step(&fac[i].z_linv, &dz[i], b.n));
+                }
+                (ap, ad)
+            };
+            // Predictor (affine scaling).
+            let (_, ds_a, dz_a) = direction(0.0, None);
+            let (ap, ad) = steps(&ds_a, &dz_a);
+            let (ap, ad) = (ap.min(1.0), ad.min(1.0));
+            let mut gap_aff = 0.0;
+            for i in 0..blocks.len() {
+                let mut sa = s[i].clone();
+                axpy(&mut sa, ap, &ds_a[i]);
+                let mut za = z[i].clone();
+                axpy(&mut za, ad, &dz_a[i]);
+                gap_aff += dot(&sa, &za);
+            }
+            let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
+            // Corrector: second-order term S⁻¹ ΔS_a ΔZ_a.
+            let corr: Vec<Vec<f64>> = blocks
+                .iter()
+                .enumerate()
+                .map(|(i, b)| matmul(&matmul(&fac[i].s_inv, &ds_a[i], b.n), &dz_a[i], b.n))
+                .collect();
+            let (dy, ds, dz) = direction(sigma * mu, Some(&corr));
+            let (ap, ad) = steps(&ds, &dz);
+            // Step-length factor after SDPT3: closer to the boundary when the steps are long.
+            let t = 0.9 + 0.09 * ap.min(ad).min(1.0);
+            let (ap, ad) = ((t * ap).min(1.0), (t * ad).min(1.0));
+            if ap < 1e-10 && ad < 1e-10 {
+                return stop(SolverStatus::InsufficientProgress, y);
+            }
+            axpy(&mut y, ap, &dy);
+            for i in 0..blocks.len() {
+                axpy(&mut s[i], ap, &ds[i]);
+                axpy(&mut z[i], ad, &dz[i]);
+            }
+        }
+        match best {
+            Some((_, yb, _)) => done(SolverStatus::AlmostSolved, yb, self.max_iter, None),
+            None => done(SolverStatus::MaxIterations, y, self.max_iter, None),
+        }
+    }
+}
+
+/// The interior-point solver with a memory, for a sequence of similar problems (one online
+/// MPC step per sample): each solve starts from the iterate saved by the previous solve of
+/// the same shape, and runs again from the default point if that start does not converge.
+#[derive(Debug, Default)]
+pub struct WarmStarted {
+    pub solver: InteriorPointSolver,
+    saved: Mutex<Option<Iterate>>,
+}
+
+impl WarmStarted {
+    /// Drops the saved iterate (the next solve starts cold), e.g. after an answer failed
+    /// verification.
+    pub fn forget(&self) {
+        *self.saved.lock().unwrap_or_else(|e| e.into_inner()) = None;
+    }
+}
+
+impl SdpSolver for WarmStarted {
+    fn name(&self) -> &str {
+        "tsfc-ipm (warm-started)"
+    }
+
+    fn solve(&self, problem: &LmiProblem) -> Result<SdpSolution> {
+        let mut saved = self.saved.lock().unwrap_or_else(|e| e.into_inner());
+        let (mut sol, mut next) = self.solver.solve_from(problem, saved.as_ref());
+        let converged = |s: SolverStatus| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        if !converged(sol.status) && saved.is_some() {
+            let spent = sol.iterations;
+            (sol, next) = self.solver.solve_from(problem, None);
+            sol.iterations += spent;
+        }
+        *saved = if converged(sol.status) { next } else { None };
+        Ok(sol)
+    }
+}
+
+/// Default starting point (after SDPT3): multiples of I scaled to the data of each block.
+fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
+    let fro = |e: &[Entry]| e.iter().map(|t| t.2 * t.2).sum::<f64>().sqrt();
+    let mut s = Vec::with_capacity(blocks.len());
+    let mut z = Vec::with_capacity(blocks.len());
+    for b in blocks {
+        let fk = b
+            .vars
+            .iter()
+            .map(|(k, e)| (1.0 + c[*k].abs()) / (1.0 + fro(e)))
+            .fold(0.0, f64::max);
+        let fmax = b.vars.iter().map(|(_, e)| fro(e)).fold(0.0, f64::max);
+        let nn = (b.n as f64).sqrt();
+        s.push(identity(b.n, 10f64.max(nn).max(norm2(&b.f0).sqrt()).max(fmax)));
+        z.push(identity(b.n, 10f64.max(nn).max(b.n as f64 * fk)));
+    }
+    Iterate {
+        y: vec![0.0; nvar],
+        s,
+        z,
+    }
+}
+
+/// Adds block b's contribution `⟨F_k, S⁻¹ F_j Z⟩` to M (both triangles).
+fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut Mat<f64>) {
+    let n = b.n;
+    let mut t = vec![0.0; n * n];
+    for (lj, (j, ej)) in b.vars.iter().enumerate() {
+        // T = S⁻¹ F_j Z as a sum of rank-one terms f · S⁻¹[:, r] Z[s, :].
+        t.iter_mut().for_each(|v| *v = 0.0);
+        for &(r, sidx, f) in ej {
+            let sr = &s_inv[r * n..(r + 1) * n];
+            let zs = &z[sidx * n..(sidx + 1) * n];
+            for p in 0..n {
+                let w = f * zs[p];
+                if w != 0.0 {
+                    let col = &mut t[p * n..(p + 1) * n];
+                    for q in 0..n {
+                        col[q] += w * sr[q];
+                    }
+                }
+            }
+        }
+        // M_kj += Σ_{(p,q)} f_pq T[q, p] for k ≤ j within the block.
+        for (k, ek) in b.vars[..=lj].iter() {
+            let v: f64 = ek.iter().map(|&(p, q, f)| f * t[q + p * n]).sum();
+            m[(*k, *j)] += v;
+            if k != j {
+                m[(*j, *k)] += v;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lmi::AffineMat;
+    use crate::lmi::clarabel::ClarabelSolver;
+
+    /// min t  s.t.  [[t, 1], [1, t]] ⪰ 0: optimum t = 1.
+    #[test]
+    fn tiny_sdp() {
+        let mut p = LmiProblem::new();
+        let t = p.scalar("t");
+        let one = AffineMat::constant(Mat::identity(1, 1));
+        p.require_psd(
+            "lmi",
+            AffineMat::block(&[vec![p.var(t), one.clone()], vec![one, p.var(t)]]),
+        );
+        p.minimize_scalar(t, 1.0);
+        let sol = InteriorPointSolver::default().solve(&p).unwrap();
+        assert_eq!(sol.status, SolverStatus::Solved);
+        assert!((sol.x[0] - 1.0).abs() < 1e-7, "t = {}", sol.x[0]);
+    }
+
+    /// Lyapunov LMIs: feasible for a stable A, a certificate of infeasibility for −A.
+    #[test]
+    fn lyapunov_and_infeasibility_agree_with_clarabel() {
+        let a = Mat::from_fn(4, 4, |i, j| {
+            if i == j {
+                -1.0 - i as f64
+            } else if j == i + 1 {
+                2.0
+            } else {
+                0.0
+            }
+        });
+        let lyap = |a: &Mat<f64>| {
+            let mut p = LmiProblem::new();
+            let x = p.symmetric("X", 4);
+            let t = p.scalar("t");
+            p.require_psd(
+                "X >= I",
+                p.var(x).plus_const(&(Mat::<f64>::identity(4, 4) * faer::Scale(-1.0))),
+            );
+            p.require_psd("tI - X", p.var(x).scale_by(-1.0).plus(&p.var(t).times_identity(4)));
+            p.require_nsd("AX + XA' <= -I", p.var(x).lmul(a).he().plus_const(&Mat::identity(4, 4)));
+            p.minimize_scalar(t, 1.0);
+            p
+        };
+        let p = lyap(&a);
+        let ours = InteriorPointSolver::default().solve(&p).unwrap();
+        let theirs = ClarabelSolver::default().solve(&p).unwrap();
+        assert_eq!(ours.status, SolverStatus::Solved);
+        assert!(
+            (ours.objective - theirs.objective).abs() < 1e-6 * theirs.objective.abs(),
+            "{} vs {}",
+            ours.objective,
+            theirs.objective
+        );
+        let q = lyap(&(&a * faer::Scale(-1.0)));
+        let sol = InteriorPointSolver::default().solve(&q).unwrap();
+        assert!(sol.status.claims_infeasible(), "{:?}", sol.status);
+    }
+}
