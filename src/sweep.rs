@@ -365,7 +365,7 @@ fn simulate_point(
                 &plant.layout,
                 &refs,
                 &ctx.scenario.feedforward,
-                ctx.run.online,
+                ctx.run.online.then_some(ctx.run.online_solver),
             )?;
             c.period = Some(ta);
             c
@@ -379,7 +379,7 @@ fn simulate_point(
                 &plant.layout,
                 &refs,
                 &ctx.scenario.feedforward,
-                ctx.run.online,
+                ctx.run.online.then_some(ctx.run.online_solver),
             )?
         };
         ctrls.push(c);

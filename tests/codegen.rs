@@ -551,7 +551,7 @@ fn the_simulator_applies_the_same_law_as_the_generated_code() {
     let result = synth::synthesize(&s, d, model, &solver, "faer").unwrap();
     let plant = Plant::new(&s, &s.scenarios.iter().find(|x| x.name == "hybrid").unwrap().plant).unwrap();
     let refs: Vec<String> = ["phi", "theta", "psi"].iter().map(|x| x.to_string()).collect();
-    let mut ctrl = Controller::new(&s, d, model, &result, &plant.layout, &refs, &[], false).unwrap();
+    let mut ctrl = Controller::new(&s, d, model, &result, &plant.layout, &refs, &[], None).unwrap();
     let law = PdcLaw::from_result(&result, &s.parameters, &[], None).unwrap();
     let mut rng = StdRng::seed_from_u64(3);
     let mut worst: f64 = 0.0;

@@ -220,6 +220,7 @@ references = { p = [[1, 0.5]] }
 label = "online"
 designs = ["m"]
 online = true
+online_solver = "clarabel"
 "#;
 
 #[test]
@@ -448,4 +449,56 @@ fn anti_windup_holds_the_integrator_while_saturated() {
     // Both settle at the reference (integral action), the anti-windup one sooner.
     assert!(aw.metrics.steps[0].final_error.abs() < 1e-3);
     assert!(aw.metrics.steps[0].settling_time.unwrap() < plain.metrics.steps[0].settling_time.unwrap_or(f64::INFINITY));
+}
+
+/// With the default `online_solver = "ipm"` the online steps go to tsfc's warm-started
+/// interior-point solver: a simulation solver that fails every online call is never needed
+/// (no re-solves, no fallbacks), and the closed loop matches the all-Clarabel run.
+#[test]
+fn online_mpc_runs_on_the_interior_point_solver_and_matches_clarabel() {
+    let spec_clarabel = load(&format!("{DI}{MPC}"));
+    let spec_ipm = load(&format!("{DI}{}", MPC.replace("online_solver = \"clarabel\"\n", "")));
+    let reference = sim::simulate(
+        &spec_clarabel,
+        &spec_clarabel.scenarios[0],
+        &ClarabelSolver::default(),
+        "faer",
+    )
+    .unwrap();
+    // Call 0 is the offline synthesis; every later call fails.
+    let flaky = FlakySolver {
+        calls: AtomicUsize::new(0),
+        from: 1,
+        count: usize::MAX / 2,
+    };
+    let r = sim::simulate(&spec_ipm, &spec_ipm.scenarios[0], &flaky, "faer").unwrap();
+    let (run, c) = (&r.runs[0], &r.runs[0].controllers[0]);
+    assert_eq!(c.mpc_solves, 21);
+    assert_eq!((c.mpc_retries, c.mpc_fallbacks), (0, 0));
+    assert_eq!(
+        flaky.calls.load(Ordering::SeqCst),
+        1,
+        "only the offline synthesis used the simulation's solver"
+    );
+    let (p_ipm, p_ref) = (col(run, "p"), col(&reference.runs[0], "p"));
+    let worst = p_ipm.iter().zip(&p_ref).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-4, "trajectories differ by {worst}");
+    assert!(col(run, "cmd.u").iter().all(|u| u.abs() <= 2.0 + 1e-9));
+}
+
+#[test]
+fn online_solver_key_is_checked() {
+    let bad = MPC.replace("online_solver = \"clarabel\"", "online_solver = \"gurobi\"");
+    let err = spec::parse(Path::new("t.toml"), &format!("{DI}{bad}"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("scenarios.s.runs") && err.contains("online_solver") && err.contains("gurobi"),
+        "{err}"
+    );
+    let offline = MPC.replace("online = true\n", "");
+    let err = spec::parse(Path::new("t.toml"), &format!("{DI}{offline}"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("online_solver") && err.contains("online = true"), "{err}");
 }

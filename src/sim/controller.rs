@@ -7,10 +7,12 @@ use crate::codegen::law::blend;
 use crate::error::{Result, TsfcError};
 use crate::linalg::to_rows;
 use crate::lmi::SdpSolver;
+use crate::lmi::ipm::WarmStarted;
 use crate::model::expr::BoundExpr;
 use crate::model::sector::memberships;
 use crate::model::{PremiseBounds, TsModel};
 use crate::results::{DesignResult, Rows, Verdict};
+use crate::spec::OnlineSolver;
 use crate::spec::{DesignSpec, Spec, TheoremSpec};
 use crate::theorems::feng_mpc::OnlineMpc;
 use faer::Mat;
@@ -25,6 +27,8 @@ type VertexAbc = (Mat<f64>, Mat<f64>, Option<Vec<f64>>);
 pub struct OnlineStats {
     pub solves: usize,
     pub fallbacks: usize,
+    /// Steps where the interior-point answer failed verification and Clarabel re-solved.
+    pub retries: usize,
     pub solve_times_s: Vec<f64>,
     pub iterations: Vec<u32>,
 }
@@ -54,6 +58,9 @@ pub struct Controller {
     /// Bounds on the total input (MPC `input_bounds`), enforced by clamping.
     input_bounds: Option<Vec<(f64, f64)>>,
     online: Option<OnlineMpc>,
+    /// The warm-started interior-point solver of the online steps (`online_solver = "ipm"`);
+    /// `None`: every step goes to the simulation's solver (Clarabel).
+    online_solver: Option<WarmStarted>,
     /// Discrete integral states (continuous ones live in the integrator state).
     pub xi: Vec<f64>,
     pub stats: OnlineStats,
@@ -80,7 +87,7 @@ impl Controller {
         layout: &Layout,
         references: &[String],
         ff_override: &[(usize, f64)],
-        online: bool,
+        online: Option<OnlineSolver>,
     ) -> Result<Self> {
         if result.verdict != Verdict::Feasible {
             return Err(TsfcError::Refused(format!(
@@ -148,7 +155,7 @@ impl Controller {
                 ff = mpc.feedforward.iter().map(|&v| Some(v)).collect();
             }
             input_bounds = mpc.input_bounds.clone();
-            if online {
+            if online.is_some() {
                 online_mpc = Some(OnlineMpc::new(model, mpc)?);
             }
         }
@@ -177,6 +184,7 @@ impl Controller {
             online: online_mpc,
             xi: vec![0.0; sub.integral.len()],
             stats: OnlineStats::default(),
+            online_solver: (online == Some(OnlineSolver::Ipm)).then(WarmStarted::default),
         })
     }
 
@@ -286,7 +294,28 @@ impl Controller {
         let mut fixed = true;
         if let (Some(mpc), Some(solver)) = (&self.online, solver) {
             let start = Instant::now();
-            let step = mpc.step(&x, &h, solver);
+            // The warm-started interior-point solver first; if its answer fails
+            // verification, once more from a cold start, then the simulation's solver.
+            let step = match &self.online_solver {
+                None => mpc.step(&x, &h, solver),
+                Some(fast) => {
+                    let ok = |s: &Result<_>| {
+                        s.as_ref()
+                            .is_ok_and(|s: &crate::theorems::feng_mpc::OnlineStep| s.verified)
+                    };
+                    let mut step = mpc.step(&x, &h, fast);
+                    if !ok(&step) {
+                        fast.forget();
+                        step = mpc.step(&x, &h, fast);
+                    }
+                    if !ok(&step) {
+                        fast.forget();
+                        self.stats.retries += 1;
+                        step = mpc.step(&x, &h, solver);
+                    }
+                    step
+                }
+            };
             self.stats.solves += 1;
             self.stats.solve_times_s.push(start.elapsed().as_secs_f64());
             match step {

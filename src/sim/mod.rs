@@ -31,6 +31,9 @@ pub struct RunOutput {
     pub label: String,
     pub designs: Vec<String>,
     pub online: bool,
+    /// Solver of the online MPC steps (online runs only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub online_solver: Option<crate::spec::OnlineSolver>,
     #[serde(skip)]
     pub columns: Vec<String>,
     #[serde(skip)]
@@ -65,6 +68,9 @@ pub struct ControllerSummary {
     pub samples: usize,
     pub mpc_solves: usize,
     pub mpc_fallbacks: usize,
+    /// Online steps whose interior-point answer failed verification and were re-solved by
+    /// Clarabel (a fallback is counted only when that also fails).
+    pub mpc_retries: usize,
     pub mpc_solve_time_median_s: Option<f64>,
     pub mpc_solve_time_max_s: Option<f64>,
     pub mpc_iterations_median: Option<u32>,
@@ -291,7 +297,7 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
                     &plant.layout,
                     &ref_names,
                     &scenario.feedforward,
-                    run.online,
+                    run.online.then_some(run.online_solver),
                 )?);
                 if let Some(&(_, p)) = run.periods.iter().find(|(k, _)| *k == pos) {
                     ctrls.last_mut().expect("just pushed").period = Some(p);
@@ -546,6 +552,7 @@ pub fn run_loop(
         label: run.label.clone(),
         designs: lp.ctrls.iter().map(|c| c.design.clone()).collect(),
         online: run.online,
+        online_solver: run.online.then_some(run.online_solver),
         columns,
         rows,
         diverged_at,
@@ -566,6 +573,7 @@ fn summary(c: &Controller, samples: usize) -> ControllerSummary {
     let OnlineStats {
         solves,
         fallbacks,
+        retries,
         solve_times_s,
         iterations,
     } = &c.stats;
@@ -580,6 +588,7 @@ fn summary(c: &Controller, samples: usize) -> ControllerSummary {
         samples,
         mpc_solves: *solves,
         mpc_fallbacks: *fallbacks,
+        mpc_retries: *retries,
         mpc_solve_time_median_s: median(solve_times_s),
         mpc_solve_time_max_s: solve_times_s.iter().copied().reduce(f64::max),
         mpc_iterations_median: it.get(it.len() / 2).copied(),

@@ -106,10 +106,12 @@ pub fn metrics_table(r: &SimReport) -> String {
             if c.online {
                 let _ = write!(
                     line,
-                    "; online MPC {} solves, median {} ms, max {} ms, {} fallbacks",
+                    "; online MPC {} solves, median {} ms, max {} ms, median {} iterations, {} re-solved by Clarabel, {} fallbacks",
                     c.mpc_solves,
                     fmt_opt(c.mpc_solve_time_median_s.map(|v| v * 1e3), 2),
                     fmt_opt(c.mpc_solve_time_max_s.map(|v| v * 1e3), 2),
+                    c.mpc_iterations_median.map_or("-".into(), |v| v.to_string()),
+                    c.mpc_retries,
                     c.mpc_fallbacks
                 );
             }

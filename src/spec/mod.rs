@@ -7,7 +7,7 @@ mod raw;
 mod scenario;
 
 pub use design::{Decay, MpcSpec, Relaxation, THEOREMS, TheoremSpec};
-pub use scenario::{PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
+pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
 
 use crate::error::{Result, TsfcError};
 use crate::model::expr::{BoundExpr, Expr, Slot};

@@ -67,6 +67,7 @@ pub struct RawRun {
     pub label: Spanned<String>,
     pub designs: Vec<Spanned<String>>,
     pub online: Option<bool>,
+    pub online_solver: Option<Spanned<String>>,
     /// Run a discrete design's gains at another sampling period (thesis Remark 4.1).
     #[serde(default)]
     pub periods: IndexMap<String, SValue>,
@@ -127,6 +128,18 @@ impl Reference {
     }
 }
 
+/// The solver of the online MPC steps (`online_solver` of a run).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum OnlineSolver {
+    /// tsfc's warm-started interior-point solver (`lmi::ipm`); a step whose answer fails
+    /// verification is solved again from a cold start, then by Clarabel.
+    #[default]
+    Ipm,
+    /// Clarabel for every step.
+    Clarabel,
+}
+
 #[derive(Debug, Clone)]
 pub struct Run {
     pub label: String,
@@ -134,6 +147,8 @@ pub struct Run {
     pub designs: Vec<usize>,
     /// Feng MPC designs solve one SDP per sample (theory.md §7 online) instead of fixed gains.
     pub online: bool,
+    /// Which solver the online steps use.
+    pub online_solver: OnlineSolver,
     /// `(position in designs, period)`: the design's gains sampled at this period instead of
     /// its own (gains computed for one period, run at another: thesis Remark 4.1).
     pub periods: Vec<(usize, f64)>,
@@ -688,10 +703,32 @@ impl Ctx<'_> {
                 }
                 periods.push((pos, positive(&pk, v)?));
             }
+            let online = rr.online.unwrap_or(false);
+            let online_solver = match &rr.online_solver {
+                None => OnlineSolver::default(),
+                Some(v) => {
+                    let sk = format!("{rk}.online_solver");
+                    if !online {
+                        return Err(self.err(&sk, Some(v.span()), "is only used with online = true"));
+                    }
+                    match v.get_ref().as_str() {
+                        "ipm" => OnlineSolver::Ipm,
+                        "clarabel" => OnlineSolver::Clarabel,
+                        other => {
+                            return Err(self.err(
+                                &sk,
+                                Some(v.span()),
+                                format!("unknown solver '{other}' (expected \"ipm\" or \"clarabel\")"),
+                            ));
+                        }
+                    }
+                }
+            };
             runs.push(Run {
                 label: rr.label.get_ref().clone(),
                 designs: ds,
-                online: rr.online.unwrap_or(false),
+                online,
+                online_solver,
                 periods,
             });
         }
