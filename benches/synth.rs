@@ -58,6 +58,33 @@ fn online_mpc_step(c: &mut Criterion) {
     c.bench_function("online-mpc-step/attitude-4-rules", |b| {
         b.iter(|| black_box(online.step(&x, &h, &solver).unwrap()))
     });
+    // tsfc's interior-point solver: from the default point, and warm-started as in a
+    // simulation, alternating between two nearby states (one 50 ms sample apart).
+    let cold = tsfc::lmi::ipm::InteriorPointSolver::default();
+    c.bench_function("online-mpc-step/attitude-4-rules/ipm-cold", |b| {
+        b.iter(|| black_box(online.step(&x, &h, &cold).unwrap()))
+    });
+    let warm = tsfc::lmi::ipm::WarmStarted::default();
+    let x2 = [0.78, 0.12, 0.79, -0.21, -0.29, 0.06];
+    let mut flip = false;
+    c.bench_function("online-mpc-step/attitude-4-rules/ipm-warm", |b| {
+        b.iter(|| {
+            flip = !flip;
+            black_box(online.step(if flip { &x } else { &x2 }, &h, &warm).unwrap())
+        })
+    });
+    for (name, st) in [
+        ("cold", online.step(&x, &h, &cold).unwrap()),
+        ("warm", online.step(&x2, &h, &warm).unwrap()),
+    ] {
+        eprintln!(
+            "online step, ipm {name}: status {}, verified {}, {} iterations, gamma {}",
+            st.status.as_str(),
+            st.verified,
+            st.iterations,
+            st.gamma
+        );
+    }
 }
 
 /// Random vertices around a stabilizable nominal (chain of integrators with inputs on the
