@@ -130,20 +130,11 @@ impl SdpSolver for ClarabelSolver {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lmi::AffineMat;
-    use faer::Mat;
+    use crate::lmi::test_problems::{lyapunov, stable_chain, tiny};
 
-    /// min t  s.t.  [[t, 1], [1, t]] ⪰ 0  (eigenvalues t ± 1): optimum t = 1.
     #[test]
     fn solves_a_tiny_sdp_through_the_shim() {
-        let mut p = LmiProblem::new();
-        let t = p.scalar("t");
-        let one = AffineMat::constant(Mat::identity(1, 1));
-        p.require_psd(
-            "lmi",
-            AffineMat::block(&[vec![p.var(t), one.clone()], vec![one, p.var(t)]]),
-        );
-        p.minimize_scalar(t, 1.0);
+        let p = tiny();
         for kkt in [KktMethod::Faer, KktMethod::Qdldl] {
             let sol = ClarabelSolver {
                 kkt,
@@ -160,40 +151,16 @@ mod tests {
     /// mirrored (unstable) system must come back infeasible.
     #[test]
     fn five_by_five_lyapunov_and_infeasibility() {
-        let a = Mat::from_fn(5, 5, |i, j| {
-            if i == j {
-                -1.0 - i as f64
-            } else if j == i + 1 {
-                1.0
-            } else {
-                0.0
-            }
-        });
-        let lyap = |a: &Mat<f64>| {
-            let mut p = LmiProblem::new();
-            let x = p.symmetric("X", 5);
-            p.require_psd("X >= I", p.var(x).plus_const(&Mat::identity(5, 5).scale_neg()));
-            p.require_nsd("AX + XA' <= -I", p.var(x).lmul(a).he().plus_const(&Mat::identity(5, 5)));
-            (p, x)
-        };
-        let (p, x) = lyap(&a);
+        let a = stable_chain(5, 1.0);
+        let (p, x) = lyapunov(&a, false);
         let sol = ClarabelSolver::default().solve(&p).unwrap();
         assert_eq!(sol.status, SolverStatus::Solved);
         let xv = p.value(x, &sol.x);
         let f = &a * &xv + &xv * a.transpose();
         let worst = crate::linalg::sym_eigenvalues(f.as_ref()).unwrap()[4];
         assert!(worst < -0.99, "solution does not satisfy the LMI: {worst}");
-        let (q, _) = lyap(&a.scale_neg());
+        let (q, _) = lyapunov(&(&a * faer::Scale(-1.0)), false);
         let sol = ClarabelSolver::default().solve(&q).unwrap();
         assert!(sol.status.claims_infeasible(), "{:?}", sol.status);
-    }
-
-    trait ScaleNeg {
-        fn scale_neg(&self) -> Mat<f64>;
-    }
-    impl ScaleNeg for Mat<f64> {
-        fn scale_neg(&self) -> Mat<f64> {
-            self * faer::Scale(-1.0)
-        }
     }
 }

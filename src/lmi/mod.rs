@@ -5,6 +5,8 @@ pub mod clarabel;
 mod expr;
 pub mod ipm;
 pub mod svec;
+#[cfg(test)]
+pub(crate) mod test_problems;
 
 pub use expr::AffineMat;
 

@@ -527,51 +527,22 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut Mat<f64>) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lmi::AffineMat;
     use crate::lmi::clarabel::ClarabelSolver;
+    use crate::lmi::test_problems::{lyapunov, stable_chain, tiny};
 
-    /// min t  s.t.  [[t, 1], [1, t]] ⪰ 0: optimum t = 1.
     #[test]
     fn tiny_sdp() {
-        let mut p = LmiProblem::new();
-        let t = p.scalar("t");
-        let one = AffineMat::constant(Mat::identity(1, 1));
-        p.require_psd(
-            "lmi",
-            AffineMat::block(&[vec![p.var(t), one.clone()], vec![one, p.var(t)]]),
-        );
-        p.minimize_scalar(t, 1.0);
-        let sol = InteriorPointSolver::default().solve(&p).unwrap();
+        let sol = InteriorPointSolver::default().solve(&tiny()).unwrap();
         assert_eq!(sol.status, SolverStatus::Solved);
         assert!((sol.x[0] - 1.0).abs() < 1e-7, "t = {}", sol.x[0]);
     }
 
-    /// Lyapunov LMIs: feasible for a stable A, a certificate of infeasibility for −A.
+    /// Lyapunov LMIs: the same optimum as Clarabel for a stable A, a certificate of
+    /// infeasibility for −A.
     #[test]
     fn lyapunov_and_infeasibility_agree_with_clarabel() {
-        let a = Mat::from_fn(4, 4, |i, j| {
-            if i == j {
-                -1.0 - i as f64
-            } else if j == i + 1 {
-                2.0
-            } else {
-                0.0
-            }
-        });
-        let lyap = |a: &Mat<f64>| {
-            let mut p = LmiProblem::new();
-            let x = p.symmetric("X", 4);
-            let t = p.scalar("t");
-            p.require_psd(
-                "X >= I",
-                p.var(x).plus_const(&(Mat::<f64>::identity(4, 4) * faer::Scale(-1.0))),
-            );
-            p.require_psd("tI - X", p.var(x).scale_by(-1.0).plus(&p.var(t).times_identity(4)));
-            p.require_nsd("AX + XA' <= -I", p.var(x).lmul(a).he().plus_const(&Mat::identity(4, 4)));
-            p.minimize_scalar(t, 1.0);
-            p
-        };
-        let p = lyap(&a);
+        let a = stable_chain(4, 2.0);
+        let (p, _) = lyapunov(&a, true);
         let ours = InteriorPointSolver::default().solve(&p).unwrap();
         let theirs = ClarabelSolver::default().solve(&p).unwrap();
         assert_eq!(ours.status, SolverStatus::Solved);
@@ -581,7 +552,7 @@ mod tests {
             ours.objective,
             theirs.objective
         );
-        let q = lyap(&(&a * faer::Scale(-1.0)));
+        let (q, _) = lyapunov(&(&a * faer::Scale(-1.0)), true);
         let sol = InteriorPointSolver::default().solve(&q).unwrap();
         assert!(sol.status.claims_infeasible(), "{:?}", sol.status);
     }

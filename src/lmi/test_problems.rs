@@ -1,0 +1,48 @@
+//! Small LMI problems with known answers, shared by the solvers' unit tests.
+use super::{AffineMat, LmiProblem, VarId};
+use faer::Mat;
+
+/// min t  s.t.  [[t, 1], [1, t]] ⪰ 0  (eigenvalues t ± 1): optimum t = 1.
+pub fn tiny() -> LmiProblem {
+    let mut p = LmiProblem::new();
+    let t = p.scalar("t");
+    let one = AffineMat::constant(Mat::identity(1, 1));
+    p.require_psd(
+        "lmi",
+        AffineMat::block(&[vec![p.var(t), one.clone()], vec![one, p.var(t)]]),
+    );
+    p.minimize_scalar(t, 1.0);
+    p
+}
+
+/// An `n × n` stable chain: diagonal −1, −2, …, `coupling` on the superdiagonal.
+pub fn stable_chain(n: usize, coupling: f64) -> Mat<f64> {
+    Mat::from_fn(n, n, |i, j| {
+        if i == j {
+            -1.0 - i as f64
+        } else if j == i + 1 {
+            coupling
+        } else {
+            0.0
+        }
+    })
+}
+
+/// Lyapunov LMIs `X ⪰ I`, `A X + X A' ⪯ −I`; with `bounded`, also `X ⪯ t I` and min t.
+/// Feasible iff A is Hurwitz.
+pub fn lyapunov(a: &Mat<f64>, bounded: bool) -> (LmiProblem, VarId) {
+    let n = a.nrows();
+    let mut p = LmiProblem::new();
+    let x = p.symmetric("X", n);
+    p.require_psd(
+        "X >= I",
+        p.var(x).plus_const(&(Mat::<f64>::identity(n, n) * faer::Scale(-1.0))),
+    );
+    p.require_nsd("AX + XA' <= -I", p.var(x).lmul(a).he().plus_const(&Mat::identity(n, n)));
+    if bounded {
+        let t = p.scalar("t");
+        p.require_psd("tI - X", p.var(x).scale_by(-1.0).plus(&p.var(t).times_identity(n)));
+        p.minimize_scalar(t, 1.0);
+    }
+    (p, x)
+}
