@@ -480,8 +480,8 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
         let a = online.step(&x, &h, &clarabel).unwrap();
         let b = online.step(&x, &h, &warm).unwrap();
         assert!(a.verified && b.verified, "step {k}: {:?} / {:?}", a.status, b.status);
-        // The interior-point answer is strictly feasible (S ≻ 0 at every iterate) and never
-        // below Clarabel's γ; it agrees to 1e-4 (measured up to 6e-5: it often ends "almost
+        // The interior-point answer (S ≻ 0 at every iterate, F(y) − S at round-off once a
+        // full primal step was taken) is never below Clarabel's γ; it agrees to 1e-4 (measured up to 6e-5: it often ends "almost
         // solved", when the dual residual stalls near the optimum, see lmi::ipm).
         assert!(
             b.gamma >= a.gamma * (1.0 - 1e-6) && b.gamma <= a.gamma * (1.0 + 1e-4),
