@@ -154,83 +154,85 @@ const COLORS: [plotters::style::RGBColor; 6] = [
     plotters::style::RGBColor(23, 190, 207),
 ];
 
-/// One panel per `(title, column)`; every run's column overlaid, plus optional reference
-/// columns drawn dashed in black.
-fn panels_svg(r: &SimReport, title: &str, panels: &[(String, String, Option<String>)]) -> Result<String> {
+/// One panel of a stacked plot: labelled lines, an optional reference drawn dashed in black.
+struct Panel {
+    caption: String,
+    series: Vec<(String, Vec<(f64, f64)>)>,
+    reference: Option<Vec<(f64, f64)>>,
+    /// Fixed y range; `None`: fitted to the data with 5 % padding.
+    y_range: Option<(f64, f64)>,
+    line_width: u32,
+    /// Width of the y tick labels (fixed-range panels have short ones).
+    y_label_area: u32,
+}
+
+/// `(t, value)` of a time-series column, non-finite samples left out.
+fn column_points(run: &RunOutput, column: &str) -> Option<Vec<(f64, f64)>> {
+    let k = run.columns.iter().position(|c| c == column)?;
+    Some(
+        run.rows
+            .iter()
+            .filter(|row| row[k].is_finite())
+            .map(|row| (row[0], row[k]))
+            .collect(),
+    )
+}
+
+/// The panels stacked under one title, sharing the time axis `0..duration`.
+fn stacked_svg(title: &str, duration: f64, panels: &[Panel]) -> Result<String> {
     use plotters::prelude::*;
     let err = |e: String| TsfcError::Internal(format!("plotting failed: {e}"));
     let mut out = String::new();
     {
-        let h = 60 + 220 * panels.len() as u32;
-        let root = SVGBackend::with_string(&mut out, (1000, h)).into_drawing_area();
+        let n = panels.len().max(1);
+        let root = SVGBackend::with_string(&mut out, (1000, 60 + 220 * n as u32)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
         let root = root.titled(title, ("sans-serif", 20)).map_err(|e| err(e.to_string()))?;
-        let areas = root.split_evenly((panels.len(), 1));
-        for (area, (ptitle, colname, refcol)) in areas.iter().zip(panels) {
-            let mut lo = f64::INFINITY;
-            let mut hi = f64::NEG_INFINITY;
-            let mut series: Vec<(String, Vec<(f64, f64)>)> = Vec::new();
-            for run in &r.runs {
-                let Some(k) = run.columns.iter().position(|c| c == colname) else {
-                    continue;
-                };
-                let pts: Vec<(f64, f64)> = run
-                    .rows
+        for (area, panel) in root.split_evenly((n, 1)).iter().zip(panels) {
+            let (lo, hi) = panel.y_range.unwrap_or_else(|| {
+                let values = panel
+                    .series
                     .iter()
-                    .filter(|row| row[k].is_finite())
-                    .map(|row| (row[0], row[k]))
-                    .collect();
-                for p in &pts {
-                    lo = lo.min(p.1);
-                    hi = hi.max(p.1);
-                }
-                series.push((run.label.clone(), pts));
-            }
-            let reference: Option<Vec<(f64, f64)>> = refcol.as_ref().and_then(|rc| {
-                let run = r.runs.first()?;
-                let k = run.columns.iter().position(|c| c == rc)?;
-                Some(run.rows.iter().map(|row| (row[0], row[k])).collect())
+                    .flat_map(|(_, pts)| pts)
+                    .chain(panel.reference.iter().flatten())
+                    .map(|p| p.1);
+                let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| (lo.min(v), hi.max(v)));
+                let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (-1.0, 1.0) };
+                let pad = if hi > lo {
+                    0.05 * (hi - lo)
+                } else {
+                    0.5 * lo.abs().max(1.0)
+                };
+                (lo - pad, hi + pad)
             });
-            if let Some(rp) = &reference {
-                for p in rp {
-                    lo = lo.min(p.1);
-                    hi = hi.max(p.1);
-                }
-            }
-            if !lo.is_finite() {
-                lo = -1.0;
-                hi = 1.0;
-            }
-            let pad = if hi > lo {
-                0.05 * (hi - lo)
-            } else {
-                0.5 * lo.abs().max(1.0)
-            };
             let mut chart = ChartBuilder::on(area)
-                .caption(ptitle, ("sans-serif", 15))
+                .caption(&panel.caption, ("sans-serif", 15))
                 .margin(8)
                 .x_label_area_size(30)
-                .y_label_area_size(60)
-                .build_cartesian_2d(0.0..r.duration, (lo - pad)..(hi + pad))
+                .y_label_area_size(panel.y_label_area)
+                .build_cartesian_2d(0.0..duration, lo..hi)
                 .map_err(|e| err(e.to_string()))?;
             chart
                 .configure_mesh()
                 .x_desc("t [s]")
                 .draw()
                 .map_err(|e| err(e.to_string()))?;
-            if let Some(rp) = reference {
+            if let Some(rp) = &panel.reference {
                 chart
-                    .draw_series(DashedLineSeries::new(rp, 6, 4, BLACK.stroke_width(1)))
+                    .draw_series(DashedLineSeries::new(rp.iter().copied(), 6, 4, BLACK.stroke_width(1)))
                     .map_err(|e| err(e.to_string()))?
                     .label("reference")
                     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
             }
-            for (i, (label, pts)) in series.into_iter().enumerate() {
+            for (i, (label, pts)) in panel.series.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
                 chart
-                    .draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .draw_series(LineSeries::new(
+                        pts.iter().copied(),
+                        color.stroke_width(panel.line_width),
+                    ))
                     .map_err(|e| err(e.to_string()))?
-                    .label(label)
+                    .label(label.as_str())
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
             }
             chart
@@ -245,61 +247,47 @@ fn panels_svg(r: &SimReport, title: &str, panels: &[(String, String, Option<Stri
     Ok(out)
 }
 
+/// One panel per `(title, column, reference column)`; every run's column overlaid.
+fn panels_svg(r: &SimReport, title: &str, panels: &[(String, String, Option<String>)]) -> Result<String> {
+    let panels: Vec<Panel> = panels
+        .iter()
+        .map(|(caption, column, reference)| Panel {
+            caption: caption.clone(),
+            series: r
+                .runs
+                .iter()
+                .filter_map(|run| Some((run.label.clone(), column_points(run, column)?)))
+                .collect(),
+            reference: reference.as_ref().and_then(|rc| column_points(r.runs.first()?, rc)),
+            y_range: None,
+            line_width: 2,
+            y_label_area: 60,
+        })
+        .collect();
+    stacked_svg(title, r.duration, &panels)
+}
+
 /// Memberships of every controller of one run (one panel per controller, one line per rule).
 fn memberships_svg(r: &SimReport, run: &RunOutput) -> Result<String> {
-    use plotters::prelude::*;
-    let err = |e: String| TsfcError::Internal(format!("plotting failed: {e}"));
-    let mut out = String::new();
-    {
-        let n = run.controllers.len().max(1);
-        let root = SVGBackend::with_string(&mut out, (1000, 60 + 220 * n as u32)).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| err(e.to_string()))?;
-        let root = root
-            .titled(
-                &format!("{}: memberships h_i (clamped premises)", run.label),
-                ("sans-serif", 20),
-            )
-            .map_err(|e| err(e.to_string()))?;
-        for (area, c) in root.split_evenly((n, 1)).iter().zip(&run.controllers) {
-            let mut chart = ChartBuilder::on(area)
-                .caption(&c.design, ("sans-serif", 15))
-                .margin(8)
-                .x_label_area_size(30)
-                .y_label_area_size(50)
-                .build_cartesian_2d(0.0..r.duration, -0.05..1.05)
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .configure_mesh()
-                .x_desc("t [s]")
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
-            for i in 1..=c.rules {
-                let Some(k) = run.columns.iter().position(|x| *x == format!("{}.h{i}", c.design)) else {
-                    continue;
-                };
-                let color = COLORS[(i - 1) % COLORS.len()];
-                let pts: Vec<(f64, f64)> = run
-                    .rows
-                    .iter()
-                    .filter(|row| row[k].is_finite())
-                    .map(|row| (row[0], row[k]))
-                    .collect();
-                chart
-                    .draw_series(LineSeries::new(pts, color.stroke_width(1)))
-                    .map_err(|e| err(e.to_string()))?
-                    .label(format!("h{i}"))
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
-            }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
-        }
-        root.present().map_err(|e| err(e.to_string()))?;
-    }
-    Ok(out)
+    let panels: Vec<Panel> = run
+        .controllers
+        .iter()
+        .map(|c| Panel {
+            caption: c.design.clone(),
+            series: (1..=c.rules)
+                .filter_map(|i| Some((format!("h{i}"), column_points(run, &format!("{}.h{i}", c.design))?)))
+                .collect(),
+            reference: None,
+            y_range: Some((-0.05, 1.05)),
+            line_width: 1,
+            y_label_area: 50,
+        })
+        .collect();
+    stacked_svg(
+        &format!("{}: memberships h_i (clamped premises)", run.label),
+        r.duration,
+        &panels,
+    )
 }
 
 fn safe(label: &str) -> String {
