@@ -14,7 +14,7 @@ use crate::model::{PremiseBounds, TsModel};
 use crate::results::{DesignResult, Rows, Verdict};
 use crate::spec::OnlineSolver;
 use crate::spec::{DesignSpec, Spec, TheoremSpec};
-use crate::theorems::feng_mpc::OnlineMpc;
+use crate::theorems::feng_mpc::{OnlineMpc, OnlineStep};
 use faer::Mat;
 use faer::linalg::solvers::Solve;
 use std::time::Instant;
@@ -294,17 +294,14 @@ impl Controller {
         let mut fixed = true;
         if let (Some(mpc), Some(solver)) = (&self.online, solver) {
             let start = Instant::now();
-            // The warm-started interior-point solver first; if its answer fails
+            // The warm-started interior-point solver first; if a warm-started answer fails
             // verification, once more from a cold start, then the simulation's solver.
             let step = match &self.online_solver {
                 None => mpc.step(&x, &h, solver),
                 Some(fast) => {
-                    let ok = |s: &Result<_>| {
-                        s.as_ref()
-                            .is_ok_and(|s: &crate::theorems::feng_mpc::OnlineStep| s.verified)
-                    };
+                    let ok = |s: &Result<OnlineStep>| s.as_ref().is_ok_and(|s| s.verified);
                     let mut step = mpc.step(&x, &h, fast);
-                    if !ok(&step) {
+                    if !ok(&step) && fast.answered_warm() {
                         fast.forget();
                         step = mpc.step(&x, &h, fast);
                     }

@@ -338,14 +338,7 @@ impl InteriorPointSolver {
                 .iter()
                 .zip(&fac)
                 .zip(rd.iter().zip(&z))
-                .map(|((b, f), (r, zb))| {
-                    // Zero after a full primal step: skip the two products.
-                    if r.iter().all(|v| *v == 0.0) {
-                        vec![0.0; r.len()]
-                    } else {
-                        matmul(&matmul(&f.s_inv, r, b.n), zb, b.n)
-                    }
-                })
+                .map(|((b, f), (r, zb))| matmul(&matmul(&f.s_inv, r, b.n), zb, b.n))
                 .collect();
             let direction = |sigma_mu: f64, corr: Option<&[Vec<f64>]>| -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
                 let mut rhs: Vec<f64> = c.iter().map(|v| -v).collect();
@@ -440,14 +433,31 @@ impl InteriorPointSolver {
 #[derive(Debug, Default)]
 pub struct WarmStarted {
     pub solver: InteriorPointSolver,
-    saved: Mutex<Option<Iterate>>,
+    state: Mutex<WarmState>,
+}
+
+#[derive(Debug, Default)]
+struct WarmState {
+    saved: Option<Iterate>,
+    /// The last answer came from a warm start (not from the default point).
+    answered_warm: bool,
 }
 
 impl WarmStarted {
+    fn state(&self) -> std::sync::MutexGuard<'_, WarmState> {
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
     /// Drops the saved iterate (the next solve starts cold), e.g. after an answer failed
     /// verification.
     pub fn forget(&self) {
-        *self.saved.lock().unwrap_or_else(|e| e.into_inner()) = None;
+        self.state().saved = None;
+    }
+
+    /// Whether the last answer came from a warm start. A cold answer that failed
+    /// verification would only repeat itself when solved again cold.
+    pub fn answered_warm(&self) -> bool {
+        self.state().answered_warm
     }
 }
 
@@ -457,15 +467,17 @@ impl SdpSolver for WarmStarted {
     }
 
     fn solve(&self, problem: &LmiProblem) -> Result<SdpSolution> {
-        let mut saved = self.saved.lock().unwrap_or_else(|e| e.into_inner());
-        let (mut sol, mut next) = self.solver.solve_from(problem, saved.as_ref());
+        let mut state = self.state();
+        let (mut sol, mut next) = self.solver.solve_from(problem, state.saved.as_ref());
         let converged = |s: SolverStatus| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
-        if !converged(sol.status) && saved.is_some() {
+        state.answered_warm = state.saved.is_some();
+        if !converged(sol.status) && state.saved.is_some() {
             let spent = sol.iterations;
             (sol, next) = self.solver.solve_from(problem, None);
             sol.iterations += spent;
+            state.answered_warm = false;
         }
-        *saved = if converged(sol.status) { next } else { None };
+        state.saved = if converged(sol.status) { next } else { None };
         Ok(sol)
     }
 }
@@ -535,6 +547,24 @@ mod tests {
         let sol = InteriorPointSolver::default().solve(&tiny()).unwrap();
         assert_eq!(sol.status, SolverStatus::Solved);
         assert!((sol.x[0] - 1.0).abs() < 1e-7, "t = {}", sol.x[0]);
+    }
+
+    /// The first solve starts cold, the next from the saved iterate, and `forget` goes cold
+    /// again; each answer says which it was.
+    #[test]
+    fn warm_started_reports_where_each_answer_started() {
+        let (p, _) = lyapunov(&stable_chain(3, 1.0), true);
+        let warm = WarmStarted::default();
+        let mut answered = Vec::new();
+        for forget in [false, false, true] {
+            if forget {
+                warm.forget();
+            }
+            let sol = warm.solve(&p).unwrap();
+            assert_eq!(sol.status, SolverStatus::Solved);
+            answered.push(warm.answered_warm());
+        }
+        assert_eq!(answered, [false, true, false]);
     }
 
     /// Lyapunov LMIs: the same optimum as Clarabel for a stable A, a certificate of
