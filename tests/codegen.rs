@@ -211,33 +211,29 @@ fn deps_dir() -> (PathBuf, PathBuf) {
     (deps, libm)
 }
 
-fn rustc(args: &[&str], dir: &Path) {
-    let out = std::process::Command::new("rustc")
+/// Runs `program` with `args` in `dir` and asserts that it succeeds.
+fn compile<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(program: &str, args: &[S], dir: &Path) {
+    let out = std::process::Command::new(program)
         .args(args)
         .current_dir(dir)
         .output()
         .unwrap();
     assert!(
         out.status.success(),
-        "rustc {args:?} failed:\n{}",
+        "{program} {args:?} failed:\n{}",
         String::from_utf8_lossy(&out.stderr)
     );
+}
+
+fn rustc(args: &[&str], dir: &Path) {
+    compile("rustc", args, dir);
 }
 
 /// Compiles with the system C compiler in strict C99 (warnings are errors); `args` are the
 /// output/mode flags and the sources.
 fn cc(args: &[String], dir: &Path) {
-    let out = std::process::Command::new("cc")
-        .args(["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror"])
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "cc {args:?} failed:\n{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let strict = ["-std=c99", "-O2", "-Wall", "-Wextra", "-pedantic", "-Werror"].map(String::from);
+    compile("cc", &[&strict[..], args].concat(), dir);
 }
 
 fn have_cc() -> bool {
