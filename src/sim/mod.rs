@@ -180,22 +180,30 @@ impl Loop<'_> {
         }
     }
 
+    /// Without a rotor chain the plant sees the commands clipped to the input limits;
+    /// returns whether any was clipped.
+    fn apply_limited(&mut self, cmd: &[f64]) -> bool {
+        let l = &self.plant.layout;
+        let inp = l.n_states + l.n_derived;
+        self.env[inp..inp + cmd.len()].copy_from_slice(cmd);
+        let mut clipped = false;
+        for &(i, lo, hi) in &self.input_limits {
+            let v = self.env[inp + i];
+            clipped |= v < lo || v > hi;
+            self.env[inp + i] = v.clamp(lo, hi);
+        }
+        clipped
+    }
+
     fn rhs(&mut self, y: &[f64], dy: &mut [f64]) {
         self.fill_env(y);
         let (cmd, _) = self.commands(y, false);
-        let l = &self.plant.layout;
-        let inp = l.n_states + l.n_derived;
         let rotor_cmd = self.rotors.as_ref().map(|r| r.command(&cmd));
         if let (Some(r), Some(c)) = (&self.rotors, &rotor_cmd) {
             let rr = self.rot_range();
             r.deriv(&c.speeds, &y[rr.clone()], &mut dy[rr]);
         } else {
-            for (i, &v) in cmd.iter().enumerate() {
-                self.env[inp + i] = v;
-            }
-            for &(i, lo, hi) in &self.input_limits {
-                self.env[inp + i] = self.env[inp + i].clamp(lo, hi);
-            }
+            self.apply_limited(&cmd);
         }
         self.plant.deriv(&self.env, &mut dy[..self.n_x]);
         for (c, off) in self.ctrls.iter().zip(&self.cont_xi) {
@@ -212,28 +220,12 @@ impl Loop<'_> {
     fn snapshot(&mut self, y: &[f64]) -> Snapshot {
         self.fill_env(y);
         let (cmd, evals) = self.commands(y, true);
-        let mut saturated = false;
-        let mut clamped_rotors = 0;
-        let speeds_cmd = match &self.rotors {
+        let (speeds_cmd, saturated, clamped_rotors) = match &self.rotors {
             Some(r) => {
                 let c = r.command(&cmd);
-                saturated |= c.limited || c.clamped_rotors > 0;
-                clamped_rotors = c.clamped_rotors;
-                c.speeds
+                (c.speeds, c.limited || c.clamped_rotors > 0, c.clamped_rotors)
             }
-            None => {
-                let l = &self.plant.layout;
-                let inp = l.n_states + l.n_derived;
-                for (i, &v) in cmd.iter().enumerate() {
-                    self.env[inp + i] = v;
-                }
-                for &(i, lo, hi) in &self.input_limits {
-                    let v = self.env[inp + i];
-                    saturated |= v < lo || v > hi;
-                    self.env[inp + i] = v.clamp(lo, hi);
-                }
-                Vec::new()
-            }
+            None => (Vec::new(), self.apply_limited(&cmd), 0),
         };
         Snapshot {
             cmd,
