@@ -127,6 +127,21 @@ impl BoundExpr {
         Ok(BoundExpr { expr, slots })
     }
 
+    /// Binds the spec's parameters as constants and every other name through `var` (its
+    /// index in the runtime vector); returns the first unbound name as the error.
+    pub fn bind_parameters(
+        expr: Expr,
+        parameters: &indexmap::IndexMap<String, f64>,
+        var: impl Fn(&str) -> Option<usize>,
+    ) -> Result<Self, String> {
+        Self::bind(expr, |n| {
+            parameters
+                .get(n)
+                .map(|v| Slot::Const(*v))
+                .or_else(|| var(n).map(Slot::Var))
+        })
+    }
+
     pub fn text(&self) -> &str {
         self.expr.text()
     }

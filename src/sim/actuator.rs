@@ -2,7 +2,7 @@
 //! of `U = mix · Ω²` (thesis A.21–A.22, unrealizable negative squares clamped at 0) → motor
 //! lag `gain / (lag s + 1)` per rotor → the inputs and external signals (Ω_r) the plant sees.
 use crate::error::{Result, TsfcError};
-use crate::model::expr::{BoundExpr, Slot};
+use crate::model::expr::BoundExpr;
 use crate::spec::{RotorChain, Spec};
 use faer::Mat;
 use faer::linalg::solvers::DenseSolveCore;
@@ -94,11 +94,8 @@ impl Rotors {
             .signals
             .iter()
             .map(|(i, e)| {
-                let b = BoundExpr::bind(e.clone(), |name| {
-                    spec.parameters
-                        .get(name)
-                        .map(|v| Slot::Const(*v))
-                        .or_else(|| chain.speeds.iter().position(|s| s == name).map(Slot::Var))
+                let b = BoundExpr::bind_parameters(e.clone(), &spec.parameters, |name| {
+                    chain.speeds.iter().position(|s| s == name)
                 })
                 .map_err(|n| TsfcError::Internal(format!("actuator signal reads unknown '{n}'")))?;
                 Ok((*i, b))

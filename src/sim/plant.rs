@@ -5,7 +5,7 @@
 //! Every signal lives in one environment vector: `[plant states | derived signals | inputs |
 //! external]`, so expressions are bound once to indices.
 use crate::error::{Result, TsfcError};
-use crate::model::expr::{BoundExpr, Expr, Slot};
+use crate::model::expr::{BoundExpr, Expr};
 use crate::spec::{Entry, PlantChoice, Spec};
 
 /// Names and offsets of the environment vector.
@@ -30,13 +30,7 @@ impl Layout {
     }
     /// Binds an expression over signal names and spec parameters to environment slots.
     pub fn bind(&self, spec: &Spec, e: &Expr, what: &str) -> Result<BoundExpr> {
-        BoundExpr::bind(e.clone(), |n| {
-            spec.parameters
-                .get(n)
-                .map(|v| Slot::Const(*v))
-                .or_else(|| self.index(n).map(Slot::Var))
-        })
-        .map_err(|n| {
+        BoundExpr::bind_parameters(e.clone(), &spec.parameters, |n| self.index(n)).map_err(|n| {
             TsfcError::Usage(format!(
                 "{what}: '{n}' in '{}' is not provided by the plant (signals: {})",
                 e.text(),

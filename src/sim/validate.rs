@@ -4,7 +4,7 @@
 //! premise leaves its bounds is reported, and the error after that is shown for information.
 use crate::error::Result;
 use crate::model::CornerSide;
-use crate::model::expr::{BoundExpr, Slot};
+use crate::model::expr::BoundExpr;
 use crate::model::sector::{corner_side, memberships};
 use crate::spec::{Entry, Spec, Subsystem, TimeDomain};
 use rand::rngs::StdRng;
@@ -156,11 +156,8 @@ fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<Sub
         .premises
         .iter()
         .map(|p| {
-            BoundExpr::bind(p.expr.clone(), |nm| {
-                spec.parameters
-                    .get(nm)
-                    .map(|v| Slot::Const(*v))
-                    .or_else(|| names.iter().position(|x| x == nm).map(Slot::Var))
+            BoundExpr::bind_parameters(p.expr.clone(), &spec.parameters, |nm| {
+                names.iter().position(|x| x == nm)
             })
             .map_err(|nm| crate::TsfcError::Internal(format!("premise reads unknown '{nm}'")))
         })

@@ -10,7 +10,7 @@ pub use design::{Decay, MpcSpec, Relaxation, THEOREMS, TheoremSpec};
 pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
 
 use crate::error::{Result, TsfcError};
-use crate::model::expr::{BoundExpr, Expr, Slot};
+use crate::model::expr::{BoundExpr, Expr};
 use indexmap::IndexMap;
 use raw::{RawSpec, RawSubsystem, RawValue, SMatrix, SValue};
 use std::collections::{HashMap, HashSet};
@@ -658,12 +658,7 @@ impl Ctx<'_> {
 
         let n = sub_states.len();
         let m = sub_inputs.len();
-        let bind = |n: &str| -> Option<Slot> {
-            params
-                .get(n)
-                .map(|v| Slot::Const(*v))
-                .or_else(|| premises.iter().position(|p| p.name == n).map(Slot::Var))
-        };
+        let premise_index = |n: &str| premises.iter().position(|p| p.name == n);
         let premise_names: Vec<&str> = premises.iter().map(|p| p.name.as_str()).collect();
         let entry = |mk: &str, label: String, v: &SValue| -> Result<Entry> {
             let expr = match v.get_ref() {
@@ -672,7 +667,7 @@ impl Ctx<'_> {
                     .map_err(|msg| self.err(&label, Some(v.span()), format!("cannot parse expression '{t}': {msg}")))?,
             };
             let text = expr.text().to_string();
-            BoundExpr::bind(expr, bind).map(|expr| Entry { key: label.clone(), location: Some(self.line_col(&v.span())), expr }).map_err(|unknown| {
+            BoundExpr::bind_parameters(expr, params, premise_index).map(|expr| Entry { key: label.clone(), location: Some(self.line_col(&v.span())), expr }).map_err(|unknown| {
                 let hint = if all_signals.contains(unknown.as_str()) {
                     format!("'{unknown}' is a signal but not a premise of this subsystem: declare it in {key}.premises to make the entry state-dependent")
                 } else {
