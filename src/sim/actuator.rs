@@ -78,12 +78,17 @@ pub struct Rotors {
 pub struct Command {
     /// Rotor speed commands sent to the motors (after pre-compensation).
     pub speeds: Vec<f64>,
-    /// An input limit clipped the command.
-    pub limited: bool,
     /// The spec inputs whose limit clipped.
     pub limited_inputs: Vec<usize>,
     /// Number of rotors whose squared speed came out negative and was clamped to 0.
     pub clamped_rotors: usize,
+}
+
+impl Command {
+    /// An input limit clipped the command.
+    pub fn limited(&self) -> bool {
+        !self.limited_inputs.is_empty()
+    }
 }
 
 impl Rotors {
@@ -140,7 +145,6 @@ impl Rotors {
         let limited_inputs: Vec<usize> = limited.iter().map(|&k| self.inputs[k]).collect();
         Command {
             speeds,
-            limited: !limited_inputs.is_empty(),
             limited_inputs,
             clamped_rotors,
         }

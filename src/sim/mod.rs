@@ -223,7 +223,8 @@ impl Loop<'_> {
         let (speeds_cmd, saturated, clamped_rotors) = match &self.rotors {
             Some(r) => {
                 let c = r.command(&cmd);
-                (c.speeds, c.limited || c.clamped_rotors > 0, c.clamped_rotors)
+                let saturated = c.limited() || c.clamped_rotors > 0;
+                (c.speeds, saturated, c.clamped_rotors)
             }
             None => (Vec::new(), self.apply_limited(&cmd), 0),
         };
