@@ -120,6 +120,30 @@ pub fn memberships(premises: &[PremiseBounds], z: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The bounds of a subsystem's premises.
+pub fn premise_bounds(sub: &Subsystem) -> Vec<PremiseBounds> {
+    sub.premises
+        .iter()
+        .map(|pr| PremiseBounds {
+            name: pr.name.clone(),
+            expr: pr.expr.text().to_string(),
+            lo: pr.lo,
+            hi: pr.hi,
+        })
+        .collect()
+}
+
+/// The premise values at corner `i` (rule `i + 1`): every premise at its hi or lo bound.
+pub fn corner_point(i: usize, bounds: &[PremiseBounds]) -> Vec<f64> {
+    let p = bounds.len();
+    (0..p)
+        .map(|j| match corner_side(i, j, p) {
+            CornerSide::Hi => bounds[j].hi,
+            CornerSide::Lo => bounds[j].lo,
+        })
+        .collect()
+}
+
 fn eval_matrix(entries: &[Vec<Entry>], z: &[f64]) -> Mat<f64> {
     let rows = entries.len();
     let cols = entries.first().map_or(0, |r| r.len());
@@ -149,24 +173,8 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
             message: format!("{p} premises would give 2^{p} rules; at most 16 premises are supported"),
         });
     }
-    let premises: Vec<PremiseBounds> = sub
-        .premises
-        .iter()
-        .map(|pr| PremiseBounds {
-            name: pr.name.clone(),
-            expr: pr.expr.text().to_string(),
-            lo: pr.lo,
-            hi: pr.hi,
-        })
-        .collect();
-    let corner_z = |i: usize| -> Vec<f64> {
-        (0..p)
-            .map(|j| match corner_side(i, j, p) {
-                CornerSide::Hi => premises[j].hi,
-                CornerSide::Lo => premises[j].lo,
-            })
-            .collect()
-    };
+    let premises = premise_bounds(sub);
+    let corner_z = |i: usize| corner_point(i, &premises);
     let entries = all_entries(sub);
     let spec_err = |e: &Entry, message: String| TsfcError::Spec {
         file: file.to_path_buf(),
@@ -453,15 +461,8 @@ pub struct EntryDependence {
 /// are left out), for `tsfc rules`.
 pub fn entry_dependence(sub: &Subsystem) -> Vec<EntryDependence> {
     let p = sub.premises.len();
-    let corner = |i: usize| -> Vec<f64> {
-        (0..p)
-            .map(|j| match corner_side(i, j, p) {
-                CornerSide::Hi => sub.premises[j].hi,
-                CornerSide::Lo => sub.premises[j].lo,
-            })
-            .collect()
-    };
-    let corners: Vec<Vec<f64>> = (0..1usize << p).map(corner).collect();
+    let bounds = premise_bounds(sub);
+    let corners: Vec<Vec<f64>> = (0..1usize << p).map(|i| corner_point(i, &bounds)).collect();
     all_entries(sub)
         .into_iter()
         .filter_map(|e| {

@@ -3,9 +3,8 @@
 //! to round-off (the sector-nonlinearity model is exact, theory.md §1); the first time a
 //! premise leaves its bounds is reported, and the error after that is shown for information.
 use crate::error::Result;
-use crate::model::CornerSide;
 use crate::model::expr::BoundExpr;
-use crate::model::sector::{corner_side, memberships};
+use crate::model::sector::{corner_point, memberships, premise_bounds};
 use crate::spec::{Entry, Spec, Subsystem, TimeDomain};
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
@@ -162,16 +161,7 @@ fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<Sub
             .map_err(|nm| crate::TsfcError::Internal(format!("premise reads unknown '{nm}'")))
         })
         .collect::<Result<Vec<_>>>()?;
-    let bounds: Vec<crate::model::PremiseBounds> = sub
-        .premises
-        .iter()
-        .map(|p| crate::model::PremiseBounds {
-            name: p.name.clone(),
-            expr: p.expr.text().to_string(),
-            lo: p.lo,
-            hi: p.hi,
-        })
-        .collect();
+    let bounds = premise_bounds(sub);
     let p = sub.premises.len();
     let mut models = Models {
         n,
@@ -183,15 +173,7 @@ fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<Sub
         n_ext: sub.external.len(),
     };
     models.vertices = (0..1usize << p)
-        .map(|i| {
-            let z: Vec<f64> = (0..p)
-                .map(|j| match corner_side(i, j, p) {
-                    CornerSide::Hi => sub.premises[j].hi,
-                    CornerSide::Lo => sub.premises[j].lo,
-                })
-                .collect();
-            models.matrices(&z)
-        })
+        .map(|i| models.matrices(&corner_point(i, &models.bounds)))
         .collect();
     let exo_range: Vec<(f64, f64)> = exo
         .iter()
