@@ -422,10 +422,7 @@ impl Ctx<'_> {
                         format!("unknown state '{name}'; expected one of: {}", states.join(", ")),
                     )
                 })?;
-                let max = self.number(&k, v, params)?;
-                if max <= 0.0 {
-                    return Err(self.err(&k, Some(v.span()), format!("the bound must be positive, got {max}")));
-                }
+                let max = self.positive(&k, v, params, "the bound")?;
                 output_bounds.push((idx, name.clone(), max));
             }
         }

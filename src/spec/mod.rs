@@ -428,6 +428,15 @@ impl Ctx<'_> {
         }
     }
 
+    /// A number (or parameter expression) that must be > 0; the error names `what`.
+    fn positive(&self, key: &str, v: &SValue, params: &IndexMap<String, f64>, what: &str) -> Result<f64> {
+        let x = self.number(key, v, params)?;
+        if x <= 0.0 {
+            return Err(self.err(key, Some(v.span()), format!("{what} must be positive, got {x}")));
+        }
+        Ok(x)
+    }
+
     fn name_list(
         &self,
         key: &str,
@@ -533,14 +542,7 @@ impl Ctx<'_> {
                         "time = \"discrete\" needs period = T (seconds, > 0)",
                     )
                 })?;
-                let period = self.number(&format!("{key}.period"), p, params)?;
-                if period <= 0.0 {
-                    return Err(self.err(
-                        format!("{key}.period"),
-                        Some(p.span()),
-                        format!("the period must be positive, got {period}"),
-                    ));
-                }
+                let period = self.positive(&format!("{key}.period"), p, params, "the period")?;
                 let method = match rs.discretization.as_ref().map(|d| d.get_ref().as_str()) {
                     None => None,
                     Some("euler") => Some(Discretization::Euler),
@@ -816,25 +818,16 @@ impl Ctx<'_> {
         let actuator = match &rs.actuator {
             None => None,
             Some(ra) => {
-                let lag = self.number(&format!("{key}.actuator.lag"), &ra.lag, params)?;
-                if lag <= 0.0 {
-                    return Err(self.err(
-                        format!("{key}.actuator.lag"),
-                        Some(ra.lag.span()),
-                        format!("the lag (time constant, s) must be positive, got {lag}"),
-                    ));
-                }
+                let lag = self.positive(
+                    &format!("{key}.actuator.lag"),
+                    &ra.lag,
+                    params,
+                    "the lag (time constant, s)",
+                )?;
                 let gain = match &ra.gain {
-                    Some(g) => self.number(&format!("{key}.actuator.gain"), g, params)?,
+                    Some(g) => self.positive(&format!("{key}.actuator.gain"), g, params, "the gain")?,
                     None => 1.0,
                 };
-                if gain <= 0.0 {
-                    return Err(self.err(
-                        format!("{key}.actuator.gain"),
-                        ra.gain.as_ref().map(|g| g.span()),
-                        format!("the gain must be positive, got {gain}"),
-                    ));
-                }
                 Some(Actuator { lag, gain })
             }
         };

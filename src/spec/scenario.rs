@@ -382,25 +382,11 @@ impl Ctx<'_> {
         if smin.is_nan() || smin <= 1e-12 * smax {
             return Err(self.err(format!("{key}.mix"), Some(rr.mix.span()), format!("the mix matrix is singular (condition number {:.1e}); rotor speeds cannot be computed from the inputs", smax / smin)));
         }
-        let lag = self.number(&format!("{key}.lag"), &rr.lag, params)?;
-        if lag <= 0.0 {
-            return Err(self.err(
-                format!("{key}.lag"),
-                Some(rr.lag.span()),
-                format!("expected a time constant > 0, got {lag}"),
-            ));
-        }
+        let lag = self.positive(&format!("{key}.lag"), &rr.lag, params, "the lag (time constant, s)")?;
         let gain = match &rr.gain {
-            Some(g) => self.number(&format!("{key}.gain"), g, params)?,
+            Some(g) => self.positive(&format!("{key}.gain"), g, params, "the gain")?,
             None => 1.0,
         };
-        if gain <= 0.0 {
-            return Err(self.err(
-                format!("{key}.gain"),
-                rr.gain.as_ref().map(|g| g.span()),
-                format!("expected a gain > 0, got {gain}"),
-            ));
-        }
         let mut limits = Vec::new();
         for (iname, v) in &rr.limits {
             let k = format!("{key}.limits.{iname}");
@@ -452,14 +438,8 @@ impl Ctx<'_> {
         actuators: &[RotorChain],
     ) -> Result<Scenario> {
         let key = format!("scenarios.{name}");
-        let positive = |k: &str, v: &SValue| -> Result<f64> {
-            let x = self.number(k, v, params)?;
-            if x <= 0.0 {
-                return Err(self.err(k, Some(v.span()), format!("expected a positive number, got {x}")));
-            }
-            Ok(x)
-        };
-        let duration = positive(&format!("{key}.duration"), &rs.duration)?;
+        let positive = |k: &str, v: &SValue, what: &str| self.positive(k, v, params, what);
+        let duration = positive(&format!("{key}.duration"), &rs.duration, "the duration")?;
         let pk = format!("{key}.plant");
         let plant = match rs.plant.get_ref() {
             toml::Value::String(s) => {
@@ -616,15 +596,15 @@ impl Ctx<'_> {
             feedforward.push((idx, self.number(&k, v, params)?));
         }
         let step = match &rs.step {
-            Some(v) => positive(&format!("{key}.step"), v)?,
+            Some(v) => positive(&format!("{key}.step"), v, "the step")?,
             None => 1e-3,
         };
         let output_step = match &rs.output_step {
-            Some(v) => positive(&format!("{key}.output_step"), v)?,
+            Some(v) => positive(&format!("{key}.output_step"), v, "the output step")?,
             None => 0.01,
         };
         let divergence = match &rs.divergence {
-            Some(v) => positive(&format!("{key}.divergence"), v)?,
+            Some(v) => positive(&format!("{key}.divergence"), v, "the divergence limit")?,
             None => 1e3,
         };
         if step > duration || output_step > duration {
@@ -701,7 +681,7 @@ impl Ctx<'_> {
                         format!("design '{dname}' is continuous: it has no sampling period to change"),
                     ));
                 }
-                periods.push((pos, positive(&pk, v)?));
+                periods.push((pos, positive(&pk, v, "the period")?));
             }
             let online = rr.online.unwrap_or(false);
             let online_solver = match &rr.online_solver {
