@@ -295,9 +295,10 @@ fn evaluate_point(
 }
 
 /// What `--simulate` needs once per sweep: the scenario, its plant and the other designs of
-/// the run (synthesized once; only the swept design changes per point).
+/// the run (built and synthesized once; only the swept design changes per point).
 struct SimContext {
     scenario: crate::spec::Scenario,
+    plant: crate::sim::plant::Plant,
     run: crate::spec::Run,
     position: usize,
     others: Vec<(usize, TsModel, crate::results::DesignResult)>,
@@ -334,6 +335,7 @@ impl SimContext {
             }
         }
         Ok(SimContext {
+            plant: crate::sim::plant::Plant::new(spec, &scenario.plant)?,
             scenario,
             run,
             position,
@@ -351,40 +353,33 @@ fn simulate_point(
     ctx: &SimContext,
     solver: &ClarabelSolver,
 ) -> Result<SimCheck> {
-    use crate::sim::{controller::Controller, plant::Plant};
-    let plant = Plant::new(spec, &ctx.scenario.plant)?;
+    use crate::sim::controller::Controller;
     let refs: Vec<String> = ctx.scenario.references.iter().map(|r| r.signal.clone()).collect();
     let mut ctrls = Vec::new();
     for (k, &d) in ctx.run.designs.iter().enumerate() {
-        let c = if k == ctx.position {
-            let mut c = Controller::new(
-                spec,
-                design,
-                model,
-                result,
-                &plant.layout,
-                &refs,
-                &ctx.scenario.feedforward,
-                ctx.run.online.then_some(ctx.run.online_solver),
-            )?;
-            c.period = Some(ta);
-            c
+        let swept = k == ctx.position;
+        let (dspec, m, r) = if swept {
+            (design, model, result)
         } else {
             let (_, m, r) = ctx.others.iter().find(|o| o.0 == k).expect("synthesized");
-            Controller::new(
-                spec,
-                &spec.designs[d],
-                m,
-                r,
-                &plant.layout,
-                &refs,
-                &ctx.scenario.feedforward,
-                ctx.run.online.then_some(ctx.run.online_solver),
-            )?
+            (&spec.designs[d], m, r)
         };
+        let mut c = Controller::new(
+            spec,
+            dspec,
+            m,
+            r,
+            &ctx.plant.layout,
+            &refs,
+            &ctx.scenario.feedforward,
+            ctx.run.online.then_some(ctx.run.online_solver),
+        )?;
+        if swept {
+            c.period = Some(ta);
+        }
         ctrls.push(c);
     }
-    let out = crate::sim::run_loop(spec, &ctx.scenario, &plant, &ctx.run, ctrls, solver)?;
+    let out = crate::sim::run_loop(spec, &ctx.scenario, &ctx.plant, &ctx.run, ctrls, solver)?;
     let t_end = out.rows.last().map_or(0.0, |r| r[0]);
     let mut final_max_error: f64 = 0.0;
     for r in &ctx.scenario.references {
