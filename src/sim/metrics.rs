@@ -55,6 +55,13 @@ pub fn compute(
     let t: Vec<f64> = rows.iter().map(|r| r[0]).collect();
     // Each sample stands for the interval up to the next one.
     let dt: Vec<f64> = (0..n).map(|i| if i + 1 < n { t[i + 1] - t[i] } else { 0.0 }).collect();
+    // Time during which a 0/1 flag column is set.
+    let time_flagged = |k: usize| -> f64 {
+        (0..n)
+            .filter(|&i| rows[i][k] > 0.5)
+            .map(|i| dt[i])
+            .fold(0.0, |a, b| a + b)
+    };
     let mut m = RunMetrics::default();
     for r in &scenario.references {
         let (Some(yc), Some(rc)) = (col(&r.signal), col(&format!("ref.{}", r.signal))) else {
@@ -116,28 +123,18 @@ pub fn compute(
     }
     for c in ctrls {
         if let Some(k) = col(&format!("{}.outside", c.design)) {
-            let out: f64 = (0..n)
-                .filter(|&i| rows[i][k] > 0.5)
-                .map(|i| dt[i])
-                .fold(0.0, |a, b| a + b);
-            m.time_outside.insert(c.design.clone(), out);
+            m.time_outside.insert(c.design.clone(), time_flagged(k));
             m.first_outside
                 .insert(c.design.clone(), (0..n).find(|&i| rows[i][k] > 0.5).map(|i| t[i]));
         }
         m.mpc_fallbacks += c.stats.fallbacks;
     }
     if let Some(k) = col("rotors_clamped") {
-        m.rotor_clamp_time = (0..n)
-            .filter(|&i| rows[i][k] > 0.5)
-            .map(|i| dt[i])
-            .fold(0.0, |a, b| a + b);
+        m.rotor_clamp_time = time_flagged(k);
         m.max_rotors_clamped = rows.iter().map(|r| r[k] as usize).max().unwrap_or(0);
     }
     if let Some(k) = col("saturated") {
-        m.saturation_time = (0..n)
-            .filter(|&i| rows[i][k] > 0.5)
-            .map(|i| dt[i])
-            .fold(0.0, |a, b| a + b);
+        m.saturation_time = time_flagged(k);
     }
     m
 }
