@@ -311,14 +311,7 @@ fn run(cli: Cli) -> Result<u8, TsfcError> {
 
 fn codegen_cmd(a: CodegenArgs) -> Result<u8, TsfcError> {
     use crate::codegen::{self, CodegenOptions, Lang, Precision};
-    let text = std::fs::read_to_string(&a.results).map_err(|source| TsfcError::Read {
-        file: a.results.clone(),
-        source,
-    })?;
-    let results: ResultsFile = serde_json::from_str(&text).map_err(|e| TsfcError::Results {
-        file: a.results.clone(),
-        message: format!("not a tsfc results file: {e}"),
-    })?;
+    let results: ResultsFile = read_json(&a.results, "a tsfc results file")?;
     if results.schema_version != crate::results::SCHEMA_VERSION {
         return Err(TsfcError::Results {
             file: a.results.clone(),
@@ -724,50 +717,47 @@ fn write_map(r: &crate::map::MapResult, dir: Option<&std::path::Path>) -> Result
     }
 }
 
+/// A JSON file parsed as `T`; a parse error says the file is not `what`.
+fn read_json<T: serde::de::DeserializeOwned>(path: &std::path::Path, what: &str) -> Result<T, TsfcError> {
+    let text = std::fs::read_to_string(path).map_err(|source| TsfcError::Read {
+        file: path.to_path_buf(),
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| not_json_of(path, what, e))
+}
+
+fn not_json_of(path: &std::path::Path, what: &str, e: serde_json::Error) -> TsfcError {
+    TsfcError::Results {
+        file: path.to_path_buf(),
+        message: format!("not {what}: {e}"),
+    }
+}
+
 fn merge_cmd(a: MergeArgs) -> Result<u8, TsfcError> {
     let values = a
         .parts
         .iter()
-        .map(|p| {
-            let text = std::fs::read_to_string(p).map_err(|source| TsfcError::Read {
-                file: p.clone(),
-                source,
-            })?;
-            serde_json::from_str::<serde_json::Value>(&text).map_err(|e| TsfcError::Results {
-                file: p.clone(),
-                message: format!("not JSON: {e}"),
-            })
-        })
+        .map(|p| read_json::<serde_json::Value>(p, "JSON"))
         .collect::<Result<Vec<_>, _>>()?;
-    if values.iter().all(|v| v["config"].get("axes").is_some()) {
-        let parts = values
+    // Typed from the values already read: each file is read once.
+    fn typed<T: serde::de::DeserializeOwned>(
+        values: Vec<serde_json::Value>,
+        paths: &[PathBuf],
+        what: &str,
+    ) -> Result<Vec<T>, TsfcError> {
+        values
             .into_iter()
-            .zip(&a.parts)
-            .map(|(v, p)| {
-                serde_json::from_value::<crate::map::MapResult>(v).map_err(|e| TsfcError::Results {
-                    file: p.clone(),
-                    message: format!("not a tsfc map result: {e}"),
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
+            .zip(paths)
+            .map(|(v, p)| serde_json::from_value(v).map_err(|e| not_json_of(p, what, e)))
+            .collect()
+    }
+    if values.iter().all(|v| v["config"].get("axes").is_some()) {
+        let parts: Vec<crate::map::MapResult> = typed(values, &a.parts, "a tsfc map result")?;
         let merged = crate::map::MapResult::merge(parts)?;
         write_map(&merged, Some(&a.output))?;
         return Ok(exit::OK);
     }
-    let parts = a
-        .parts
-        .iter()
-        .map(|p| {
-            let text = std::fs::read_to_string(p).map_err(|source| TsfcError::Read {
-                file: p.clone(),
-                source,
-            })?;
-            serde_json::from_str::<crate::sweep::SweepResult>(&text).map_err(|e| TsfcError::Results {
-                file: p.clone(),
-                message: format!("not a tsfc sweep result: {e}"),
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let parts: Vec<crate::sweep::SweepResult> = typed(values, &a.parts, "a tsfc sweep result")?;
     let merged = crate::sweep::SweepResult::merge(parts)?;
     write_sweep(&merged, Some(&a.output))?;
     Ok(sweep_exit(&merged, a.fail_on_unstable))
