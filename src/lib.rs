@@ -9,9 +9,12 @@
 // The LAPACK shim must be referenced or the linker drops its symbols.
 use tsfc_lapack as _;
 
+pub mod certificate;
 pub mod cli;
 pub mod codegen;
+pub mod control_law;
 pub mod error;
+pub mod expr;
 pub mod grid;
 pub mod io;
 pub mod linalg;

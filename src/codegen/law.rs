@@ -5,25 +5,11 @@
 //! `w_j = (z_j − lo_j)/(hi_j − lo_j)`, rule weights `h_i = Π_j (w_j | 1 − w_j)` (theory.md §1);
 //! `u = −Σ h_i K_i [x − x_ref; ξ] + Σ h_i Γ_i w + u_ff`, clamped to the input bounds; then the
 //! integral update `ξ += T (y − r)` (theory.md §3).
-use super::expr::{self, Node};
+use crate::control_law::blend;
 use crate::error::{Result, TsfcError};
+use crate::expr::tree::{self as expr, Node};
 use crate::results::{DesignResult, Verdict};
 use indexmap::IndexMap;
-
-/// `u += sign · Σ_i h_i M_i v` with each `M_i` given by rows, accumulated in the order of the
-/// generated code (per rule, per input, `acc = Σ_c M_i[r][c] v_c`). The simulator's controller
-/// and this module's reference both use it, so they apply the same law.
-pub fn blend(h: &[f64], mats: &[Vec<Vec<f64>>], v: &[f64], sign: f64, u: &mut [f64]) {
-    for (hi, m) in h.iter().zip(mats) {
-        for (ur, row) in u.iter_mut().zip(m) {
-            let mut acc = 0.0;
-            for (mc, vc) in row.iter().zip(v) {
-                acc += mc * vc;
-            }
-            *ur += sign * hi * acc;
-        }
-    }
-}
 
 #[derive(Debug, Clone)]
 pub struct Premise {

@@ -1,7 +1,6 @@
 //! `tsfc codegen`: embeddable controllers from verified results (the thesis's Algorithm 1):
 //! a `no_std`, allocation-free Rust module (plus a consts-only gain file) or C99 header +
 //! source, with the rotor allocation of theory.md §2 when the spec has a rotor chain.
-pub mod expr;
 pub mod law;
 
 use crate::error::{Result, TsfcError};
@@ -536,7 +535,7 @@ pub fn mix_inverse(a: &ActuatorInfo) -> Result<Vec<Vec<f64>>> {
             a.name
         )));
     }
-    crate::sim::actuator::mix_inverse(&a.mix)
+    crate::control_law::mix_inverse(&a.mix)
         .ok_or_else(|| TsfcError::Usage(format!("actuator '{}': the mix cannot be inverted", a.name)))
 }
 
@@ -552,7 +551,7 @@ fn limit_positions(a: &ActuatorInfo) -> Vec<(usize, f64, f64)> {
 /// speeds, the number of clamped rotors, and whether an input limit clipped.
 pub fn allocate(a: &ActuatorInfo, inv: &[Vec<f64>], u: &[f64]) -> (Vec<f64>, usize, bool) {
     let (speeds, limited, clamped) =
-        crate::sim::actuator::allocate(inv, &limit_positions(a), a.precompensate.then_some(a.gain), u);
+        crate::control_law::allocate(inv, &limit_positions(a), a.precompensate.then_some(a.gain), u);
     (speeds, clamped, !limited.is_empty())
 }
 

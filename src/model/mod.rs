@@ -1,8 +1,7 @@
-//! Plant models: expressions, sector-nonlinearity TS vertices, exactness and redundancy
+//! Plant models: sector-nonlinearity TS vertices, exactness and redundancy
 //! checks (theory.md §1), integral augmentation (§3) and controllability.
 pub mod controllability;
 pub mod discretize;
-pub mod expr;
 pub mod sector;
 
 pub use sector::{Compensation, Corner, CornerSide, PremiseBounds, TsModel, VertexModel};

@@ -3,12 +3,12 @@
 //! input bounds; or the online Feng MPC (theory.md §7) with a fallback to the last verified
 //! gains.
 use super::plant::Layout;
-use crate::codegen::law::blend;
+use crate::control_law::blend;
 use crate::error::{Result, TsfcError};
+use crate::expr::BoundExpr;
 use crate::linalg::to_rows;
 use crate::lmi::SdpSolver;
 use crate::lmi::ipm::WarmStarted;
-use crate::model::expr::BoundExpr;
 use crate::model::sector::memberships;
 use crate::model::{PremiseBounds, TsModel};
 use crate::results::{DesignResult, Rows, Verdict};
@@ -46,7 +46,7 @@ pub struct Controller {
     pub premise_names: Vec<String>,
     premises: Vec<BoundExpr>,
     bounds: Vec<PremiseBounds>,
-    /// `K_i` and `Γ_i` by rows (the form `codegen::law::blend` takes).
+    /// `K_i` and `Γ_i` by rows (the form `control_law::blend` takes).
     gains: Vec<Rows>,
     gammas: Option<Vec<Rows>>,
     external: Vec<usize>,

@@ -5,7 +5,7 @@
 //! Every signal lives in one environment vector: `[plant states | derived signals | inputs |
 //! external]`, so expressions are bound once to indices.
 use crate::error::{Result, TsfcError};
-use crate::model::expr::{BoundExpr, Expr};
+use crate::expr::{BoundExpr, Expr};
 use crate::spec::{Entry, PlantChoice, Spec};
 
 /// Names and offsets of the environment vector.

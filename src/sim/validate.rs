@@ -3,7 +3,7 @@
 //! to round-off (the sector-nonlinearity model is exact, theory.md §1); the first time a
 //! premise leaves its bounds is reported, and the error after that is shown for information.
 use crate::error::Result;
-use crate::model::expr::BoundExpr;
+use crate::expr::BoundExpr;
 use crate::model::sector::{corner_point, memberships, premise_bounds};
 use crate::spec::{Entry, Spec, Subsystem, TimeDomain};
 use rand::rngs::StdRng;

@@ -10,7 +10,7 @@ pub use design::{Decay, MpcSpec, Relaxation, THEOREMS, TheoremSpec};
 pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
 
 use crate::error::{Result, TsfcError};
-use crate::model::expr::{BoundExpr, Expr};
+use crate::expr::{BoundExpr, Expr};
 use indexmap::IndexMap;
 use raw::{RawSpec, RawSubsystem, RawValue, SMatrix, SValue};
 use std::collections::{HashMap, HashSet};

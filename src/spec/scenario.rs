@@ -4,7 +4,7 @@
 use super::raw::{SMatrix, SValue};
 use super::{Ctx, DesignSpec, TimeDomain};
 use crate::error::Result;
-use crate::model::expr::Expr;
+use crate::expr::Expr;
 use indexmap::IndexMap;
 use serde::Deserialize;
 use std::collections::HashSet;

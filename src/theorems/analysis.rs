@@ -11,8 +11,8 @@
 //! Both are normalized like the synthesis conditions (`⪰ I`, `⪯ −I`, min t) and verified by
 //! rebuilding every matrix and computing its eigenvalues; only a verified certificate counts.
 use super::{RequiredLmi, block2, fro};
+use crate::certificate::check;
 use crate::lmi::{AffineMat, LmiProblem, SdpSolver, SolverStatus};
-use crate::verify::check;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 

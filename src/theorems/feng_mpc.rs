@@ -534,7 +534,7 @@ impl OnlineMpc {
                     scale: fro(&xs),
                 });
                 reqs.extend(cost_and_decrease(&self.mpc, &self.model, g, &xs, gamma_h));
-                let lmis_ok = reqs.iter().all(|r| crate::verify::check(r).passed);
+                let lmis_ok = reqs.iter().all(|r| crate::certificate::check(r).passed);
                 let bound_ok = self
                     .mpc
                     .u_max

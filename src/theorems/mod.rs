@@ -1,73 +1,18 @@
 //! LMI conditions, one file per theorem, each citing theory.md. A condition does two
 //! independent things: `build` assembles the SDP (through the [`crate::lmi`] builder), and
 //! `required` rebuilds every matrix the theorem needs definite straight from the model and a
-//! certificate, for [`crate::verify`]; the two share no code, so a builder bug cannot hide.
+//! certificate, for the verifier (`verify`, which this module never calls).
 pub mod analysis;
 pub mod d_region;
 pub mod feng_mpc;
 pub mod klug_pdlf;
 pub mod tanaka_wang;
 
+pub use crate::certificate::{BoundCheck, Certificate, Definiteness, RequiredLmi};
 use crate::lmi::{LmiProblem, VarId};
 use crate::model::TsModel;
 use crate::spec::{Decay, Relaxation, TheoremSpec};
 use faer::Mat;
-
-/// A candidate design: gains for the PDC law `u = −Σ h_i K_i x` (theory.md §3) and the
-/// certificate matrices that prove it (`X`, or `Q1..Qr` and `U`, ...), by name.
-#[derive(Debug, Clone)]
-pub struct Certificate {
-    pub gains: Vec<Mat<f64>>,
-    pub matrices: Vec<(String, Mat<f64>)>,
-    pub scalars: Vec<(String, f64)>,
-}
-
-impl Certificate {
-    pub fn matrix(&self, name: &str) -> &Mat<f64> {
-        &self
-            .matrices
-            .iter()
-            .find(|(n, _)| n == name)
-            .unwrap_or_else(|| panic!("certificate has no '{name}'"))
-            .1
-    }
-    pub fn scalar(&self, name: &str) -> f64 {
-        self.scalars
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|s| s.1)
-            .unwrap_or_else(|| panic!("certificate has no '{name}'"))
-    }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Definiteness {
-    PositiveDefinite,
-    NegativeDefinite,
-    /// Non-strict `⪰ 0` (the MPC conditions): passes within a round-off tolerance.
-    PositiveSemidefinite,
-}
-
-/// A matrix the theorem requires to be definite, rebuilt from numbers.
-#[derive(Debug, Clone)]
-pub struct RequiredLmi {
-    pub label: String,
-    pub matrix: Mat<f64>,
-    pub kind: Definiteness,
-    /// Size of the terms summed into `matrix` (sum of their Frobenius norms): round-off in
-    /// forming it is relative to this, not to the (possibly cancelled) result.
-    pub scale: f64,
-}
-
-/// A scalar bound a design must respect (e.g. the peak input over the invariant ellipsoid).
-#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
-pub struct BoundCheck {
-    pub label: String,
-    pub peak: f64,
-    pub bound: f64,
-    pub passed: bool,
-}
 
 /// A disk in the s-plane (continuous) or z-plane (discrete) that the local poles must lie in.
 #[derive(Debug, Clone, Copy)]

@@ -3,33 +3,13 @@
 //! gain-dependent products recomputed from the gains that will be shipped), faer computes
 //! the extreme eigenvalue of each, and the closed-loop poles of every local and cross loop
 //! are computed.
+use crate::certificate::{BoundCheck, Certificate};
+pub use crate::certificate::{LmiCheck, PSD_TOLERANCE, RELATIVE_TOLERANCE, check};
 use crate::error::Result;
-use crate::linalg::{eigenvalues, sym_eigenvalues};
+use crate::linalg::eigenvalues;
 use crate::model::TsModel;
-use crate::theorems::{BoundCheck, Certificate, Condition, Definiteness, RequiredLmi};
+use crate::theorems::Condition;
 use serde::{Deserialize, Serialize};
-
-/// A strict condition passes when its margin (−λ_max for "< 0", λ_min for "> 0") exceeds
-/// `RELATIVE_TOLERANCE · scale`, where `scale` is the size of the terms that formed it. Forming
-/// the matrix and computing its eigenvalues err by about `n · 1e-16 · scale`, so this leaves
-/// a safety factor of 10^5 or more for the sizes tsfc handles.
-pub const RELATIVE_TOLERANCE: f64 = 1e-9;
-/// A non-strict condition (`⪰ 0`, the MPC blocks, active at the optimum) passes when its
-/// smallest eigenvalue is at least `−PSD_TOLERANCE · scale` (the solver's relative accuracy).
-pub const PSD_TOLERANCE: f64 = 1e-7;
-
-#[derive(Debug, Clone, Serialize, Deserialize)]
-pub struct LmiCheck {
-    pub label: String,
-    pub kind: Definiteness,
-    /// λ_max for "< 0", λ_min for "> 0" and "⪰ 0".
-    pub extreme_eigenvalue: f64,
-    /// Distance from the boundary, positive when strictly satisfied.
-    pub margin: f64,
-    pub scale: f64,
-    pub relative_margin: f64,
-    pub passed: bool,
-}
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LoopPoles {
@@ -76,38 +56,6 @@ pub struct Verification {
     pub max_local_radius: f64,
     pub max_cross_radius: f64,
     pub region: Option<RegionCheck>,
-}
-
-/// Checks one rebuilt matrix (eigenvalues by faer).
-pub fn check(req: &RequiredLmi) -> LmiCheck {
-    let ev = sym_eigenvalues(req.matrix.as_ref()).unwrap_or_default();
-    let all_finite = !ev.is_empty() && ev.iter().all(|e| e.is_finite());
-    let (extreme, margin) = match req.kind {
-        Definiteness::NegativeDefinite => {
-            let e = ev.last().copied().unwrap_or(f64::NAN);
-            (e, -e)
-        }
-        Definiteness::PositiveDefinite | Definiteness::PositiveSemidefinite => {
-            let e = ev.first().copied().unwrap_or(f64::NAN);
-            (e, e)
-        }
-    };
-    let scale = req.scale.max(f64::MIN_POSITIVE);
-    let relative_margin = margin / scale;
-    let passed = all_finite
-        && match req.kind {
-            Definiteness::PositiveSemidefinite => relative_margin >= -PSD_TOLERANCE,
-            _ => relative_margin > RELATIVE_TOLERANCE,
-        };
-    LmiCheck {
-        label: req.label.clone(),
-        kind: req.kind,
-        extreme_eigenvalue: extreme,
-        margin,
-        scale: req.scale,
-        relative_margin,
-        passed,
-    }
 }
 
 fn loop_poles(model: &TsModel, cert: &Certificate, i: usize, j: usize) -> Result<LoopPoles> {

@@ -3,6 +3,8 @@
 //! `sqrt`, `exp`, `^`, ...) and constants `PI`, `E`. Two exmex defaults are changed or guarded:
 //! number literals accept scientific notation (`3.357e-5`), and `-x^2` is rejected because
 //! exmex binds unary minus tighter than `^` (it would mean `(-x)^2`).
+pub mod tree;
+
 use exmex::prelude::*;
 use exmex::{FloatOpsFactory, MatchLiteral, literal_matcher_from_pattern};
 

@@ -344,7 +344,7 @@ impl Node {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::expr::Expr;
+    use crate::expr::Expr;
 
     #[test]
     fn agrees_with_exmex_on_premise_like_expressions() {
