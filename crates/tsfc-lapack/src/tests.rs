@@ -768,3 +768,325 @@ fn dgesv_solves_and_pivots_like_lapack() {
     };
     assert_eq!(info, 2);
 }
+
+/// Each LAPACK routine with one illegal argument at a time: `info` names its position and
+/// nothing is read beyond the (tiny) arrays passed.
+#[test]
+fn lapack_routines_reject_illegal_arguments_with_negative_info() {
+    let mut a = vec![4.0, 1.0, 1.0, 3.0];
+    let mut b = vec![1.0, 2.0];
+    let mut info: c_int = 0;
+    let (two, neg, one) = (2 as c_int, -1 as c_int, 1 as c_int);
+    unsafe {
+        dpotrf_(&c(b'X'), &two, a.as_mut_ptr(), &two, &mut info);
+        assert_eq!(info, -1);
+        dpotrf_(&c(b'L'), &neg, a.as_mut_ptr(), &two, &mut info);
+        assert_eq!(info, -2);
+        dpotrf_(&c(b'L'), &two, a.as_mut_ptr(), &one, &mut info);
+        assert_eq!(info, -4);
+        for (n, nrhs, lda, ldb, want) in [
+            (neg, one, two, two, -2),
+            (two, neg, two, two, -3),
+            (two, one, one, two, -5),
+            (two, one, two, one, -7),
+        ] {
+            dpotrs_(&c(b'L'), &n, &nrhs, a.as_ptr(), &lda, b.as_mut_ptr(), &ldb, &mut info);
+            assert_eq!(info, want, "dpotrs n={n} nrhs={nrhs} lda={lda} ldb={ldb}");
+        }
+        let mut ipiv = [0 as c_int; 2];
+        for (n, nrhs, lda, ldb, want) in [
+            (neg, one, two, two, -1),
+            (two, neg, two, two, -2),
+            (two, one, one, two, -4),
+            (two, one, two, one, -7),
+        ] {
+            dgesv_(
+                &n,
+                &nrhs,
+                a.as_mut_ptr(),
+                &lda,
+                ipiv.as_mut_ptr(),
+                b.as_mut_ptr(),
+                &ldb,
+                &mut info,
+            );
+            assert_eq!(info, want, "dgesv n={n} nrhs={nrhs} lda={lda} ldb={ldb}");
+        }
+        let (mut s, mut u, mut vt, mut work) = ([0.0; 2], [0.0; 4], [0.0; 4], [0.0; 64]);
+        let lwork = 64 as c_int;
+        let mut iwork = [0 as c_int; 16];
+        dgesdd_(
+            &c(b'A'),
+            &neg,
+            &two,
+            a.as_mut_ptr(),
+            &two,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &two,
+            vt.as_mut_ptr(),
+            &two,
+            work.as_mut_ptr(),
+            &lwork,
+            iwork.as_mut_ptr(),
+            &mut info,
+        );
+        assert_eq!(info, -2);
+        dgesdd_(
+            &c(b'A'),
+            &two,
+            &two,
+            a.as_mut_ptr(),
+            &two,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &one,
+            vt.as_mut_ptr(),
+            &two,
+            work.as_mut_ptr(),
+            &lwork,
+            iwork.as_mut_ptr(),
+            &mut info,
+        );
+        assert_eq!(info, -8);
+        dgesvd_(
+            &c(b'S'),
+            &c(b'A'),
+            &two,
+            &two,
+            a.as_mut_ptr(),
+            &two,
+            s.as_mut_ptr(),
+            u.as_mut_ptr(),
+            &two,
+            vt.as_mut_ptr(),
+            &one,
+            work.as_mut_ptr(),
+            &lwork,
+            &mut info,
+        );
+        assert_eq!(info, -11);
+        let (mut w, mut z, mut isuppz, mut m) = ([0.0; 2], [0.0; 4], [0 as c_int; 4], 0 as c_int);
+        let liwork = 16 as c_int;
+        let (vl, vu) = (1.0, 0.0);
+        dsyevr_(
+            &c(b'V'),
+            &c(b'V'),
+            &c(b'L'),
+            &two,
+            a.as_mut_ptr(),
+            &two,
+            &vl,
+            &vu,
+            &one,
+            &one,
+            &0.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.as_mut_ptr(),
+            &two,
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &lwork,
+            iwork.as_mut_ptr(),
+            &liwork,
+            &mut info,
+        );
+        assert_eq!(info, -8, "dsyevr with vu <= vl");
+        dsyevr_(
+            &c(b'V'),
+            &c(b'I'),
+            &c(b'L'),
+            &two,
+            a.as_mut_ptr(),
+            &two,
+            &vl,
+            &vu,
+            &two,
+            &one,
+            &0.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.as_mut_ptr(),
+            &two,
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &lwork,
+            iwork.as_mut_ptr(),
+            &liwork,
+            &mut info,
+        );
+        assert_eq!(info, -10, "dsyevr with iu < il");
+        dsyevr_(
+            &c(b'V'),
+            &c(b'A'),
+            &c(b'L'),
+            &two,
+            a.as_mut_ptr(),
+            &two,
+            &vl,
+            &vu,
+            &one,
+            &one,
+            &0.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.as_mut_ptr(),
+            &one,
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &lwork,
+            iwork.as_mut_ptr(),
+            &liwork,
+            &mut info,
+        );
+        assert_eq!(info, -15, "dsyevr with ldz < n");
+        dsyevr_(
+            &c(b'Q'),
+            &c(b'X'),
+            &c(b'L'),
+            &two,
+            a.as_mut_ptr(),
+            &two,
+            &vl,
+            &vu,
+            &one,
+            &one,
+            &0.0,
+            &mut m,
+            w.as_mut_ptr(),
+            z.as_mut_ptr(),
+            &two,
+            isuppz.as_mut_ptr(),
+            work.as_mut_ptr(),
+            &lwork,
+            iwork.as_mut_ptr(),
+            &liwork,
+            &mut info,
+        );
+        assert_eq!(info, -1, "the first bad argument is named");
+    }
+}
+
+/// BLAS routines have no `info`: with an illegal argument they return and leave C and y
+/// untouched (reference BLAS would stop the program in XERBLA).
+#[test]
+fn blas_routines_leave_outputs_untouched_on_illegal_arguments() {
+    let a = [1.0, 2.0, 3.0, 4.0];
+    let x = [1.0, 1.0];
+    let (two, neg, one, zero) = (2 as c_int, -3 as c_int, 1 as c_int, 0 as c_int);
+    let (alpha, beta) = (1.0, 0.0);
+    unsafe {
+        for (m, n, k, lda) in [
+            (neg, two, two, two),
+            (two, neg, two, two),
+            (two, two, neg, two),
+            (two, two, two, one),
+        ] {
+            let mut cm = [PAD; 4];
+            dgemm_(
+                &c(b'N'),
+                &c(b'N'),
+                &m,
+                &n,
+                &k,
+                &alpha,
+                a.as_ptr(),
+                &lda,
+                a.as_ptr(),
+                &two,
+                &beta,
+                cm.as_mut_ptr(),
+                &two,
+            );
+            assert_eq!(cm, [PAD; 4], "dgemm m={m} n={n} k={k} lda={lda}");
+        }
+        let mut cm = [PAD; 4];
+        dgemm_(
+            &c(b'Z'),
+            &c(b'N'),
+            &two,
+            &two,
+            &two,
+            &alpha,
+            a.as_ptr(),
+            &two,
+            a.as_ptr(),
+            &two,
+            &beta,
+            cm.as_mut_ptr(),
+            &two,
+        );
+        assert_eq!(cm, [PAD; 4], "dgemm with an unknown trans flag");
+        for (m, inc) in [(neg, one), (two, zero)] {
+            let mut y = [PAD; 2];
+            dgemv_(
+                &c(b'N'),
+                &m,
+                &two,
+                &alpha,
+                a.as_ptr(),
+                &two,
+                x.as_ptr(),
+                &inc,
+                &beta,
+                y.as_mut_ptr(),
+                &one,
+            );
+            assert_eq!(y, [PAD; 2], "dgemv m={m} incx={inc}");
+            dsymv_(
+                &c(b'L'),
+                &m,
+                &alpha,
+                a.as_ptr(),
+                &two,
+                x.as_ptr(),
+                &inc,
+                &beta,
+                y.as_mut_ptr(),
+                &one,
+            );
+            assert_eq!(y, [PAD; 2], "dsymv n={m} incx={inc}");
+        }
+        let mut cm = [PAD; 4];
+        dsyrk_(
+            &c(b'L'),
+            &c(b'N'),
+            &neg,
+            &two,
+            &alpha,
+            a.as_ptr(),
+            &two,
+            &beta,
+            cm.as_mut_ptr(),
+            &two,
+        );
+        dsyr2k_(
+            &c(b'U'),
+            &c(b'T'),
+            &two,
+            &two,
+            &alpha,
+            a.as_ptr(),
+            &one,
+            a.as_ptr(),
+            &two,
+            &beta,
+            cm.as_mut_ptr(),
+            &two,
+        );
+        dsyrk_(
+            &c(b'Q'),
+            &c(b'N'),
+            &two,
+            &two,
+            &alpha,
+            a.as_ptr(),
+            &two,
+            &beta,
+            cm.as_mut_ptr(),
+            &two,
+        );
+        assert_eq!(cm, [PAD; 4]);
+    }
+}
