@@ -73,7 +73,7 @@ int main(void) {
 
 fn main() {
     let s = spec::load(Path::new("specs/quad.toml")).unwrap();
-    let res = synth::run(&s, &["attitude_pdlf".to_string()], &ClarabelSolver::default(), "faer").unwrap();
+    let res = synth::run(&s, &["attitude_pdlf".to_string()], &ClarabelSolver::default()).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let exe = std::env::current_exe().unwrap();
     let deps = exe.parent().unwrap();

@@ -4,6 +4,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
+use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::map::{self, MapConfig};
 
 fn benchmark_map(c: &mut Criterion) {
@@ -23,7 +24,7 @@ fn benchmark_map(c: &mut Criterion) {
         g.bench_function(format!("{threads}-threads"), |b| {
             b.iter(|| {
                 black_box(
-                    pool.install(|| map::run(Path::new(file), &src, &cfg, None, &|| {}))
+                    pool.install(|| map::run(Path::new(file), &src, &cfg, None, &ClarabelSolver::default(), &|| {}))
                         .unwrap(),
                 )
             })

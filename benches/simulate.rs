@@ -30,7 +30,7 @@ fn scenarios(c: &mut Criterion) {
     ] {
         let sc = one_run(&s, scenario, run);
         g.bench_function(format!("{scenario}/{run}"), |b| {
-            b.iter(|| black_box(sim::simulate(&s, &sc, &solver, "faer").unwrap()))
+            b.iter(|| black_box(sim::simulate(&s, &sc, &solver).unwrap()))
         });
     }
     // Online MPC on tsfc's warm-started interior-point solver (the default), and the same
@@ -43,7 +43,7 @@ fn scenarios(c: &mut Criterion) {
         ("hybrid/mpc-online", &online),
         ("hybrid/mpc-online-clarabel", &on_clarabel),
     ] {
-        let r = sim::simulate(&s, sc, &solver, "faer").unwrap();
+        let r = sim::simulate(&s, sc, &solver).unwrap();
         for c in &r.runs[0].controllers {
             eprintln!(
                 "{name} {}: {} solves, median {:.2} ms, max {:.2} ms, median {} iterations, {} re-solved by Clarabel, {} fallbacks",
@@ -56,9 +56,7 @@ fn scenarios(c: &mut Criterion) {
                 c.mpc_fallbacks
             );
         }
-        g.bench_function(name, |b| {
-            b.iter(|| black_box(sim::simulate(&s, sc, &solver, "faer").unwrap()))
-        });
+        g.bench_function(name, |b| b.iter(|| black_box(sim::simulate(&s, sc, &solver).unwrap())));
     }
     g.finish();
 }

@@ -4,6 +4,7 @@
 use criterion::{Criterion, criterion_group, criterion_main};
 use std::hint::black_box;
 use std::path::Path;
+use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::spec;
 use tsfc::sweep::{self, SweepConfig};
 
@@ -13,7 +14,7 @@ fn sweep_100(c: &mut Criterion) {
         design: "attitude_cqlf".into(),
         design_periods: sweep::parse_grid("0.002:0.2:0.002").unwrap(),
         actual_periods: vec![0.05],
-        evaluation: "zoh".into(),
+        evaluation: tsfc::spec::Discretization::Zoh,
         actuator: None,
         simulate: None,
     };
@@ -23,7 +24,12 @@ fn sweep_100(c: &mut Criterion) {
     for threads in [1, 2] {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         g.bench_function(format!("{threads}-threads"), |b| {
-            b.iter(|| black_box(pool.install(|| sweep::run(&s, &cfg, None, &|| {})).unwrap()))
+            b.iter(|| {
+                black_box(
+                    pool.install(|| sweep::run(&s, &cfg, None, &ClarabelSolver::default(), &|| {}))
+                        .unwrap(),
+                )
+            })
         });
     }
     g.finish();

@@ -27,7 +27,7 @@ fn quad_designs(c: &mut Criterion) {
     for d in &spec.designs {
         let m = &models[d.subsystem];
         g.bench_function(&d.name, |b| {
-            b.iter(|| black_box(synth::synthesize(&spec, d, m, &solver, "faer").unwrap()))
+            b.iter(|| black_box(synth::synthesize(&spec, d, m, &solver).unwrap()))
         });
     }
     g.finish();

@@ -33,7 +33,7 @@ impl Certificate {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Definiteness {
     PositiveDefinite,
@@ -54,7 +54,7 @@ pub struct RequiredLmi {
 }
 
 /// A scalar bound a design must respect (e.g. the peak input over the invariant ellipsoid).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct BoundCheck {
     pub label: String,
     pub peak: f64,
@@ -71,15 +71,21 @@ pub const RELATIVE_TOLERANCE: f64 = 1e-9;
 /// smallest eigenvalue is at least `−PSD_TOLERANCE · scale` (the solver's relative accuracy).
 pub const PSD_TOLERANCE: f64 = 1e-7;
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LmiCheck {
     pub label: String,
     pub kind: Definiteness,
     /// λ_max for "< 0", λ_min for "> 0" and "⪰ 0".
+    #[serde(with = "crate::json::nan_as_null")]
+    #[schemars(with = "Option<f64>")]
     pub extreme_eigenvalue: f64,
     /// Distance from the boundary, positive when strictly satisfied.
+    #[serde(with = "crate::json::nan_as_null")]
+    #[schemars(with = "Option<f64>")]
     pub margin: f64,
     pub scale: f64,
+    #[serde(with = "crate::json::nan_as_null")]
+    #[schemars(with = "Option<f64>")]
     pub relative_margin: f64,
     pub passed: bool,
 }

@@ -1,13 +1,14 @@
-//! Typed library errors. The CLI maps them to exit codes (see `cli::exit`).
+//! Typed library errors. The `tsfc` binary maps them to exit codes (README "Exit codes").
 use std::path::PathBuf;
 use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum TsfcError {
-    /// The spec file could not be read.
-    #[error("{}: cannot read the spec: {source}", file.display())]
+    /// An input file could not be read; `what` names its kind ("spec", "results file", ...).
+    #[error("{}: cannot read the {what}: {source}", file.display())]
     Read {
         file: PathBuf,
+        what: &'static str,
         #[source]
         source: std::io::Error,
     },

@@ -30,6 +30,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// Writes each `(name, bytes)` into `dir` (created if missing), each file atomically.
+pub fn write_files_atomic(dir: &Path, files: &[(&str, &[u8])]) -> Result<()> {
+    std::fs::create_dir_all(dir).map_err(|source| TsfcError::Write {
+        file: dir.to_path_buf(),
+        source,
+    })?;
+    files
+        .iter()
+        .try_for_each(|(name, bytes)| write_atomic(&dir.join(name), bytes))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -6,7 +6,7 @@
 //! inconclusive.
 use crate::error::{Result, TsfcError};
 use crate::grid;
-use crate::lmi::clarabel::ClarabelSolver;
+use crate::lmi::SdpSolver;
 use crate::results::Verdict;
 use crate::{spec, synth};
 use rayon::prelude::*;
@@ -126,7 +126,7 @@ fn evaluate(
     cfg: &MapConfig,
     index: usize,
     values: Vec<f64>,
-    solver: &ClarabelSolver,
+    solver: &(dyn SdpSolver + Sync),
 ) -> Result<MapPoint> {
     let overrides: Vec<(String, f64)> = cfg
         .axes
@@ -157,7 +157,7 @@ fn evaluate(
     };
     let mut cells = Vec::new();
     for d in designs {
-        let r = synth::synthesize(&spec, d, &models[d.subsystem], solver, "faer")?;
+        let r = synth::synthesize(&spec, d, &models[d.subsystem], solver)?;
         cells.push(cell_of(r.verdict));
     }
     Ok(MapPoint {
@@ -174,6 +174,7 @@ pub fn run(
     src: &str,
     cfg: &MapConfig,
     shard: Option<(usize, usize)>,
+    solver: &(dyn SdpSolver + Sync),
     tick: &(dyn Fn() + Sync),
 ) -> Result<MapResult> {
     if cfg.axes.is_empty() || cfg.axes.len() > 2 {
@@ -202,11 +203,10 @@ pub fn run(
     let all = grid_points(cfg);
     let total = all.len();
     let mine: Vec<(usize, Vec<f64>)> = all.into_iter().filter(|(i, _)| grid::in_shard(*i, shard)).collect();
-    let solver = ClarabelSolver::default();
     let points = mine
         .into_par_iter()
         .map(|(i, v)| {
-            let p = evaluate(path, src, cfg, i, v, &solver);
+            let p = evaluate(path, src, cfg, i, v, solver);
             tick();
             p
         })

@@ -7,7 +7,7 @@
 //! and by two independently verified stability analyses (common quadratic and
 //! parameter-dependent Lyapunov functions, [`crate::theorems::analysis`]).
 use crate::error::{Result, TsfcError};
-use crate::lmi::clarabel::ClarabelSolver;
+use crate::lmi::SdpSolver;
 use crate::model::{TsModel, discretize, sector};
 use crate::results::Verdict;
 use crate::spec::{Actuator, DesignSpec, Discretization, Spec, Subsystem, TimeDomain};
@@ -28,7 +28,7 @@ pub struct SweepConfig {
     pub design_periods: Vec<f64>,
     pub actual_periods: Vec<f64>,
     /// How the true plant is sampled at T_a.
-    pub evaluation: String,
+    pub evaluation: Discretization,
     pub actuator: Option<ActuatorInfo>,
     /// Also simulate this scenario on the nonlinear plant at every point (the first of its
     /// runs that uses the design; the design's gains from T_d sampled at T_a).
@@ -214,7 +214,7 @@ fn evaluate_point(
     design: &DesignSpec,
     eval: Evaluation,
     (idx, td, ta): (usize, f64, f64),
-    solver: &ClarabelSolver,
+    solver: &(dyn SdpSolver + Sync),
     sim: Option<&SimContext>,
 ) -> Result<SweepPoint> {
     let sub = &spec.subsystems[design.subsystem];
@@ -230,7 +230,7 @@ fn evaluate_point(
         method: Some(method),
     };
     let model: TsModel = sector::build(&at_td, &spec.file)?;
-    let d = synth::synthesize(spec, design, &model, solver, "faer")?;
+    let d = synth::synthesize(spec, design, &model, solver)?;
     let mut point = SweepPoint {
         index: idx,
         t_design: td,
@@ -305,7 +305,7 @@ struct SimContext {
 }
 
 impl SimContext {
-    fn new(spec: &Spec, design: &DesignSpec, name: &str, solver: &ClarabelSolver) -> Result<Self> {
+    fn new(spec: &Spec, design: &DesignSpec, name: &str, solver: &(dyn SdpSolver + Sync)) -> Result<Self> {
         let scenario = crate::sim::find_scenario(spec, Some(name))?.clone();
         let d = spec
             .designs
@@ -330,7 +330,7 @@ impl SimContext {
             if k != position {
                 let od = &spec.designs[o];
                 let m = models[od.subsystem].clone();
-                let r = synth::synthesize(spec, od, &m, solver, "faer")?;
+                let r = synth::synthesize(spec, od, &m, solver)?;
                 others.push((k, m, r));
             }
         }
@@ -351,7 +351,7 @@ fn simulate_point(
     result: &crate::results::DesignResult,
     ta: f64,
     ctx: &SimContext,
-    solver: &ClarabelSolver,
+    solver: &(dyn SdpSolver + Sync),
 ) -> Result<SimCheck> {
     use crate::sim::controller::Controller;
     let refs: Vec<String> = ctx.scenario.references.iter().map(|r| r.signal.clone()).collect();
@@ -409,6 +409,7 @@ pub fn run(
     spec: &Spec,
     cfg: &SweepConfig,
     shard: Option<(usize, usize)>,
+    solver: &(dyn SdpSolver + Sync),
     tick: &(dyn Fn() + Sync),
 ) -> Result<SweepResult> {
     let design = synth::select(spec, std::slice::from_ref(&cfg.design))?[0];
@@ -428,15 +429,7 @@ pub fn run(
             )));
         }
     }
-    let method = match cfg.evaluation.as_str() {
-        "zoh" => Discretization::Zoh,
-        "euler" => Discretization::Euler,
-        other => {
-            return Err(TsfcError::Usage(format!(
-                "unknown evaluation '{other}'; expected zoh or euler"
-            )));
-        }
-    };
+    let method = cfg.evaluation;
     let actuator = cfg.actuator.map(|a| Actuator {
         lag: a.lag,
         gain: a.gain,
@@ -447,11 +440,10 @@ pub fn run(
         .into_iter()
         .filter(|(i, _, _)| crate::grid::in_shard(*i, shard))
         .collect();
-    let solver = ClarabelSolver::default();
     let sim = cfg
         .simulate
         .as_ref()
-        .map(|name| SimContext::new(spec, design, name, &solver))
+        .map(|name| SimContext::new(spec, design, name, solver))
         .transpose()?;
     let points = mine
         .par_iter()
@@ -461,7 +453,7 @@ pub fn run(
                 design,
                 Evaluation { method, actuator },
                 (i, td, ta),
-                &solver,
+                solver,
                 sim.as_ref(),
             );
             tick();
@@ -562,7 +554,7 @@ pub fn svg(r: &SweepResult) -> Result<String> {
         let title = format!(
             "{}: gains from T_d evaluated at T_a ({}{})",
             c.design,
-            c.evaluation,
+            c.evaluation.as_str(),
             c.actuator
                 .map(|a| format!(", actuator lag {} s", a.lag))
                 .unwrap_or_default()

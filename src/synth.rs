@@ -2,9 +2,9 @@
 use crate::error::{Result, TsfcError};
 use crate::linalg::{inverse_spd, to_rows};
 use crate::lmi::{SdpSolver, SolverStatus};
-use crate::model::{CornerSide, TsModel, controllability, sector};
+use crate::model::{TsModel, controllability, sector};
 use crate::results::*;
-use crate::spec::{Decay, DesignSpec, Spec, TheoremSpec, TimeDomain};
+use crate::spec::{Decay, DesignSpec, Spec, TheoremSpec};
 use crate::theorems::{Certificate, Condition, condition, feng_mpc::FengMpc, klug_pdlf::KlugPdlf};
 use crate::verify::{Verification, verify};
 use indexmap::IndexMap;
@@ -36,12 +36,12 @@ pub fn select<'a>(spec: &'a Spec, names: &[String]) -> Result<Vec<&'a DesignSpec
         .collect()
 }
 
-pub fn run(spec: &Spec, names: &[String], solver: &dyn SdpSolver, kkt: &str) -> Result<ResultsFile> {
+pub fn run(spec: &Spec, names: &[String], solver: &dyn SdpSolver) -> Result<ResultsFile> {
     let selected = select(spec, names)?;
     let models = models(spec)?;
     let designs = selected
         .iter()
-        .map(|d| synthesize(spec, d, &models[d.subsystem], solver, kkt))
+        .map(|d| synthesize(spec, d, &models[d.subsystem], solver))
         .collect::<Result<Vec<_>>>()?;
     Ok(ResultsFile {
         schema_version: SCHEMA_VERSION,
@@ -166,13 +166,7 @@ fn rows_of(m: &faer::Mat<f64>) -> Rows {
     to_rows(m.as_ref())
 }
 
-pub fn synthesize(
-    spec: &Spec,
-    design: &DesignSpec,
-    model: &TsModel,
-    solver: &dyn SdpSolver,
-    kkt: &str,
-) -> Result<DesignResult> {
+pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dyn SdpSolver) -> Result<DesignResult> {
     let sub = &spec.subsystems[design.subsystem];
     let period = model.time.period();
     // A measured external input must be cancelled by the control law: refuse the design
@@ -309,23 +303,7 @@ pub fn synthesize(
         .rules
         .iter()
         .enumerate()
-        .map(|(i, r)| RuleResult {
-            index: r.index,
-            corner: r.corner.iter().map(|c| (c.premise.clone(), c.value)).collect(),
-            corner_side: r
-                .corner
-                .iter()
-                .map(|c| {
-                    (
-                        c.premise.clone(),
-                        if c.side == CornerSide::Hi { "hi" } else { "lo" }.to_string(),
-                    )
-                })
-                .collect(),
-            a: rows_of(&r.a),
-            b: rows_of(&r.b),
-            k: cert.map(|c| rows_of(&c.gains[i])),
-        })
+        .map(|(i, r)| RuleResult::from_vertex(r, cert.map(|c| rows_of(&c.gains[i]))))
         .collect();
     let compensation = model
         .compensation
@@ -353,7 +331,7 @@ pub fn synthesize(
     let mut relaxation = None;
     let mut mpc = None;
     match &design.theorem {
-        TheoremSpec::TanakaWang { relaxation: r } => relaxation = Some(r.as_str().to_string()),
+        TheoremSpec::TanakaWang { relaxation: r } => relaxation = Some(*r),
         TheoremSpec::DRegion { center, radius } => {
             settings.insert("center".to_string(), *center);
             settings.insert("radius".to_string(), *radius);
@@ -363,7 +341,7 @@ pub fn synthesize(
             common_q,
             relaxation: r,
         } => {
-            relaxation = Some(r.as_str().to_string());
+            relaxation = Some(*r);
             settings.insert("common_q".to_string(), f64::from(u8::from(*common_q)));
             if let Decay::Alpha(a) = d {
                 settings.insert("alpha".to_string(), *a);
@@ -406,17 +384,13 @@ pub fn synthesize(
     if compensation.is_some() {
         control_law.push_str(" + sum_i h_i Gamma_i w");
     }
-    let discretization = match model.time {
-        TimeDomain::Discrete { method: Some(m), .. } => Some(m.as_str().to_string()),
-        TimeDomain::Discrete { method: None, .. } => Some("none (written in discrete form)".to_string()),
-        TimeDomain::Continuous => None,
-    };
+    let discretization = DiscretizationInfo::of(&model.time);
     Ok(DesignResult {
         name: design.name.clone(),
         subsystem: sub.name.clone(),
-        theorem: cond.id().to_string(),
+        theorem: cond.id(),
         settings,
-        time: model.time.as_str().to_string(),
+        time: TimeKind::of(&model.time),
         period,
         states: model.states.clone(),
         inputs: model.inputs.clone(),
@@ -452,14 +426,14 @@ pub fn synthesize(
         verification: att.verification,
         solver: SolverInfo {
             name: solver.name().to_string(),
-            status: att.status.as_str().to_string(),
+            status: att.status,
             iterations: att.iterations,
             solve_time_s: att.solve_time_s,
             objective: att.objective,
             variables: att.variables,
             lmis: att.lmis,
             pairs_dropped: att.pairs_dropped,
-            kkt: kkt.to_string(),
+            kkt: solver.factorization(),
         },
         warnings,
     })

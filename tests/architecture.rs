@@ -127,3 +127,23 @@ fn the_checker_finds_a_cycle() {
         ["lmi", "model", "spec"].map(String::from).into()
     );
 }
+#[test]
+fn the_library_never_names_the_cli() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    for f in files {
+        let rel = f.strip_prefix(&src).unwrap();
+        if rel.starts_with("main.rs") || rel.starts_with("bin") {
+            continue;
+        }
+        let text = std::fs::read_to_string(&f).unwrap();
+        for banned in ["clap::", "indicatif", "ExitCode", "crate::cli"] {
+            assert!(
+                !text.contains(banned),
+                "{} uses {banned}: the CLI belongs in the binary",
+                rel.display()
+            );
+        }
+    }
+}

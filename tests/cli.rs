@@ -294,17 +294,37 @@ fn help_documents_exit_codes() {
         .stdout(predicate::str::contains("Exit codes:"));
 }
 
+/// Every shipped spec with the exit codes of `synth` and `check-controllability` it is
+/// documented to give; a new spec must be added here.
+const SHIPPED_SPECS: &[(&str, i32, i32)] = &[
+    ("examples/input_flip_infeasible.toml", 1, 0),
+    ("examples/kothare_mpc.toml", 0, 0),
+    ("examples/minimal_continuous.toml", 0, 0),
+    ("examples/minimal_discrete.toml", 0, 0),
+    ("examples/pendulum.toml", 0, 0),
+    // The Tuan-vs-Tanaka–Wang benchmark point is feasible for one relaxation only.
+    ("examples/relaxation_benchmark.toml", 1, 0),
+    ("examples/uncontrollable.toml", 1, 1),
+    ("specs/quad.toml", 0, 0),
+];
+
 #[test]
-fn every_example_spec_parses_and_runs() {
-    for entry in std::fs::read_dir("examples")
-        .unwrap()
-        .chain(std::fs::read_dir("specs").unwrap())
-    {
-        let p = entry.unwrap().path();
-        if p.extension().is_some_and(|e| e == "toml") {
-            let code = tsfc().arg("synth").arg(&p).assert().get_output().status.code();
-            assert!(matches!(code, Some(0) | Some(1)), "{}: exit {code:?}", p.display());
+fn every_shipped_spec_gives_its_documented_exit_codes() {
+    let mut found = Vec::new();
+    for dir in ["examples", "specs"] {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let p = entry.unwrap().path();
+            if p.extension().is_some_and(|e| e == "toml") {
+                found.push(format!("{dir}/{}", p.file_name().unwrap().to_string_lossy()));
+            }
         }
+    }
+    found.sort();
+    let listed: Vec<String> = SHIPPED_SPECS.iter().map(|s| s.0.to_string()).collect();
+    assert_eq!(found, listed, "tests/cli.rs SHIPPED_SPECS must list every shipped spec");
+    for &(spec, synth, ctrb) in SHIPPED_SPECS {
+        tsfc().args(["synth", spec]).assert().code(synth);
+        tsfc().args(["check-controllability", spec]).assert().code(ctrb);
     }
 }
 
@@ -376,4 +396,133 @@ fn two_rule_attitude_model_is_exact_and_its_designs_verify() {
         assert!(d["model"]["exactness_max_rel_error"].as_f64().unwrap() < 1e-14);
         assert_eq!(d["premises"][0]["name"], "dpsi");
     }
+}
+
+#[test]
+fn completions_and_man_page_are_generated() {
+    for shell in ["bash", "zsh", "fish"] {
+        tsfc()
+            .args(["completions", shell])
+            .assert()
+            .code(0)
+            .stdout(predicate::str::contains("sweep-ts"));
+    }
+    tsfc()
+        .arg("man")
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains(".TH tsfc"))
+        .stdout(predicate::str::contains("controllability"));
+}
+
+#[test]
+fn every_flag_has_help() {
+    for cmd in [
+        "synth",
+        "check-controllability",
+        "model",
+        "sweep-ts",
+        "merge",
+        "map",
+        "rules",
+        "simulate",
+        "validate",
+        "codegen",
+        "completions",
+    ] {
+        let out = tsfc().args([cmd, "--help"]).output().unwrap();
+        let text = String::from_utf8(out.stdout).unwrap();
+        // clap prints a flag line without help as just the flag (and its value name).
+        for line in text.lines().filter(|l| l.trim_start().starts_with('-')) {
+            let words = line.split_whitespace().count();
+            let flag_words = line
+                .split_whitespace()
+                .filter(|w| w.starts_with('-') || w.starts_with('<'))
+                .count();
+            assert!(words > flag_words, "tsfc {cmd}: flag without help: {line}");
+        }
+    }
+}
+
+#[test]
+fn simulate_takes_output_and_the_old_out_spelling() {
+    for flag in ["-o", "--output", "--out"] {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("sim");
+        tsfc()
+            .args(["simulate", "examples/pendulum.toml", "--run", "d-region", flag])
+            .arg(&out)
+            .assert()
+            .code(0);
+        assert!(out.join("summary.json").exists(), "{flag}");
+    }
+}
+
+#[test]
+fn synth_json_with_solver_log_keeps_stdout_parseable() {
+    let out = tsfc()
+        .args(["synth", "examples/minimal_continuous.toml", "--json", "--solver-log"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is the results JSON only");
+    assert_eq!(json["designs"][0]["verdict"], "feasible");
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("Clarabel"),
+        "the log goes to stderr"
+    );
+}
+
+#[test]
+fn merge_and_codegen_name_the_kind_of_file_they_cannot_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("sweep-shard-*.json");
+    tsfc()
+        .args(["merge", "-o"])
+        .arg(dir.path())
+        .arg(&missing)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("cannot read the partial result"))
+        .stderr(predicate::str::contains("spec").not());
+    tsfc()
+        .args(["codegen", "--lang", "c", "-o"])
+        .arg(dir.path())
+        .arg(dir.path().join("nope.json"))
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("cannot read the results file"));
+    let not_results = write(dir.path(), "other.json", "{\"a\": 1}");
+    tsfc()
+        .args(["merge", "-o"])
+        .arg(dir.path())
+        .arg(&not_results)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("not a tsfc sweep or map result"));
+}
+
+#[test]
+fn a_results_file_with_an_infeasible_design_loads_and_codegen_refuses_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let results = dir.path().join("r.json");
+    tsfc()
+        .args(["synth", "examples/input_flip_infeasible.toml", "-o"])
+        .arg(&results)
+        .assert()
+        .code(1);
+    let text = std::fs::read_to_string(&results).unwrap();
+    assert!(
+        text.contains("\"objective\": null"),
+        "the infeasible design has no objective"
+    );
+    let out = dir.path().join("gen");
+    tsfc()
+        .args(["codegen", "--lang", "c", "-o"])
+        .arg(&out)
+        .arg(&results)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains("design 'tw': verdict 'infeasible'"));
+    assert!(!out.exists(), "no code for an unverified design");
 }

@@ -20,7 +20,7 @@ const VECTORS: usize = 1200;
 fn results(dir: &Path) -> (PathBuf, ResultsFile) {
     let s = spec::load(Path::new("specs/quad.toml")).unwrap();
     let names: Vec<String> = DESIGNS.iter().map(|s| s.to_string()).collect();
-    let r = synth::run(&s, &names, &ClarabelSolver::default(), "faer").unwrap();
+    let r = synth::run(&s, &names, &ClarabelSolver::default()).unwrap();
     assert!(r.designs.iter().all(|d| d.feasible));
     let p = dir.join("results.json");
     std::fs::write(&p, serde_json::to_string(&r).unwrap()).unwrap();
@@ -544,7 +544,7 @@ fn the_simulator_applies_the_same_law_as_the_generated_code() {
     let d = s.designs.iter().find(|d| d.name == "attitude_pdlf").unwrap();
     let model = &models[d.subsystem];
     let solver = ClarabelSolver::default();
-    let result = synth::synthesize(&s, d, model, &solver, "faer").unwrap();
+    let result = synth::synthesize(&s, d, model, &solver).unwrap();
     let plant = Plant::new(&s, &s.scenarios.iter().find(|x| x.name == "hybrid").unwrap().plant).unwrap();
     let refs: Vec<String> = ["phi", "theta", "psi"].iter().map(|x| x.to_string()).collect();
     let mut ctrl = Controller::new(&s, d, model, &result, &plant.layout, &refs, &[], None).unwrap();
@@ -586,7 +586,7 @@ fn explicit_vertex_designs_without_memberships_are_refused() {
     let path = Path::new("examples/relaxation_benchmark.toml");
     let src = std::fs::read_to_string(path).unwrap();
     let s = spec::parse_with_overrides(path, &src, &[("a".into(), -10.0), ("b".into(), -1000.0)]).unwrap();
-    let r = synth::run(&s, &["tanaka_wang".to_string()], &ClarabelSolver::default(), "faer").unwrap();
+    let r = synth::run(&s, &["tanaka_wang".to_string()], &ClarabelSolver::default()).unwrap();
     assert!(r.designs[0].feasible);
     let p = dir.path().join("bench.json");
     std::fs::write(&p, serde_json::to_string(&r).unwrap()).unwrap();

@@ -13,7 +13,7 @@ use tsfc::theorems::tanaka_wang::TanakaWang;
 
 fn synth_src(src: &str) -> Vec<DesignResult> {
     let s = spec::parse(Path::new("inline.toml"), src).unwrap();
-    synth::run(&s, &[], &ClarabelSolver::default(), "faer").unwrap().designs
+    synth::run(&s, &[], &ClarabelSolver::default()).unwrap().designs
 }
 
 /// Two scaled rotations `ρ R(θ)`, B = 0 (autonomous): a common P with A_i' P A_i < λ P exists
@@ -335,7 +335,7 @@ fn unmatched_external_input_refuses_the_design() {
         1,
     );
     let s = spec::parse(Path::new("specs/quad.toml"), &src).unwrap();
-    let e = synth::run(&s, &["attitude_pdlf".to_string()], &ClarabelSolver::default(), "faer")
+    let e = synth::run(&s, &["attitude_pdlf".to_string()], &ClarabelSolver::default())
         .unwrap_err()
         .to_string();
     assert!(
@@ -343,7 +343,7 @@ fn unmatched_external_input_refuses_the_design() {
         "{e}"
     );
     // designs on other subsystems are unaffected
-    assert!(synth::run(&s, &["altitude_pdlf".to_string()], &ClarabelSolver::default(), "faer").is_ok());
+    assert!(synth::run(&s, &["altitude_pdlf".to_string()], &ClarabelSolver::default()).is_ok());
 }
 
 /// Random continuous 3-rule models with distinct B: Tuan never rejects what Tanaka–Wang accepts.

@@ -2,6 +2,7 @@
 //! containing the Tanaka–Wang set, per-point spec errors, CLI outputs.
 use assert_cmd::Command;
 use std::path::Path;
+use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::map::{self, Axis, Cell, MapConfig};
 
 fn run_map(
@@ -17,7 +18,7 @@ fn run_map(
         designs: designs.iter().map(|s| s.to_string()).collect(),
     };
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-    pool.install(|| map::run(Path::new(file), &src, &cfg, shard, &|| {}))
+    pool.install(|| map::run(Path::new(file), &src, &cfg, shard, &ClarabelSolver::default(), &|| {}))
         .unwrap()
 }
 
@@ -123,7 +124,7 @@ fn invalid_spec_points_are_marked_not_fatal() {
         axes: vec![axis("lo", "-1:2:1")],
         designs: vec!["tw".into()],
     };
-    let r = map::run(&file, &src, &cfg, None, &|| {}).unwrap();
+    let r = map::run(&file, &src, &cfg, None, &ClarabelSolver::default(), &|| {}).unwrap();
     let cells: Vec<Cell> = r.points.iter().map(|p| p.cells[0]).collect();
     assert_eq!(cells[2..], [Cell::Error, Cell::Error]);
     assert!(r.points[2].error.as_ref().unwrap().contains("lo < hi"));

@@ -4,7 +4,7 @@ use assert_cmd::Command;
 use std::path::Path;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use tsfc::lmi::clarabel::ClarabelSolver;
-use tsfc::lmi::{LmiProblem, SdpSolution, SdpSolver, SolverStatus};
+use tsfc::lmi::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use tsfc::sim::{self, validate};
 use tsfc::spec;
 
@@ -73,7 +73,7 @@ fn rk4_matches_the_closed_form_solution() {
     // y' = −2y + 1, y(0) = 3: y = 1/2 + (5/2) e^{−2t} (decoupled from the loop on x).
     let spec = load(SCALAR);
     let sc = sim::find_scenario(&spec, Some("closed_form")).unwrap();
-    let r = sim::simulate(&spec, sc, &ClarabelSolver::default(), "faer").unwrap();
+    let r = sim::simulate(&spec, sc, &ClarabelSolver::default()).unwrap();
     let run = &r.runs[0];
     let (t, y) = (col(run, "t"), col(run, "y"));
     assert_eq!(t.len(), 41);
@@ -91,7 +91,7 @@ fn rk4_matches_the_closed_form_solution() {
 fn sampled_loop_equals_the_exact_recursion_and_a_slow_period_diverges() {
     let spec = load(SCALAR);
     let sc = sim::find_scenario(&spec, Some("loop")).unwrap();
-    let r = sim::simulate(&spec, sc, &ClarabelSolver::default(), "faer").unwrap();
+    let r = sim::simulate(&spec, sc, &ClarabelSolver::default()).unwrap();
     // The gain the loop applied: u(0) = −K x(0) with x(0) = 1.
     let own = &r.runs[0];
     let k = -col(own, "cmd.u")[0];
@@ -153,7 +153,7 @@ designs = ["d"]
 #[test]
 fn double_integrator_hybrid_loop_matches_the_discrete_recursion() {
     let spec = load(&format!("{DI}{DOUBLE}"));
-    let r = sim::simulate(&spec, &spec.scenarios[0], &ClarabelSolver::default(), "faer").unwrap();
+    let r = sim::simulate(&spec, &spec.scenarios[0], &ClarabelSolver::default()).unwrap();
     let run = &r.runs[0];
     let (p, v, u) = (col(run, "p"), col(run, "v"), col(run, "cmd.u"));
     // Recover K from the first two samples' commands (u = −K x is linear in x).
@@ -187,6 +187,9 @@ struct FlakySolver {
 impl SdpSolver for FlakySolver {
     fn name(&self) -> &str {
         "flaky"
+    }
+    fn factorization(&self) -> Factorization {
+        Factorization::Faer
     }
     fn solve(&self, p: &LmiProblem) -> tsfc::Result<SdpSolution> {
         let c = self.calls.fetch_add(1, Ordering::SeqCst);
@@ -233,7 +236,7 @@ fn online_mpc_falls_back_to_the_last_verified_gains_and_keeps_going() {
         from: 4,
         count: 3,
     };
-    let r = sim::simulate(&spec, sc, &flaky, "faer").unwrap();
+    let r = sim::simulate(&spec, sc, &flaky).unwrap();
     let run = &r.runs[0];
     let c = &run.controllers[0];
     assert!(c.online);
@@ -432,7 +435,7 @@ fn anti_windup_holds_the_integrator_while_saturated() {
     let spec = load(WINDUP);
     let run = |name: &str| {
         let sc = sim::find_scenario(&spec, Some(name)).unwrap();
-        sim::simulate(&spec, sc, &ClarabelSolver::default(), "faer")
+        sim::simulate(&spec, sc, &ClarabelSolver::default())
             .unwrap()
             .runs
             .remove(0)
@@ -458,20 +461,14 @@ fn anti_windup_holds_the_integrator_while_saturated() {
 fn online_mpc_runs_on_the_interior_point_solver_and_matches_clarabel() {
     let spec_clarabel = load(&format!("{DI}{MPC}"));
     let spec_ipm = load(&format!("{DI}{}", MPC.replace("online_solver = \"clarabel\"\n", "")));
-    let reference = sim::simulate(
-        &spec_clarabel,
-        &spec_clarabel.scenarios[0],
-        &ClarabelSolver::default(),
-        "faer",
-    )
-    .unwrap();
+    let reference = sim::simulate(&spec_clarabel, &spec_clarabel.scenarios[0], &ClarabelSolver::default()).unwrap();
     // Call 0 is the offline synthesis; every later call fails.
     let flaky = FlakySolver {
         calls: AtomicUsize::new(0),
         from: 1,
         count: usize::MAX / 2,
     };
-    let r = sim::simulate(&spec_ipm, &spec_ipm.scenarios[0], &flaky, "faer").unwrap();
+    let r = sim::simulate(&spec_ipm, &spec_ipm.scenarios[0], &flaky).unwrap();
     let (run, c) = (&r.runs[0], &r.runs[0].controllers[0]);
     assert_eq!(c.mpc_solves, 21);
     assert_eq!((c.mpc_retries, c.mpc_fallbacks), (0, 0));

@@ -1,6 +1,7 @@
 //! sweep-ts: analytic stability boundary, sharding, determinism, exit codes.
 use assert_cmd::Command;
 use std::path::Path;
+use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::spec;
 use tsfc::sweep::{self, PointVerdict, SweepConfig};
 
@@ -31,7 +32,7 @@ fn cfg(design_periods: Vec<f64>, actual_periods: Vec<f64>) -> SweepConfig {
         design: "d".into(),
         design_periods,
         actual_periods,
-        evaluation: "zoh".into(),
+        evaluation: tsfc::spec::Discretization::Zoh,
         actuator: None,
         simulate: None,
     }
@@ -40,7 +41,7 @@ fn cfg(design_periods: Vec<f64>, actual_periods: Vec<f64>) -> SweepConfig {
 #[test]
 fn sweep_finds_the_analytic_boundary_to_grid_resolution() {
     let s = spec::parse(Path::new("integrator.toml"), INTEGRATOR).unwrap();
-    let d = &tsfc::synth::run(&s, &[], &tsfc::lmi::clarabel::ClarabelSolver::default(), "faer")
+    let d = &tsfc::synth::run(&s, &[], &tsfc::lmi::clarabel::ClarabelSolver::default())
         .unwrap()
         .designs[0];
     let k = d.rules[0].k.as_ref().unwrap()[0][0];
@@ -51,7 +52,14 @@ fn sweep_finds_the_analytic_boundary_to_grid_resolution() {
         t_star < *grid.last().unwrap(),
         "boundary {t_star} must be inside the grid"
     );
-    let r = sweep::run(&s, &cfg(vec![0.1], grid.clone()), None, &|| {}).unwrap();
+    let r = sweep::run(
+        &s,
+        &cfg(vec![0.1], grid.clone()),
+        None,
+        &ClarabelSolver::default(),
+        &|| {},
+    )
+    .unwrap();
     for p in &r.points {
         let pole = 1.0 - p.t_actual * 2.0 * k;
         assert!(
@@ -92,15 +100,19 @@ fn shards_merge_to_the_unsharded_run_and_threads_do_not_change_it() {
     let c = cfg(vec![0.05, 0.1, 0.2], vec![0.1, 0.4, 0.6, 0.9]);
     let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
     let two = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-    let full1 = one.install(|| sweep::run(&s, &c, None, &|| {})).unwrap();
-    let full2 = two.install(|| sweep::run(&s, &c, None, &|| {})).unwrap();
+    let full1 = one
+        .install(|| sweep::run(&s, &c, None, &ClarabelSolver::default(), &|| {}))
+        .unwrap();
+    let full2 = two
+        .install(|| sweep::run(&s, &c, None, &ClarabelSolver::default(), &|| {}))
+        .unwrap();
     assert_eq!(full1.points, full2.points, "thread count changed the result");
     assert_eq!(
         full1.points.iter().map(|p| p.index).collect::<Vec<_>>(),
         (0..12).collect::<Vec<_>>()
     );
     let parts: Vec<_> = (1..=3)
-        .map(|k| sweep::run(&s, &c, Some((k, 3)), &|| {}).unwrap())
+        .map(|k| sweep::run(&s, &c, Some((k, 3)), &ClarabelSolver::default(), &|| {}).unwrap())
         .collect();
     assert!(parts.iter().all(|p| p.shard.is_some() && p.points.len() == 4));
     let merged = sweep::SweepResult::merge(parts.clone()).unwrap();
@@ -203,6 +215,16 @@ fn cli_exit_codes_outputs_and_merge() {
     let b: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(merged.join("sweep.json")).unwrap()).unwrap();
     assert_eq!(a["points"], b["points"]);
+    // --json: the same result on stdout, nothing else there
+    let out = tsfc()
+        .arg("sweep-ts")
+        .arg(&spec)
+        .args(args)
+        .arg("--json")
+        .output()
+        .unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&out.stdout).expect("stdout is the sweep JSON only");
+    assert_eq!(a["points"], c["points"]);
     // bad input: exit 2 with a message
     tsfc()
         .arg("sweep-ts")
@@ -248,17 +270,17 @@ fn quad_actuator_lag_changes_the_verdict() {
         design: "attitude_cqlf".into(),
         design_periods: vec![0.035],
         actual_periods: vec![0.05],
-        evaluation: "zoh".into(),
+        evaluation: tsfc::spec::Discretization::Zoh,
         actuator: None,
         simulate: None,
     };
-    let bare = sweep::run(&s, &c, None, &|| {}).unwrap();
+    let bare = sweep::run(&s, &c, None, &ClarabelSolver::default(), &|| {}).unwrap();
     assert_eq!(bare.points[0].verdict, PointVerdict::Stable);
     c.actuator = Some(sweep::ActuatorInfo {
         lag: 0.178,
         gain: 0.936,
     });
-    let lag = sweep::run(&s, &c, None, &|| {}).unwrap();
+    let lag = sweep::run(&s, &c, None, &ClarabelSolver::default(), &|| {}).unwrap();
     assert_eq!(lag.points[0].verdict, PointVerdict::Unstable);
     assert!(lag.points[0].rho_local.unwrap() > 1.0);
 }
@@ -273,7 +295,7 @@ fn simulate_flag_agrees_with_the_analytic_boundary() {
     let s = spec::parse(Path::new("integrator.toml"), &src).unwrap();
     let mut c = cfg(vec![0.1], vec![0.05, 0.2, 0.4, 0.8, 1.6]);
     c.simulate = Some("s".into());
-    let r = sweep::run(&s, &c, None, &|| {}).unwrap();
+    let r = sweep::run(&s, &c, None, &ClarabelSolver::default(), &|| {}).unwrap();
     for p in &r.points {
         let rho = p.rho_local.unwrap();
         let sim = p.simulation.as_ref().expect("simulated");
@@ -300,5 +322,5 @@ fn simulate_flag_agrees_with_the_analytic_boundary() {
     );
     // Unknown scenario → usage error.
     c.simulate = Some("nope".into());
-    assert!(sweep::run(&s, &c, None, &|| {}).is_err());
+    assert!(sweep::run(&s, &c, None, &ClarabelSolver::default(), &|| {}).is_err());
 }

@@ -1,5 +1,6 @@
 //! Synthesis through the library on cases with analytic answers.
 use std::path::Path;
+use tsfc::lmi::SolverStatus;
 use tsfc::lmi::clarabel::{ClarabelSolver, KktMethod};
 use tsfc::results::{DesignResult, Verdict};
 use tsfc::{spec, synth};
@@ -10,7 +11,7 @@ fn synth_src(src: &str, kkt: KktMethod) -> Vec<DesignResult> {
         kkt,
         ..Default::default()
     };
-    synth::run(&s, &[], &solver, "test").unwrap().designs
+    synth::run(&s, &[], &solver).unwrap().designs
 }
 
 /// x' = a x + s u, s in [-1, 1]: Tanaka–Wang is feasible iff a < 0, and with the
@@ -183,16 +184,16 @@ fn pendulum_example_is_feasible_with_distinct_b() {
 #[test]
 fn interior_point_solver_agrees_with_clarabel_on_the_quad_designs() {
     let s = spec::load(Path::new("specs/quad.toml")).unwrap();
-    let clarabel = synth::run(&s, &[], &ClarabelSolver::default(), "test").unwrap().designs;
-    let ipm = synth::run(&s, &[], &tsfc::lmi::ipm::InteriorPointSolver::default(), "test")
+    let clarabel = synth::run(&s, &[], &ClarabelSolver::default()).unwrap().designs;
+    let ipm = synth::run(&s, &[], &tsfc::lmi::ipm::InteriorPointSolver::default())
         .unwrap()
         .designs;
     assert_eq!(clarabel.len(), ipm.len());
     let mut compared = 0;
     for (c, i) in clarabel.iter().zip(&ipm) {
         assert_eq!(c.verdict, i.verdict, "{}: {:?} vs {:?}", c.name, c.solver, i.solver);
-        let converged = |st: &str| st == "solved" || st == "almost-solved";
-        if converged(&c.solver.status) && converged(&i.solver.status) {
+        let converged = |st: SolverStatus| matches!(st, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        if converged(c.solver.status) && converged(i.solver.status) {
             let (a, b) = (c.solver.objective, i.solver.objective);
             assert!(
                 (a - b).abs() <= 1e-4 * a.abs().max(1.0),

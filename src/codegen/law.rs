@@ -23,7 +23,7 @@ pub struct Premise {
 #[derive(Debug, Clone)]
 pub struct PdcLaw {
     pub design: String,
-    pub theorem: String,
+    pub theorem: crate::spec::Theorem,
     pub subsystem: String,
     /// Sampling period (discrete designs, or the host period given for a continuous one).
     pub period: Option<f64>,
@@ -155,7 +155,7 @@ impl PdcLaw {
             .collect();
         Ok(PdcLaw {
             design: r.name.clone(),
-            theorem: r.theorem.clone(),
+            theorem: r.theorem,
             subsystem: r.subsystem.clone(),
             period,
             continuous,

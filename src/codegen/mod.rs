@@ -139,7 +139,7 @@ fn header_lines(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> Vec<Str
         format!(
             "Design '{}': {} on subsystem '{}', {}, {} rules; {} precision.",
             law.design,
-            law.theorem,
+            law.theorem.as_str(),
             law.subsystem,
             match (law.continuous, law.period) {
                 (false, Some(t)) => format!("discrete, T = {t} s"),

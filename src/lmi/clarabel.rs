@@ -3,9 +3,10 @@
 //! Constraint form `s = b − A x ∈ K`: an LMI `F0 + Σ x_k F_k ⪰ 0` gives `b = svec(F0)` and
 //! column k of A equal to `−svec(F_k)`, one PSD-triangle cone per LMI.
 use super::svec::{svec, svec_len};
-use super::{LmiProblem, SdpSolution, SdpSolver, SolverStatus};
+use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use crate::error::{Result, TsfcError};
 use clarabel::algebra::CscMatrix;
+use clarabel::io::ConfigurablePrintTarget;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SupportedConeT};
 
 /// Which sparse factorization Clarabel uses for its KKT systems.
@@ -98,6 +99,12 @@ impl SdpSolver for ClarabelSolver {
     fn name(&self) -> &str {
         "clarabel"
     }
+    fn factorization(&self) -> Factorization {
+        match self.kkt {
+            KktMethod::Faer => Factorization::Faer,
+            KktMethod::Qdldl => Factorization::Qdldl,
+        }
+    }
 
     fn solve(&self, problem: &LmiProblem) -> Result<SdpSolution> {
         let data = assemble(problem);
@@ -115,6 +122,8 @@ impl SdpSolver for ClarabelSolver {
         };
         let mut solver = DefaultSolver::new(&p, &data.q, &data.a, &data.b, &data.cones, settings)
             .map_err(|e| TsfcError::Internal(format!("Clarabel rejected the problem: {e}")))?;
+        // The iteration log is a diagnostic: stderr, so stdout stays parseable (`--json`).
+        solver.print_to_stream(Box::new(std::io::stderr()));
         solver.solve();
         let s = &solver.solution;
         Ok(SdpSolution {

@@ -193,7 +193,7 @@ impl LmiProblem {
 }
 
 /// Solver outcome, every status named (mapped explicitly by each adapter).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverStatus {
     Solved,
@@ -246,8 +246,22 @@ pub struct SdpSolution {
     pub solve_time_s: f64,
 }
 
-/// A semidefinite-programming backend.
+/// How a solver factors its Newton (KKT) systems, recorded in the results file.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum Factorization {
+    /// faer's sparse LDL' of the full KKT matrix (Clarabel).
+    Faer,
+    /// Clarabel's built-in QDLDL.
+    Qdldl,
+    /// Dense Cholesky of the Schur complement in the LMI scalars (tsfc-ipm).
+    DenseSchur,
+}
+
+/// A semidefinite-programming backend. It describes itself: what the results file records
+/// comes from the solver that ran, never from the caller.
 pub trait SdpSolver {
     fn name(&self) -> &str;
+    fn factorization(&self) -> Factorization;
     fn solve(&self, problem: &LmiProblem) -> crate::Result<SdpSolution>;
 }

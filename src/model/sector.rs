@@ -17,11 +17,20 @@ pub struct PremiseBounds {
     pub hi: f64,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum CornerSide {
     Hi,
     Lo,
+}
+
+impl std::fmt::Display for CornerSide {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            CornerSide::Hi => "hi",
+            CornerSide::Lo => "lo",
+        })
+    }
 }
 
 /// Where a rule sits on one premise axis.

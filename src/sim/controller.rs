@@ -35,7 +35,7 @@ pub struct OnlineStats {
 
 pub struct Controller {
     pub design: String,
-    pub theorem: String,
+    pub theorem: crate::spec::Theorem,
     pub period: Option<f64>,
     /// Environment indices of the design model's plant states.
     states: Vec<usize>,
@@ -166,7 +166,7 @@ impl Controller {
         }
         Ok(Controller {
             design: design.name.clone(),
-            theorem: design.theorem.id().to_string(),
+            theorem: design.theorem.id(),
             period: model.time.period(),
             states,
             refs,

@@ -61,7 +61,7 @@ pub struct IntegrationInfo {
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllerSummary {
     pub design: String,
-    pub theorem: String,
+    pub theorem: crate::spec::Theorem,
     pub period: Option<f64>,
     pub rules: usize,
     pub online: bool,
@@ -268,7 +268,7 @@ pub fn rk4_step(f: &mut dyn FnMut(&[f64], &mut [f64]), y: &mut [f64], h: f64, k:
 /// Synthesizes the run's designs and simulates the scenario; runs are independent and run in
 /// parallel on the current rayon pool (output in the scenario's order). `solver` solves the
 /// offline designs and the online MPC steps.
-pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync), kkt: &str) -> Result<SimReport> {
+pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync)) -> Result<SimReport> {
     use rayon::prelude::*;
     let plant = Plant::new(spec, &scenario.plant)?;
     let models = crate::synth::models(spec)?;
@@ -281,7 +281,7 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
             for (pos, &d) in run.designs.iter().enumerate() {
                 let design = &spec.designs[d];
                 let model = &models[design.subsystem];
-                let result = crate::synth::synthesize(spec, design, model, solver, kkt)?;
+                let result = crate::synth::synthesize(spec, design, model, solver)?;
                 ctrls.push(Controller::new(
                     spec,
                     design,
@@ -574,7 +574,7 @@ fn summary(c: &Controller, samples: usize) -> ControllerSummary {
     it.sort_unstable();
     ControllerSummary {
         design: c.design.clone(),
-        theorem: c.theorem.clone(),
+        theorem: c.theorem,
         period: c.period,
         rules: c.n_rules(),
         online: c.is_online(),

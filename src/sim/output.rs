@@ -94,7 +94,7 @@ pub fn metrics_table(r: &SimReport) -> String {
             let mut line = format!(
                 "  {} ({}, {} rules{}): outside the premise bounds {:.2} s of {} s{}",
                 c.design,
-                c.theorem,
+                c.theorem.as_str(),
                 c.rules,
                 c.period
                     .map(|p| format!(", T = {p} s"))

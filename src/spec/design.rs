@@ -7,7 +7,8 @@ use crate::error::Result;
 use indexmap::IndexMap;
 use toml::Spanned;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "kebab-case")]
 pub enum Relaxation {
     /// `M_ii < 0`, `M_ij + M_ji < 0` (i < j).
     TanakaWang,
@@ -66,17 +67,65 @@ pub enum TheoremSpec {
 }
 
 impl TheoremSpec {
-    pub fn id(&self) -> &'static str {
+    pub fn id(&self) -> Theorem {
         match self {
-            TheoremSpec::TanakaWang { .. } => "tanaka-wang",
-            TheoremSpec::DRegion { .. } => "d-region",
-            TheoremSpec::KlugPdlf { .. } => "klug-pdlf",
-            TheoremSpec::FengMpc(_) => "feng-mpc",
+            TheoremSpec::TanakaWang { .. } => Theorem::TanakaWang,
+            TheoremSpec::DRegion { .. } => Theorem::DRegion,
+            TheoremSpec::KlugPdlf { .. } => Theorem::KlugPdlf,
+            TheoremSpec::FengMpc(_) => Theorem::FengMpc,
         }
     }
 }
 
-pub const THEOREMS: &[&str] = &["tanaka-wang", "d-region", "klug-pdlf", "feng-mpc"];
+/// The design conditions by their spec names (`theorem = "..."`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
+#[serde(rename_all = "kebab-case")]
+pub enum Theorem {
+    /// Theorem 1 (theory.md §4).
+    TanakaWang,
+    /// Theorem 3 (theory.md §5).
+    DRegion,
+    /// Theorem 4 (theory.md §6).
+    KlugPdlf,
+    /// Theorem 5 (theory.md §7).
+    FengMpc,
+}
+
+impl Theorem {
+    pub const ALL: [Theorem; 4] = [
+        Theorem::TanakaWang,
+        Theorem::DRegion,
+        Theorem::KlugPdlf,
+        Theorem::FengMpc,
+    ];
+
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Theorem::TanakaWang => "tanaka-wang",
+            Theorem::DRegion => "d-region",
+            Theorem::KlugPdlf => "klug-pdlf",
+            Theorem::FengMpc => "feng-mpc",
+        }
+    }
+
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|t| t.as_str() == name)
+    }
+
+    /// The settings a design of this theorem accepts; anything else present is an error.
+    fn settings(&self) -> &'static [&'static str] {
+        match self {
+            Theorem::TanakaWang => &["relaxation"],
+            Theorem::DRegion => &["center", "radius"],
+            Theorem::KlugPdlf => &["lambda", "alpha", "decay_search", "common_q", "relaxation"],
+            Theorem::FengMpc => &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"],
+        }
+    }
+
+    fn discrete_time(&self) -> bool {
+        matches!(self, Theorem::KlugPdlf | Theorem::FengMpc)
+    }
+}
 
 impl Ctx<'_> {
     pub(super) fn design(
@@ -87,21 +136,16 @@ impl Ctx<'_> {
         params: &IndexMap<String, f64>,
     ) -> Result<TheoremSpec> {
         let key = format!("designs.{name}");
-        let theorem = rd.theorem.get_ref().as_str();
-        // Which settings each theorem accepts; anything else present is an error.
-        let allowed: &[&str] = match theorem {
-            "tanaka-wang" => &["relaxation"],
-            "d-region" => &["center", "radius"],
-            "klug-pdlf" => &["lambda", "alpha", "decay_search", "common_q", "relaxation"],
-            "feng-mpc" => &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"],
-            other => {
-                return Err(self.err(
-                    format!("{key}.theorem"),
-                    Some(rd.theorem.span()),
-                    format!("unknown theorem '{other}'; expected one of: {}", THEOREMS.join(", ")),
-                ));
-            }
+        let name_given = rd.theorem.get_ref().as_str();
+        let Some(theorem) = Theorem::from_name(name_given) else {
+            let known: Vec<&str> = Theorem::ALL.iter().map(Theorem::as_str).collect();
+            return Err(self.err(
+                format!("{key}.theorem"),
+                Some(rd.theorem.span()),
+                format!("unknown theorem '{name_given}'; expected one of: {}", known.join(", ")),
+            ));
         };
+        let allowed = theorem.settings();
         for (field, span) in rd.present() {
             if !allowed.contains(&field) {
                 let hint = if allowed.is_empty() {
@@ -112,12 +156,12 @@ impl Ctx<'_> {
                 return Err(self.err(
                     format!("{key}.{field}"),
                     Some(span),
-                    format!("not a setting of theorem '{theorem}' (its settings: {hint})"),
+                    format!("not a setting of theorem '{}' (its settings: {hint})", theorem.as_str()),
                 ));
             }
         }
         let continuous = sub.time == TimeDomain::Continuous;
-        let needs_discrete = matches!(theorem, "klug-pdlf" | "feng-mpc");
+        let needs_discrete = theorem.discrete_time();
         if needs_discrete == continuous {
             let (want, have) = if needs_discrete {
                 ("discrete", "continuous")
@@ -128,7 +172,8 @@ impl Ctx<'_> {
                 format!("{key}.theorem"),
                 Some(rd.theorem.span()),
                 format!(
-                    "'{theorem}' is a {want}-time condition but subsystem '{}' is {have}-time",
+                    "'{}' is a {want}-time condition but subsystem '{}' is {have}-time",
+                    theorem.as_str(),
                     sub.name
                 ),
             ));
@@ -146,10 +191,10 @@ impl Ctx<'_> {
             }
         };
         Ok(match theorem {
-            "tanaka-wang" => TheoremSpec::TanakaWang {
+            Theorem::TanakaWang => TheoremSpec::TanakaWang {
                 relaxation: relaxation()?,
             },
-            "d-region" => {
+            Theorem::DRegion => {
                 let need = |field: &str, v: &Option<SValue>| -> Result<f64> {
                     let v = v.as_ref().ok_or_else(|| {
                         self.err(
@@ -178,7 +223,7 @@ impl Ctx<'_> {
                 }
                 TheoremSpec::DRegion { center, radius }
             }
-            "klug-pdlf" => {
+            Theorem::KlugPdlf => {
                 let search = rd.decay_search.as_ref().is_some_and(|b| *b.get_ref());
                 let decay = match (&rd.lambda, &rd.alpha, search) {
                     (Some(_), Some(a), _) | (None, Some(a), true) => {
@@ -226,7 +271,7 @@ impl Ctx<'_> {
                     relaxation: relaxation()?,
                 }
             }
-            _ => TheoremSpec::FengMpc(Box::new(self.mpc(&key, rd, sub, params)?)),
+            Theorem::FengMpc => TheoremSpec::FengMpc(Box::new(self.mpc(&key, rd, sub, params)?)),
         })
     }
 

@@ -6,7 +6,7 @@ mod design;
 mod raw;
 mod scenario;
 
-pub use design::{Decay, MpcSpec, Relaxation, THEOREMS, TheoremSpec};
+pub use design::{Decay, MpcSpec, Relaxation, Theorem, TheoremSpec};
 pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
 
 use crate::error::{Result, TsfcError};
@@ -47,7 +47,8 @@ pub enum TimeDomain {
     },
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Discretization {
     Euler,
     Zoh,
@@ -143,6 +144,7 @@ const RESERVED: &[&str] = &["PI", "E", "e", "TAU", "π", "τ"];
 /// Reads, parses and validates a spec file.
 pub fn load(path: &Path) -> Result<Spec> {
     let src = std::fs::read_to_string(path).map_err(|source| TsfcError::Read {
+        what: "spec",
         file: path.to_path_buf(),
         source,
     })?;

@@ -17,8 +17,8 @@ pub struct DRegion {
 }
 
 impl Condition for DRegion {
-    fn id(&self) -> &'static str {
-        "d-region"
+    fn id(&self) -> crate::spec::Theorem {
+        crate::spec::Theorem::DRegion
     }
 
     fn build(&self, model: &TsModel) -> BuiltProblem {

@@ -193,8 +193,8 @@ fn output_limits(mpc: &FengMpc) -> Vec<f64> {
 }
 
 impl Condition for FengMpc {
-    fn id(&self) -> &'static str {
-        "feng-mpc"
+    fn id(&self) -> crate::spec::Theorem {
+        crate::spec::Theorem::FengMpc
     }
 
     fn build(&self, model: &TsModel) -> BuiltProblem {

@@ -49,8 +49,8 @@ fn right_solve_general(y: &Mat<f64>, u: &Mat<f64>) -> Option<Mat<f64>> {
 }
 
 impl Condition for KlugPdlf {
-    fn id(&self) -> &'static str {
-        "klug-pdlf"
+    fn id(&self) -> crate::spec::Theorem {
+        crate::spec::Theorem::KlugPdlf
     }
 
     fn build(&self, model: &TsModel) -> BuiltProblem {

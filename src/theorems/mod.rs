@@ -47,7 +47,7 @@ impl BuiltProblem {
 
 /// A design condition: Theorem 1, 3, 4, 5.
 pub trait Condition {
-    fn id(&self) -> &'static str;
+    fn id(&self) -> crate::spec::Theorem;
     fn build(&self, model: &TsModel) -> BuiltProblem;
     /// Reads the certificate and gains from a solution vector; `None` if they do not exist
     /// (e.g. the returned X is not positive definite).

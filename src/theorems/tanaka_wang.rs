@@ -3,7 +3,7 @@
 //! With `M_ij = He(A_i X − B_i M_j)`: `M_ii ≺ 0` and `M_ij + M_ji ≺ 0` for `i < j` (or the
 //! Tuan et al. 2001 relaxation), `X ≻ 0`; `K_i = M_i X^{-1}`.
 //!
-//! Formulation (README "LMI formulation"): the conditions are homogeneous in `(X, M_i)`, so
+//! Formulation (docs/design/lmi-formulation.md): the conditions are homogeneous in `(X, M_i)`, so
 //! strict feasibility is equivalent to `X ⪰ I` with every condition `⪯ −I` (scale any strict
 //! solution up). Among those we minimize `t` with `X ⪯ t I`: a bounded problem whose solution
 //! has a condition number of X at most t, and whose verdict does not depend on the margin.
@@ -117,8 +117,8 @@ pub(crate) fn required_base(model: &TsModel, cert: &Certificate, relaxation: Rel
 }
 
 impl Condition for TanakaWang {
-    fn id(&self) -> &'static str {
-        "tanaka-wang"
+    fn id(&self) -> crate::spec::Theorem {
+        crate::spec::Theorem::TanakaWang
     }
     fn build(&self, model: &TsModel) -> BuiltProblem {
         build_base(model, self.relaxation)

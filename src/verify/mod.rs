@@ -11,7 +11,7 @@ use crate::model::TsModel;
 use crate::theorems::Condition;
 use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LoopPoles {
     /// 1-based rule of the A, B pair.
     pub rule: usize,
@@ -24,7 +24,7 @@ pub struct LoopPoles {
     pub max_modulus: f64,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct RegionCheck {
     /// "s" (continuous D-region) or "z" (discrete decay disk |z| < sqrt(lambda)).
     pub plane: String,
@@ -37,13 +37,17 @@ pub struct RegionCheck {
     pub cross_poles_inside: bool,
 }
 
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Verification {
     pub passed: bool,
     pub relative_tolerance: f64,
     pub psd_tolerance: f64,
     /// Smallest margin over all checked matrices (absolute).
+    #[serde(with = "crate::json::nan_as_null")]
+    #[schemars(with = "Option<f64>")]
     pub worst_margin: f64,
+    #[serde(with = "crate::json::nan_as_null")]
+    #[schemars(with = "Option<f64>")]
     pub worst_relative_margin: f64,
     pub worst_label: String,
     pub lmis_checked: usize,

@@ -19,7 +19,7 @@
 //! definite for an interior iterate.
 mod dense;
 
-use super::{LmiProblem, SdpSolution, SdpSolver, SolverStatus};
+use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use crate::error::Result;
 use dense::{axpy, cholesky_inverse_factor, dot, identity, inverse_from_factor, matmul, max_step, symmetrize};
 use faer::linalg::solvers::Solve;
@@ -175,6 +175,9 @@ fn recentred(it: &Iterate, blocks: &[Block]) -> Iterate {
 impl SdpSolver for InteriorPointSolver {
     fn name(&self) -> &str {
         "tsfc-ipm"
+    }
+    fn factorization(&self) -> Factorization {
+        Factorization::DenseSchur
     }
 
     fn solve(&self, problem: &LmiProblem) -> Result<SdpSolution> {
@@ -464,6 +467,9 @@ impl WarmStarted {
 impl SdpSolver for WarmStarted {
     fn name(&self) -> &str {
         "tsfc-ipm (warm-started)"
+    }
+    fn factorization(&self) -> Factorization {
+        Factorization::DenseSchur
     }
 
     fn solve(&self, problem: &LmiProblem) -> Result<SdpSolution> {

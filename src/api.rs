@@ -1,0 +1,160 @@
+//! The library facade: one function per thing a user does, each taking and returning plain
+//! data. The `tsfc` binary is a thin layer over these (argument parsing, rendering, exit
+//! codes), and a language binding can be too. Everything deeper stays reachable through the
+//! modules, but these calls are the ones kept stable.
+use crate::error::{Result, TsfcError};
+use crate::lmi::SdpSolver;
+use crate::map::{MapConfig, MapResult};
+use crate::results::{ResultsFile, SCHEMA_VERSION};
+use crate::sim::SimReport;
+use crate::spec::Spec;
+use crate::sweep::{SweepConfig, SweepResult};
+use serde::de::DeserializeOwned;
+use std::path::Path;
+
+pub use crate::codegen::{CodegenOptions, Generated, GeneratedFile, Lang, Precision};
+pub use crate::json::to_json;
+pub use crate::lmi::clarabel::ClarabelSolver;
+pub use crate::report::{
+    ControllabilityReport, ModelReport, RulesReport, controllability_reports, model_reports, rules_reports,
+};
+pub use crate::sim::validate::{ValidateOptions, validate};
+pub use crate::spec::{load as load_spec, parse as parse_spec};
+
+/// Synthesizes the named designs (all when `designs` is empty) and verifies each answer
+/// independently of the solver; infeasible and unverified designs are verdicts in the result,
+/// not errors.
+pub fn synthesize(spec: &Spec, designs: &[String], solver: &dyn SdpSolver) -> Result<ResultsFile> {
+    crate::synth::run(spec, designs, solver)
+}
+
+/// Simulates a scenario (the only one when `scenario` is `None`) with the runs named in
+/// `runs` (all when empty); `solver` designs the gains the runs use.
+pub fn simulate(
+    spec: &Spec,
+    scenario: Option<&str>,
+    runs: &[String],
+    solver: &(dyn SdpSolver + Sync),
+) -> Result<SimReport> {
+    let mut scenario = crate::sim::find_scenario(spec, scenario)?.clone();
+    for l in runs {
+        if !scenario.runs.iter().any(|r| &r.label == l) {
+            let known: Vec<&str> = scenario.runs.iter().map(|r| r.label.as_str()).collect();
+            return Err(TsfcError::Usage(format!(
+                "scenario '{}' has no run '{l}' (runs: {})",
+                scenario.name,
+                known.join(", ")
+            )));
+        }
+    }
+    if !runs.is_empty() {
+        scenario.runs.retain(|r| runs.contains(&r.label));
+    }
+    crate::sim::simulate(spec, &scenario, solver)
+}
+
+/// The sampling-time sweep of one discrete design (`shard = (k, N)`: slice k of N only),
+/// in parallel on the current rayon pool; `tick` is called once per finished point.
+pub fn sweep(
+    spec: &Spec,
+    config: &SweepConfig,
+    shard: Option<(usize, usize)>,
+    solver: &(dyn SdpSolver + Sync),
+    tick: &(dyn Fn() + Sync),
+) -> Result<SweepResult> {
+    crate::sweep::run(spec, config, shard, solver, tick)
+}
+
+/// The feasibility map of designs over one or two spec parameters; `path` and `src` are the
+/// spec file and its text (each grid point re-parses it with the parameters overridden).
+pub fn map(
+    path: &Path,
+    src: &str,
+    config: &MapConfig,
+    shard: Option<(usize, usize)>,
+    solver: &(dyn SdpSolver + Sync),
+    tick: &(dyn Fn() + Sync),
+) -> Result<MapResult> {
+    crate::map::run(path, src, config, shard, solver, tick)
+}
+
+/// Embeddable controller code for the named designs of a results file (all when empty),
+/// plus the rotor allocation of each rotor chain. Unverified designs are refused.
+pub fn generate_code(
+    results: &ResultsFile,
+    designs: &[String],
+    options: &CodegenOptions,
+) -> Result<(Vec<Generated>, Vec<GeneratedFile>)> {
+    crate::codegen::generate(results, designs, options)
+}
+
+/// A results file written by `tsfc synth`, with its schema version checked.
+pub fn read_results(path: &Path) -> Result<ResultsFile> {
+    let results: ResultsFile = read_json(path, "results file")?;
+    if results.schema_version != SCHEMA_VERSION {
+        return Err(TsfcError::Results {
+            file: path.to_path_buf(),
+            message: format!(
+                "results file of schema version {} (this tsfc reads {SCHEMA_VERSION})",
+                results.schema_version
+            ),
+        });
+    }
+    Ok(results)
+}
+
+/// A partial result of `sweep-ts --shard` or `map --shard`.
+#[derive(Debug, Clone)]
+pub enum GridPart {
+    Sweep(SweepResult),
+    Map(MapResult),
+}
+
+/// Reads partial results and tells sweep from map parts by their configuration type.
+pub fn read_grid_part(path: &Path) -> Result<GridPart> {
+    let value: serde_json::Value = read_json(path, "partial result")?;
+    let as_sweep = serde_json::from_value::<SweepResult>(value.clone());
+    let as_map = serde_json::from_value::<MapResult>(value);
+    match (as_sweep, as_map) {
+        (Ok(s), _) => Ok(GridPart::Sweep(s)),
+        (_, Ok(m)) => Ok(GridPart::Map(m)),
+        (Err(es), Err(em)) => Err(TsfcError::Results {
+            file: path.to_path_buf(),
+            message: format!("not a tsfc sweep or map result (as a sweep result: {es}; as a map result: {em})"),
+        }),
+    }
+}
+
+/// Merges the partial results of one sharded run; all parts must be of one kind.
+pub fn merge_parts(parts: Vec<GridPart>) -> Result<GridPart> {
+    let (mut sweeps, mut maps) = (Vec::new(), Vec::new());
+    for p in parts {
+        match p {
+            GridPart::Sweep(s) => sweeps.push(s),
+            GridPart::Map(m) => maps.push(m),
+        }
+    }
+    match (sweeps.is_empty(), maps.is_empty()) {
+        (false, true) => Ok(GridPart::Sweep(SweepResult::merge(sweeps)?)),
+        (true, false) => Ok(GridPart::Map(MapResult::merge(maps)?)),
+        (true, true) => Err(TsfcError::Usage("merge needs at least one partial result".into())),
+        (false, false) => Err(TsfcError::Usage(format!(
+            "cannot merge {} sweep-ts parts with {} map parts",
+            sweeps.len(),
+            maps.len()
+        ))),
+    }
+}
+
+/// A JSON file parsed as `T`; `what` names the kind of file in every error.
+fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
+    let text = std::fs::read_to_string(path).map_err(|source| TsfcError::Read {
+        file: path.to_path_buf(),
+        what,
+        source,
+    })?;
+    serde_json::from_str(&text).map_err(|e| TsfcError::Results {
+        file: path.to_path_buf(),
+        message: format!("not a tsfc {what}: {e}"),
+    })
+}

@@ -1,0 +1,267 @@
+//! The command line: clap types only. Every flag has help; `-o/--output` names an output
+//! file or folder everywhere; `--json` prints the command's result as JSON on stdout.
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
+const AFTER_HELP: &str = "Exit codes:
+  0  every requested design is feasible and independently verified (synth, codegen),
+     every vertex is controllable (check-controllability), every simulated run stayed
+     bounded (simulate), the TS models match inside their boxes (validate); sweep-ts,
+     map, merge, model, rules, completions, man done
+  1  some design is infeasible, inconclusive or failed verification (also when simulate or
+     codegen is asked to use it); or some vertex is uncontrollable; or a simulated run
+     diverged; or validate found a mismatch; or (sweep-ts/merge --fail-on-unstable) some
+     point is unstable or its simulation diverged
+  2  bad input (malformed spec or results file, unknown key or name, wrong dimensions, ...)
+     or an internal failure";
+
+#[derive(Debug, Parser)]
+#[command(name = "tsfc", version, about = "Takagi–Sugeno fuzzy controller design by LMIs", after_help = AFTER_HELP)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Synthesize and independently verify the spec's designs.
+    Synth(SynthArgs),
+    /// Rank and PBH controllability test of every vertex model.
+    CheckControllability(ModelArgs),
+    /// Show the TS vertex models, the exactness check and redundant premises.
+    Model(ModelArgs),
+    /// Find the sampling times (and actuator lags) that break a discrete design.
+    SweepTs(SweepArgs),
+    /// Combine partial results (sweep-ts or map --shard k/N) into the full table.
+    Merge(MergeArgs),
+    /// Feasibility maps of designs over one or two spec parameters.
+    Map(MapArgs),
+    /// Which premises each nonlinear entry depends on, redundant premises, fewest rules.
+    Rules(ModelArgs),
+    /// Simulate a scenario: the nonlinear plant in closed loop with the designs.
+    Simulate(SimulateArgs),
+    /// Compare the state-dependent model with its TS model under random inputs (Annex B).
+    Validate(ValidateArgs),
+    /// Generate embeddable controller code (Rust no_std or C99) from verified results.
+    Codegen(CodegenArgs),
+    /// Print a shell completion script on stdout.
+    Completions(CompletionsArgs),
+    /// Print the man page (roff) on stdout.
+    Man,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum LangArg {
+    Rust,
+    C,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CodegenArgs {
+    /// Results JSON written by `tsfc synth -o`.
+    pub results: PathBuf,
+    /// Target language.
+    #[arg(long, value_enum)]
+    pub lang: LangArg,
+    /// Only these designs (repeatable); default: all (every one must be verified).
+    #[arg(long = "design", value_name = "NAME")]
+    pub designs: Vec<String>,
+    /// Output folder (files written atomically).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Single precision (float / f32) instead of double.
+    #[arg(long)]
+    pub float: bool,
+    /// Constant feedforward for an input, NAME=VALUE (repeatable; default: the MPC design's, else 0).
+    #[arg(long = "feedforward", value_name = "NAME=VALUE")]
+    pub feedforward: Vec<String>,
+    /// Host step [s] for the integral state of a continuous design with integral action.
+    #[arg(long)]
+    pub period: Option<f64>,
+    /// Print what was generated (files, flops, constant bytes) as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Plant spec (TOML).
+    pub spec: PathBuf,
+    /// Scenario to run (`[scenarios.NAME]`); optional when the spec has exactly one.
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Only these runs of the scenario (repeatable, by label); default: all.
+    #[arg(long = "run", value_name = "LABEL")]
+    pub runs: Vec<String>,
+    /// Output folder: time series CSV, metrics, summary.json, SVG plots (written atomically).
+    #[arg(short, long, visible_alias = "out", value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Print summary.json to stdout instead of the metrics table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ValidateArgs {
+    /// Plant spec (TOML).
+    pub spec: PathBuf,
+    /// Only these subsystems (repeatable); default: all with a state-dependent model.
+    #[arg(long = "subsystem", value_name = "NAME")]
+    pub subsystems: Vec<String>,
+    /// Simulated time [s] (number of steps for subsystems written in discrete form).
+    #[arg(long, default_value_t = 2.0)]
+    pub duration: f64,
+    /// RK4 step [s].
+    #[arg(long, default_value_t = 1e-3)]
+    pub step: f64,
+    /// Random inputs are uniform in +-AMP, redrawn every --hold seconds.
+    #[arg(long, default_value_t = 0.01)]
+    pub input_amp: f64,
+    /// How long each random input value is held [s].
+    #[arg(long, default_value_t = 0.05)]
+    pub hold: f64,
+    /// Other signals the premises read: uniform within the premise's bounds, else +-AMP.
+    #[arg(long, default_value_t = 0.5)]
+    pub signal_amp: f64,
+    /// Largest relative error accepted inside the premise bounds.
+    #[arg(long, default_value_t = 1e-9)]
+    pub tolerance: f64,
+    /// Seed of the random inputs and signals (the same seed gives the same run).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Machine-readable JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct MapArgs {
+    /// Plant spec (TOML).
+    pub spec: PathBuf,
+    /// A parameter axis NAME=START:END:STEP (or NAME=value,value,...); give one or two.
+    #[arg(long = "param", value_name = "NAME=GRID", required = true)]
+    pub params: Vec<String>,
+    /// Designs to map (repeatable); default: all.
+    #[arg(long = "design", value_name = "NAME")]
+    pub designs: Vec<String>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only slice k of N of the grid and write a partial result.
+    #[arg(long, value_name = "k/N")]
+    pub shard: Option<String>,
+    /// Output folder for map.json, map.csv and map.svg (written atomically).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Print the map result as JSON on stdout instead of the text map.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SweepArgs {
+    /// Plant spec (TOML).
+    pub spec: PathBuf,
+    /// The discrete design to judge.
+    #[arg(long)]
+    pub design: String,
+    /// Design periods T_d: START:END:STEP (inclusive), a value, or a comma list [s].
+    #[arg(long, value_name = "GRID")]
+    pub design_periods: String,
+    /// Actual periods T_a the gains run at (same forms); default: the spec's period.
+    #[arg(long, value_name = "GRID")]
+    pub actual_periods: Option<String>,
+    /// How the true plant is sampled at T_a.
+    #[arg(long, value_enum, default_value_t = EvalArg::Zoh)]
+    pub eval: EvalArg,
+    /// Put the spec's actuator lag (subsystems.X.actuator) in the loop.
+    #[arg(long)]
+    pub actuator: bool,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only slice k of N of the grid (deterministic) and write a partial result.
+    #[arg(long, value_name = "k/N")]
+    pub shard: Option<String>,
+    /// Output folder for sweep.json, sweep.csv and sweep.svg (written atomically).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: Option<PathBuf>,
+    /// Exit 1 if any grid point is unstable (for CI); with --simulate also if a simulation diverged.
+    #[arg(long)]
+    pub fail_on_unstable: bool,
+    /// Also simulate this scenario ([scenarios.NAME]) on the nonlinear plant at every point:
+    /// the design's gains from T_d sampled at T_a, in the first run that uses the design.
+    #[arg(long, value_name = "SCENARIO")]
+    pub simulate: Option<String>,
+    /// Print the sweep result as JSON on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum EvalArg {
+    Zoh,
+    Euler,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct MergeArgs {
+    /// Partial results (sweep-shard-*.json or map-shard-*.json).
+    #[arg(required = true)]
+    pub parts: Vec<PathBuf>,
+    /// Output folder for the merged JSON, CSV and SVG.
+    #[arg(short, long, value_name = "DIR")]
+    pub output: PathBuf,
+    /// Exit 1 if any grid point is unstable.
+    #[arg(long)]
+    pub fail_on_unstable: bool,
+    /// Print the merged result as JSON on stdout instead of the table.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum KktArg {
+    Faer,
+    Qdldl,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct SynthArgs {
+    /// Plant spec (TOML).
+    pub spec: PathBuf,
+    /// Write the results JSON here (atomically).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// Only these designs (repeatable); default: all.
+    #[arg(long = "design", value_name = "NAME")]
+    pub designs: Vec<String>,
+    /// Sparse KKT factorization inside Clarabel.
+    #[arg(long, value_enum, default_value_t = KktArg::Faer)]
+    pub kkt: KktArg,
+    /// Print the results JSON to stdout instead of the summary.
+    #[arg(long)]
+    pub json: bool,
+    /// Show Clarabel's iteration log (on stderr).
+    #[arg(long)]
+    pub solver_log: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct ModelArgs {
+    /// Plant spec (TOML).
+    pub spec: PathBuf,
+    /// Only this subsystem.
+    #[arg(long)]
+    pub subsystem: Option<String>,
+    /// Machine-readable JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CompletionsArgs {
+    /// The shell to complete for.
+    #[arg(value_enum)]
+    pub shell: clap_complete::Shell,
+}

@@ -1,0 +1,481 @@
+//! Text rendering of the library's reports for the terminal. Each function returns the
+//! text; the commands print it.
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+use tsfc::map::MapResult;
+use tsfc::model::Corner;
+use tsfc::model::CornerSide;
+use tsfc::report::{ControllabilityReport, ModelReport, RulesReport};
+use tsfc::results::{DesignResult, ResultsFile};
+use tsfc::sim::SimReport;
+use tsfc::sweep::{PointVerdict, SweepResult};
+use tsfc::verify::Verification;
+use tsfc::{Generated, GeneratedFile};
+
+/// `a, b, c`, or `none` for an empty list.
+fn list_or_none(items: &[String]) -> String {
+    if items.is_empty() {
+        "none".into()
+    } else {
+        items.join(", ")
+    }
+}
+
+pub fn synth_summary(r: &ResultsFile) -> String {
+    let mut s = format!("spec {} ({})\n", r.spec.file, r.spec.name);
+    for d in &r.designs {
+        s += &design(d);
+    }
+    let ok = r.designs.iter().filter(|d| d.feasible).count();
+    let _ = writeln!(s, "{ok}/{} designs feasible and verified", r.designs.len());
+    s
+}
+
+/// One design of `synth`'s summary: what was asked, what the solver said, what was verified.
+fn design(d: &DesignResult) -> String {
+    let mut s = String::from("\n");
+    s += &design_header(d);
+    s += &model_line(d);
+    if let Some(c) = &d.compensation {
+        let _ = writeln!(
+            s,
+            "  compensation: {} matched by B (residual {:.1e}): {}",
+            c.external.join(", "),
+            c.max_residual,
+            c.law
+        );
+    }
+    s += &solver_line(d);
+    s += &decay_and_mpc(d);
+    match &d.verification {
+        Some(v) => s += &verification(v, d.period.is_some()),
+        None => s += "  verification: no candidate to verify\n",
+    }
+    if let Some(l) = &d.lyapunov {
+        let _ = writeln!(s, "  certificate: {}", l.keys().cloned().collect::<Vec<_>>().join(", "));
+    }
+    for w in &d.warnings {
+        let _ = writeln!(s, "  warning: {w}");
+    }
+    let _ = writeln!(s, "  verdict: {}", d.verdict.as_str().to_uppercase());
+    s
+}
+
+fn design_header(d: &DesignResult) -> String {
+    let mut settings: Vec<String> = d.settings.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+    if let Some(r) = &d.relaxation {
+        settings.push(format!("relaxation = {}", r.as_str()));
+    }
+    format!(
+        "design {}: {}{} on {} ({} states, {} inputs, {} rules, {}{})\n",
+        d.name,
+        d.theorem.as_str(),
+        if settings.is_empty() {
+            String::new()
+        } else {
+            format!(" [{}]", settings.join(", "))
+        },
+        d.subsystem,
+        d.states.len(),
+        d.inputs.len(),
+        d.model.rules,
+        d.time.as_str(),
+        match (d.period, &d.discretization) {
+            (Some(t), Some(m)) => format!(", T = {t} s, {}", m.as_str()),
+            _ => String::new(),
+        }
+    )
+}
+
+fn model_line(d: &DesignResult) -> String {
+    let m = &d.model;
+    format!(
+        "  model: exact to {:.1e} (relative) at {} random points; redundant premises: {}{}{}\n",
+        m.exactness_max_rel_error,
+        m.exactness_points,
+        list_or_none(&m.redundant_premises),
+        if m.integral_outputs.is_empty() {
+            String::new()
+        } else {
+            format!("; integral action on {}", m.integral_outputs.join(", "))
+        },
+        m.zoh_blend_error
+            .map(|e| format!("; ZOH blend error {e:.1e}"))
+            .unwrap_or_default()
+    )
+}
+
+fn solver_line(d: &DesignResult) -> String {
+    let s = &d.solver;
+    format!(
+        "  solver: {} {} after {} iterations in {:.1} ms ({} LMIs, {} variables{})\n",
+        s.name,
+        s.status.as_str(),
+        s.iterations,
+        s.solve_time_s * 1e3,
+        s.lmis,
+        s.variables,
+        if s.pairs_dropped > 0 {
+            format!(
+                "; {} pair conditions implied by the common B and dropped",
+                s.pairs_dropped
+            )
+        } else {
+            String::new()
+        }
+    )
+}
+
+fn decay_and_mpc(d: &DesignResult) -> String {
+    let mut s = String::new();
+    if let Some(dc) = &d.decay {
+        let _ = writeln!(
+            s,
+            "  decay: lambda = {:.4} (local poles in |z| < {:.4}, i.e. Re s < -{:.3}){}",
+            dc.lambda,
+            dc.radius,
+            dc.alpha,
+            match (dc.search_bracket, dc.search_solves) {
+                (Some(b), Some(n)) => format!(
+                    "; smallest feasible lambda in ({:.4}, {:.4}] after {n} solves",
+                    b[0], b[1]
+                ),
+                _ => String::new(),
+            }
+        );
+    }
+    if let Some(mp) = &d.mpc {
+        let _ = writeln!(
+            s,
+            "  mpc: gamma = {:.4e}, worst-case cost bound x0' P x0 = {:.4e}{}",
+            mp.gamma,
+            mp.cost_bound,
+            mp.input_bound_imposed
+                .as_ref()
+                .map(|b| format!("; feedback bound |du| <= {b:?}"))
+                .unwrap_or_default()
+        );
+    }
+    s
+}
+
+fn verification(v: &Verification, discrete: bool) -> String {
+    let mut s = format!(
+        "  verification: {} — {} matrices rebuilt with faer; worst margin {:.3e} (relative {:.2e}) at \"{}\"\n",
+        if v.passed { "passed" } else { "FAILED" },
+        v.lmis_checked,
+        v.worst_margin,
+        v.worst_relative_margin,
+        v.worst_label
+    );
+    if discrete {
+        let _ = writeln!(
+            s,
+            "  poles: local loops spectral radius {:.4}; cross loops {:.4}",
+            v.max_local_radius, v.max_cross_radius
+        );
+    } else {
+        let _ = writeln!(
+            s,
+            "  poles: local loops max Re = {:.4}; cross loops max Re = {:.4}",
+            v.max_local_real, v.max_cross_real
+        );
+    }
+    if let Some(rg) = &v.region {
+        let _ = writeln!(
+            s,
+            "  region ({}-plane disk, center {}, radius {:.4}): local poles {} (max |p - c|/r = {:.3}); cross poles {}",
+            rg.plane,
+            rg.center,
+            rg.radius,
+            if rg.local_poles_inside { "inside" } else { "OUTSIDE" },
+            rg.max_distance_ratio,
+            if rg.cross_poles_inside {
+                "inside"
+            } else {
+                "not all inside (not required)"
+            }
+        );
+    }
+    for b in v.bounds.iter().filter(|b| !b.passed) {
+        let _ = writeln!(s, "  bound FAILED: {} = {:.4} > {:.4}", b.label, b.peak, b.bound);
+    }
+    if let Some(worst) = v
+        .bounds
+        .iter()
+        .max_by(|a, b| (a.peak / a.bound).total_cmp(&(b.peak / b.bound)))
+    {
+        let _ = writeln!(
+            s,
+            "  bounds: {} checked; tightest {} = {:.4} of {:.4}",
+            v.bounds.len(),
+            worst.label,
+            worst.peak,
+            worst.bound
+        );
+    }
+    s
+}
+
+/// `phi=hi theta=lo`, or `(no premises)`.
+fn corner_text<'a>(corner: impl IntoIterator<Item = (&'a str, CornerSide)>) -> String {
+    let parts: Vec<String> = corner
+        .into_iter()
+        .map(|(p, side)| format!("{p}={}", if side == CornerSide::Hi { "hi" } else { "lo" }))
+        .collect();
+    if parts.is_empty() {
+        "(no premises)".into()
+    } else {
+        parts.join(" ")
+    }
+}
+
+fn corners(c: &[Corner]) -> String {
+    corner_text(c.iter().map(|c| (c.premise.as_str(), c.side)))
+}
+
+pub fn model_reports(reports: &[ModelReport]) -> String {
+    let mut s = String::new();
+    for r in reports {
+        let _ = writeln!(
+            s,
+            "subsystem {}: {} states, {} inputs, {} rules",
+            r.subsystem,
+            r.states.len(),
+            r.inputs.len(),
+            r.rules.len()
+        );
+        for p in &r.premises {
+            let _ = writeln!(s, "  premise {} = {} in [{}, {}]", p.name, p.expr, p.lo, p.hi);
+        }
+        let _ = writeln!(
+            s,
+            "  exactness: max relative error {:.1e} at {} random points (tolerance {:.0e})",
+            r.exactness.max_rel_error, r.exactness.points, r.exactness.tolerance
+        );
+        let _ = writeln!(s, "  redundant premises: {}", list_or_none(&r.redundant_premises));
+        let common = if r.common_b {
+            "yes (pair conditions are implied)"
+        } else {
+            "no"
+        };
+        let _ = writeln!(s, "  common B: {common}");
+        match r.period {
+            Some(t) => {
+                let zoh = r.zoh_blend_error.map(|e| format!(", ZOH blend error {e:.1e}"));
+                let _ = writeln!(s, "  time: discrete, T = {t} s{}", zoh.unwrap_or_default());
+            }
+            None => s += "  time: continuous\n",
+        }
+        s += &compensation_line(r);
+        for rule in &r.rules {
+            let corner = rule.corner_side.iter().map(|(p, side)| (p.as_str(), *side));
+            let _ = writeln!(s, "  rule {} [{}]", rule.index, corner_text(corner));
+            for (name, mat) in [("A", &rule.a), ("B", &rule.b)] {
+                for (i, row) in mat.iter().enumerate() {
+                    let row: Vec<String> = row.iter().map(|v| format!("{v:>10.4}")).collect();
+                    let lead = if i == 0 { format!("{name} = ") } else { "    ".into() };
+                    let _ = writeln!(s, "    {lead}{}", row.join(" "));
+                }
+            }
+        }
+    }
+    s
+}
+
+fn compensation_line(r: &ModelReport) -> String {
+    let Some(residual) = r.compensation_residual else {
+        return String::new();
+    };
+    match r.compensation_unmatched_rule {
+        None => format!("  external input: matched by B (Gamma per rule in --json; residual {residual:.1e})\n"),
+        Some(rule) => format!(
+            "  external input: NOT matched by B at rule {rule} (residual {residual:.1e}): designs will be refused\n"
+        ),
+    }
+}
+
+pub fn rules_reports(reports: &[RulesReport]) -> String {
+    let mut s = String::new();
+    for r in reports {
+        let _ = writeln!(
+            s,
+            "subsystem {}: premises [{}], {} rules",
+            r.subsystem,
+            r.premises.join(", "),
+            r.rules
+        );
+        for e in &r.entries {
+            let _ = writeln!(s, "  {:<48} {:<28} depends on {}", e.key, e.expr, e.premises.join(", "));
+        }
+        if r.entries.is_empty() {
+            s += "  no state-dependent entries\n";
+        }
+        let _ = writeln!(
+            s,
+            "  redundant premises: {}; rules after dropping them: {}",
+            list_or_none(&r.redundant_premises),
+            r.rules_after_reduction
+        );
+    }
+    s
+}
+
+pub fn controllability_reports(reports: &[ControllabilityReport]) -> String {
+    let mut s = String::new();
+    for r in reports {
+        let _ = writeln!(
+            s,
+            "subsystem {} (design model: {} states [{}], {} inputs, {} rules)",
+            r.subsystem,
+            r.states.len(),
+            r.states.join(", "),
+            r.inputs.len(),
+            r.vertices.len()
+        );
+        let _ = writeln!(
+            s,
+            "  {:<5} {:<34} {:>6} {:>11} {:>11} {:>11}  uncontrollable eigenvalues (PBH)",
+            "rule", "corner", "rank", "sigma_min", "sigma_max", "rank tol"
+        );
+        for v in &r.vertices {
+            let eig: Vec<String> = v
+                .uncontrollable_eigenvalues
+                .iter()
+                .map(|e| format!("{:.4}{:+.4}i", e[0], e[1]))
+                .collect();
+            let _ = writeln!(
+                s,
+                "  {:<5} {:<34} {:>6} {:>11.3e} {:>11.3e} {:>11.3e}  {}",
+                v.rule,
+                corners(&v.corner),
+                format!("{}/{}", v.rank, v.states),
+                v.sigma_min,
+                v.sigma_max,
+                v.rank_tolerance,
+                if eig.is_empty() {
+                    "-".to_string()
+                } else {
+                    eig.join(", ")
+                }
+            );
+        }
+        let verdict = if r.all_controllable {
+            "all vertices controllable"
+        } else {
+            "SOME VERTICES UNCONTROLLABLE"
+        };
+        let _ = writeln!(s, "  {verdict}");
+        s += "  (PBH: an eigenvalue is uncontrollable when the smallest singular value of [A - lambda I, B] is at most 1e-9 (1 + max|A|, |B|))\n";
+    }
+    s
+}
+
+pub fn simulation(report: &SimReport) -> String {
+    let mut s = tsfc::sim::output::metrics_table(report);
+    for run in &report.runs {
+        let i = &run.integration;
+        let _ = writeln!(
+            s,
+            "{}: {} RK4 steps ({:.1e} to {} s), max local error estimate {:.1e}, wall {:.3} s",
+            run.label, i.steps, i.min_step, i.max_step, i.max_local_error, run.wall_time_s
+        );
+        if i.max_local_error > 1e-6 {
+            s += "  warning: the integration error estimate is large even at the smallest step: the closed loop is too stiff or not smooth for this step; results are unreliable (reduce the scenario's step)\n";
+        }
+    }
+    s
+}
+
+/// What `codegen --json` prints: the files of each design and its per-step cost.
+#[derive(Debug, Serialize)]
+pub struct CodegenSummary<'a> {
+    pub output: &'a Path,
+    pub designs: Vec<CodegenDesign<'a>>,
+    pub rotor_files: Vec<&'a str>,
+}
+
+#[derive(Debug, Serialize)]
+pub struct CodegenDesign<'a> {
+    pub design: &'a str,
+    pub files: Vec<&'a str>,
+    pub flops: usize,
+    pub const_bytes: usize,
+    pub math_functions: &'a [&'static str],
+}
+
+impl<'a> CodegenSummary<'a> {
+    pub fn new(designs: &'a [Generated], rotors: &'a [GeneratedFile], output: &'a Path) -> Self {
+        CodegenSummary {
+            output,
+            designs: designs
+                .iter()
+                .map(|g| CodegenDesign {
+                    design: &g.design,
+                    files: g.files.iter().map(|f| f.name.as_str()).collect(),
+                    flops: g.flops,
+                    const_bytes: g.const_bytes,
+                    math_functions: &g.math_functions,
+                })
+                .collect(),
+            rotor_files: rotors.iter().map(|f| f.name.as_str()).collect(),
+        }
+    }
+}
+
+pub fn codegen(designs: &[Generated], rotors: &[GeneratedFile], output: &Path) -> String {
+    let summary = CodegenSummary::new(designs, rotors, output);
+    let mut s = String::new();
+    for g in &summary.designs {
+        let math = if g.math_functions.is_empty() {
+            String::new()
+        } else {
+            format!("; math functions: {}", g.math_functions.join(", "))
+        };
+        let _ = writeln!(
+            s,
+            "{}: {} — {} flops per control step, {} bytes of constant data{math}",
+            g.design,
+            g.files.join(", "),
+            g.flops,
+            g.const_bytes
+        );
+    }
+    if !summary.rotor_files.is_empty() {
+        let _ = writeln!(s, "rotor allocation: {}", summary.rotor_files.join(", "));
+    }
+    let _ = writeln!(s, "written to {}", output.display());
+    s
+}
+
+pub fn sweep(r: &SweepResult) -> String {
+    let mut s = tsfc::sweep::table(r);
+    let count = |v: PointVerdict| r.points.iter().filter(|p| p.verdict == v).count();
+    let _ = writeln!(
+        s,
+        "{} points: {} stable (certified), {} unstable, {} inconclusive, {} without a verified design{}",
+        r.points.len(),
+        count(PointVerdict::Stable),
+        count(PointVerdict::Unstable),
+        count(PointVerdict::Inconclusive),
+        count(PointVerdict::NoDesign),
+        r.shard
+            .map(|[k, n]| format!(" (shard {k}/{n} of {} grid points)", r.grid_points))
+            .unwrap_or_default()
+    );
+    s
+}
+
+pub fn map(r: &MapResult) -> String {
+    let mut s = tsfc::map::text(r);
+    let errors = r.points.iter().filter(|p| p.error.is_some()).count();
+    if errors > 0 {
+        let _ = writeln!(
+            s,
+            "{errors} points where the spec is invalid ('!'), e.g.: {}",
+            r.points.iter().find_map(|p| p.error.as_deref()).unwrap_or("")
+        );
+    }
+    s
+}
