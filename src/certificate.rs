@@ -7,29 +7,71 @@ use faer::Mat;
 use serde::{Deserialize, Serialize};
 
 /// A candidate design: gains for the PDC law `u = −Σ h_i K_i x` (theory.md §3) and the
-/// certificate matrices that prove it (`X`, or `Q1..Qr` and `U`, ...), by name.
+/// Lyapunov certificate that proves it.
 #[derive(Debug, Clone)]
 pub struct Certificate {
+    /// `K_i` per rule, inputs × states.
     pub gains: Vec<Mat<f64>>,
-    pub matrices: Vec<(String, Mat<f64>)>,
-    pub scalars: Vec<(String, f64)>,
+    /// The Lyapunov matrices and scalars, by theorem.
+    pub lyapunov: Lyapunov,
+}
+
+/// The Lyapunov part of a certificate, one variant per kind of condition.
+#[derive(Debug, Clone)]
+pub enum Lyapunov {
+    /// `V = x' X⁻¹ x` (Theorems 1 and 3, theory.md §4–§5).
+    Quadratic {
+        /// `X ≻ 0`.
+        x: Mat<f64>,
+    },
+    /// Theorem 4 (theory.md §6): one `Q_i` per rule (a single one with `common_q`), the slack
+    /// `U` and the decay `λ`.
+    Pdlf {
+        /// `Q_1..Q_r`, or the common `Q`.
+        q: Vec<Mat<f64>>,
+        /// The slack matrix `U` (not symmetric).
+        u: Mat<f64>,
+        /// `V(k+1) ≤ λ V(k)`.
+        lambda: f64,
+    },
+    /// Theorem 5 (theory.md §7): `X`, `P = γ X⁻¹`, `γ` and the cost bound `x0' P x0`.
+    Mpc {
+        /// `X ≻ 0`.
+        x: Mat<f64>,
+        /// `P = γ X⁻¹`.
+        p: Mat<f64>,
+        /// The cost bound variable γ.
+        gamma: f64,
+        /// `x0' P x0 ≤ γ`.
+        cost_bound: f64,
+    },
 }
 
 impl Certificate {
-    pub fn matrix(&self, name: &str) -> &Mat<f64> {
-        &self
-            .matrices
-            .iter()
-            .find(|(n, _)| n == name)
-            .unwrap_or_else(|| panic!("certificate has no '{name}'"))
-            .1
+    /// `X` of a quadratic or MPC certificate.
+    pub fn x(&self) -> Option<&Mat<f64>> {
+        match &self.lyapunov {
+            Lyapunov::Quadratic { x } | Lyapunov::Mpc { x, .. } => Some(x),
+            Lyapunov::Pdlf { .. } => None,
+        }
     }
-    pub fn scalar(&self, name: &str) -> f64 {
-        self.scalars
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|s| s.1)
-            .unwrap_or_else(|| panic!("certificate has no '{name}'"))
+
+    /// The matrices under the names the results file uses: `X`; `Q1..Qr` (or `Q`) and `U`;
+    /// `X` and `P`.
+    pub fn named_matrices(&self) -> Vec<(String, &Mat<f64>)> {
+        match &self.lyapunov {
+            Lyapunov::Quadratic { x } => vec![("X".into(), x)],
+            Lyapunov::Pdlf { q, u, .. } => {
+                let mut out: Vec<(String, &Mat<f64>)> = if q.len() == 1 {
+                    vec![("Q".into(), &q[0])]
+                } else {
+                    q.iter().enumerate().map(|(i, m)| (format!("Q{}", i + 1), m)).collect()
+                };
+                out.push(("U".into(), u));
+                out
+            }
+            Lyapunov::Mpc { x, p, .. } => vec![("X".into(), x), ("P".into(), p)],
+        }
     }
 }
 
@@ -51,6 +93,24 @@ pub struct RequiredLmi {
     /// Size of the terms summed into `matrix` (sum of their Frobenius norms): round-off in
     /// forming it is relative to this, not to the (possibly cancelled) result.
     pub scale: f64,
+}
+
+impl RequiredLmi {
+    /// A condition that cannot be formed because the certificate is of another kind than
+    /// the theorem's: a non-finite matrix, which the check always rejects.
+    pub fn unusable(theorem: &str, cert: &Certificate) -> Self {
+        let kind = match cert.lyapunov {
+            Lyapunov::Quadratic { .. } => "a quadratic",
+            Lyapunov::Pdlf { .. } => "a PDLF",
+            Lyapunov::Mpc { .. } => "an MPC",
+        };
+        RequiredLmi {
+            label: format!("{theorem} needs its own certificate, got {kind} one"),
+            matrix: Mat::from_fn(1, 1, |_, _| f64::NAN),
+            kind: Definiteness::PositiveDefinite,
+            scale: 1.0,
+        }
+    }
 }
 
 /// A scalar bound a design must respect (e.g. the peak input over the invariant ellipsoid).
@@ -119,5 +179,43 @@ pub fn check(req: &RequiredLmi) -> LmiCheck {
         scale: req.scale,
         relative_margin,
         passed,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quadratic() -> Certificate {
+        Certificate {
+            gains: vec![Mat::identity(1, 2)],
+            lyapunov: Lyapunov::Quadratic { x: Mat::identity(2, 2) },
+        }
+    }
+
+    #[test]
+    fn named_matrices_use_the_results_file_names() {
+        let pdlf = |n: usize| Certificate {
+            gains: vec![],
+            lyapunov: Lyapunov::Pdlf {
+                q: vec![Mat::identity(2, 2); n],
+                u: Mat::identity(2, 2),
+                lambda: 0.9,
+            },
+        };
+        let names = |c: &Certificate| c.named_matrices().into_iter().map(|(n, _)| n).collect::<Vec<_>>();
+        assert_eq!(names(&quadratic()), ["X"]);
+        assert_eq!(names(&pdlf(1)), ["Q", "U"]);
+        assert_eq!(names(&pdlf(3)), ["Q1", "Q2", "Q3", "U"]);
+        assert!(pdlf(2).x().is_none());
+        assert_eq!(quadratic().x().map(|x| x.nrows()), Some(2));
+    }
+
+    #[test]
+    fn a_certificate_of_the_wrong_kind_is_rejected_not_a_panic() {
+        let req = RequiredLmi::unusable("Theorem 4", &quadratic());
+        let c = check(&req);
+        assert!(!c.passed);
+        assert!(c.label.contains("quadratic"), "{}", c.label);
     }
 }

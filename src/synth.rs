@@ -5,7 +5,7 @@ use crate::lmi::{SdpSolver, SolverStatus};
 use crate::model::{TsModel, controllability, sector};
 use crate::results::*;
 use crate::spec::{Decay, DesignSpec, Spec, TheoremSpec};
-use crate::theorems::{Certificate, Condition, condition, feng_mpc::FengMpc, klug_pdlf::KlugPdlf};
+use crate::theorems::{Certificate, Condition, Lyapunov, condition, feng_mpc::FengMpc, klug_pdlf::KlugPdlf};
 use crate::verify::{Verification, verify};
 use indexmap::IndexMap;
 
@@ -215,7 +215,11 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
         decay = Some((
             att.cert
                 .as_ref()
-                .map_or_else(|| lambda_of(&design.theorem, period), |c| c.scalar("lambda")),
+                .and_then(|c| match c.lyapunov {
+                    Lyapunov::Pdlf { lambda, .. } => Some(lambda),
+                    _ => None,
+                })
+                .unwrap_or_else(|| lambda_of(&design.theorem, period)),
             None,
             None,
         ));
@@ -290,10 +294,9 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
 
     let cert = att.cert.as_ref().filter(|_| verified);
     let lyapunov = cert.map(|c| {
-        let mut m: IndexMap<String, Rows> = c.matrices.iter().map(|(n, v)| (n.clone(), rows_of(v))).collect();
-        if m.contains_key("X")
-            && !m.contains_key("P")
-            && let Some(p) = inverse_spd(c.matrix("X").as_ref())
+        let mut m: IndexMap<String, Rows> = c.named_matrices().into_iter().map(|(n, v)| (n, rows_of(v))).collect();
+        if let Lyapunov::Quadratic { x } = &c.lyapunov
+            && let Some(p) = inverse_spd(x.as_ref())
         {
             m.insert("P".into(), rows_of(&p));
         }
@@ -349,18 +352,20 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
         }
         TheoremSpec::FengMpc(m) => {
             let f = FengMpc::new(m);
+            let mpc_scalars = cert.and_then(|c| match c.lyapunov {
+                Lyapunov::Mpc { gamma, cost_bound, .. } => Some((gamma, cost_bound)),
+                _ => None,
+            });
             mpc = Some(MpcInfo {
-                gamma: cert.map_or(f64::NAN, |c| c.scalar("gamma")),
+                gamma: mpc_scalars.map_or(f64::NAN, |s| s.0),
                 x0: m.x0.clone(),
-                cost_bound: cert.map_or(f64::NAN, |c| c.scalar("cost_bound")),
+                cost_bound: mpc_scalars.map_or(f64::NAN, |s| s.1),
                 q: m.q.clone(),
                 r: m.r.clone(),
                 y: cert
-                    .map(|c| {
-                        c.gains
-                            .iter()
-                            .map(|k| rows_of(&(k * c.matrix("X") * faer::Scale(-1.0))))
-                            .collect()
+                    .and_then(|c| {
+                        let x = c.x()?;
+                        Some(c.gains.iter().map(|k| rows_of(&(k * x * faer::Scale(-1.0)))).collect())
                     })
                     .unwrap_or_default(),
                 input_bound_imposed: f.u_max.clone(),

@@ -45,7 +45,7 @@ impl Condition for DRegion {
 
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
         let mut out = required_base(model, cert, Relaxation::TanakaWang);
-        let x = cert.matrix("X");
+        let Some(x) = cert.x() else { return out };
         for (i, v) in model.rules.iter().enumerate() {
             let m = &cert.gains[i] * x;
             let ax = &v.a * x;

@@ -8,7 +8,7 @@
 //! Online ([`OnlineMpc`]): the same (b)–(d) with (a) replaced by the one-step cost block in
 //! the current state and memberships, `u(k|k)` a decision variable. Everything that does not
 //! depend on the state is built once; a step only adds the state-dependent constraints.
-use super::{BlockRows, BoundCheck, BuiltProblem, Certificate, Condition, Definiteness, RequiredLmi, fro};
+use super::{BlockRows, BoundCheck, BuiltProblem, Certificate, Condition, Definiteness, Lyapunov, RequiredLmi, fro};
 use crate::error::{Result, TsfcError};
 use crate::linalg::{from_rows, inverse_spd, right_solve_spd, sym_sqrt};
 use crate::lmi::{AffineMat, LmiProblem, SdpSolver, SolverStatus, VarId};
@@ -247,15 +247,20 @@ impl Condition for FengMpc {
         let cost_bound = (x0.transpose() * &p * &x0)[(0, 0)];
         Some(Certificate {
             gains,
-            matrices: vec![("X".into(), xm), ("P".into(), p)],
-            scalars: vec![("gamma".into(), gamma), ("cost_bound".into(), cost_bound)],
+            lyapunov: Lyapunov::Mpc {
+                x: xm,
+                p,
+                gamma,
+                cost_bound,
+            },
         })
     }
 
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
-        let x = cert.matrix("X");
-        let gamma = cert.scalar("gamma");
-        let n = x.nrows();
+        let Lyapunov::Mpc { x, gamma, .. } = &cert.lyapunov else {
+            return vec![RequiredLmi::unusable("Theorem 5", cert)];
+        };
+        let (gamma, n) = (*gamma, x.nrows());
         let x0 = Mat::from_fn(n, 1, |i, _| self.x0[i]);
         let mut out = vec![RequiredLmi {
             label: "X > 0".into(),
@@ -278,7 +283,10 @@ impl Condition for FengMpc {
     }
 
     fn bounds(&self, model: &TsModel, cert: &Certificate) -> Vec<BoundCheck> {
-        ellipsoid_bounds(self, model, &cert.gains, cert.matrix("X"))
+        match cert.x() {
+            Some(x) => ellipsoid_bounds(self, model, &cert.gains, x),
+            None => Vec::new(),
+        }
     }
 }
 

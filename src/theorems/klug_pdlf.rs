@@ -10,7 +10,7 @@
 //! poles in `|z| < √λ`. `common_q` uses one Q (a quadratic Lyapunov function).
 //! Normalization as Theorem 1: `Q_i ⪰ I`, conditions `⪯ −I`, minimize `t` with `Q_i ⪯ t I`.
 use super::{
-    BuiltProblem, Certificate, Condition, Definiteness, Disk, RequiredLmi, block2, double_sum_conditions, fro,
+    BuiltProblem, Certificate, Condition, Definiteness, Disk, Lyapunov, RequiredLmi, block2, double_sum_conditions, fro,
 };
 use crate::lmi::{AffineMat, LmiProblem};
 use crate::model::TsModel;
@@ -118,27 +118,27 @@ impl Condition for KlugPdlf {
         let gains = (0..r)
             .map(|j| right_solve_general(&built.value(&format!("Y{}", j + 1), x), &u))
             .collect::<Option<Vec<_>>>()?;
-        let mut matrices: Vec<(String, Mat<f64>)> = self
-            .q_names(r)
-            .into_iter()
-            .map(|nm| {
-                let v = built.value(&nm, x);
-                (nm, v)
-            })
-            .collect();
-        matrices.push(("U".into(), u));
+        let q = self.q_names(r).iter().map(|nm| built.value(nm, x)).collect();
         Some(Certificate {
             gains,
-            matrices,
-            scalars: vec![("lambda".into(), self.lambda)],
+            lyapunov: Lyapunov::Pdlf {
+                q,
+                u,
+                lambda: self.lambda,
+            },
         })
     }
 
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
         let r = model.rules.len();
         let names = self.q_names(r);
-        let qs: Vec<&Mat<f64>> = names.iter().map(|n| cert.matrix(n)).collect();
-        let u = cert.matrix("U");
+        let Lyapunov::Pdlf { q, u, .. } = &cert.lyapunov else {
+            return vec![RequiredLmi::unusable("Theorem 4", cert)];
+        };
+        if q.len() != names.len() {
+            return vec![RequiredLmi::unusable("Theorem 4", cert)];
+        }
+        let qs: Vec<&Mat<f64>> = q.iter().collect();
         let ys: Vec<Mat<f64>> = cert.gains.iter().map(|k| k * u).collect();
         let mut out: Vec<RequiredLmi> = names
             .iter()

@@ -8,7 +8,7 @@ pub mod feng_mpc;
 pub mod klug_pdlf;
 pub mod tanaka_wang;
 
-pub use crate::certificate::{BoundCheck, Certificate, Definiteness, RequiredLmi};
+pub use crate::certificate::{BoundCheck, Certificate, Definiteness, Lyapunov, RequiredLmi};
 use crate::lmi::{LmiProblem, VarId};
 use crate::model::TsModel;
 use crate::spec::{Decay, Relaxation, TheoremSpec};

@@ -7,7 +7,7 @@
 //! strict feasibility is equivalent to `X ⪰ I` with every condition `⪯ −I` (scale any strict
 //! solution up). Among those we minimize `t` with `X ⪯ t I`: a bounded problem whose solution
 //! has a condition number of X at most t, and whose verdict does not depend on the margin.
-use super::{BuiltProblem, Certificate, Condition, Definiteness, RequiredLmi, double_sum_conditions, fro};
+use super::{BuiltProblem, Certificate, Condition, Definiteness, Lyapunov, RequiredLmi, double_sum_conditions, fro};
 use crate::linalg::right_solve_spd;
 use crate::lmi::{AffineMat, LmiProblem};
 use crate::model::TsModel;
@@ -69,15 +69,16 @@ pub(crate) fn certificate_base(built: &BuiltProblem, sol: &[f64], rules: usize) 
         .collect::<Option<Vec<_>>>()?;
     Some(Certificate {
         gains,
-        matrices: vec![("X".into(), x)],
-        scalars: vec![],
+        lyapunov: Lyapunov::Quadratic { x },
     })
 }
 
 /// Every condition of Theorem 1, all pairs included (even when the SDP dropped them), with
 /// `M_i = K_i X` recomputed from the gains.
 pub(crate) fn required_base(model: &TsModel, cert: &Certificate, relaxation: Relaxation) -> Vec<RequiredLmi> {
-    let x = cert.matrix("X");
+    let Lyapunov::Quadratic { x } = &cert.lyapunov else {
+        return vec![RequiredLmi::unusable("Theorem 1", cert)];
+    };
     let ms: Vec<Mat<f64>> = cert.gains.iter().map(|k| k * x).collect();
     let mut out = vec![RequiredLmi {
         label: "X > 0".into(),
