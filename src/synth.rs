@@ -4,7 +4,7 @@ use crate::linalg::{inverse_spd, to_rows};
 use crate::lmi::{SdpSolver, SolverStatus};
 use crate::model::{TsModel, controllability, sector};
 use crate::results::*;
-use crate::spec::{Decay, DesignSpec, Spec, TheoremSpec};
+use crate::spec::{Decay, DesignSpec, Relaxation, Spec, TheoremSpec};
 use crate::theorems::{Certificate, Condition, Lyapunov, condition, feng_mpc::FengMpc, klug_pdlf::KlugPdlf};
 use crate::verify::{Verification, verify};
 use indexmap::IndexMap;
@@ -166,11 +166,99 @@ fn rows_of(m: &faer::Mat<f64>) -> Rows {
     to_rows(m.as_ref())
 }
 
+/// Synthesizes one design on its model and verifies the answer: the design's entry in the
+/// results file (infeasible and unverified designs are verdicts, not errors).
 pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dyn SdpSolver) -> Result<DesignResult> {
-    let sub = &spec.subsystems[design.subsystem];
+    refuse_unusable(spec, design, model)?;
     let period = model.time.period();
-    // A measured external input must be cancelled by the control law: refuse the design
-    // when G is not matched by B (theory.md §2) rather than ignore the term.
+    let cond = condition(&design.theorem, period);
+    let (att, decay) = solve(design, model, cond.as_ref(), solver)?;
+    let ctrl = controllability::check_model(model)?;
+    let uncontrollable_rules: Vec<usize> = ctrl.iter().filter(|c| !c.controllable).map(|c| c.rule).collect();
+    let verified = att.verified();
+    let cert = att.cert.as_ref().filter(|_| verified);
+    let compensation = compensation_info(model);
+    let mut warnings = att.notes.clone();
+    warnings.extend(model_warnings(model, &uncontrollable_rules));
+    warnings.extend(answer_warnings(design, &att, period));
+    if compensation.as_ref().is_some_and(|c| !c.exact_for_blend) {
+        warnings
+            .push("B differs between rules: the blended compensation cancels G exactly only at the vertices".into());
+    }
+    let (settings, relaxation, mpc) = theorem_info(design, cert);
+    let mut control_law = CONTROL_LAW.to_string();
+    if compensation.is_some() {
+        control_law.push_str(" + sum_i h_i Gamma_i w");
+    }
+    Ok(DesignResult {
+        name: design.name.clone(),
+        subsystem: spec.subsystems[design.subsystem].name.clone(),
+        theorem: cond.id(),
+        settings,
+        time: TimeKind::of(&model.time),
+        period,
+        states: model.states.clone(),
+        inputs: model.inputs.clone(),
+        control_law,
+        premises: model
+            .premises
+            .iter()
+            .map(|p| PremiseInfo {
+                name: p.name.clone(),
+                expr: p.expr.clone(),
+                bounds: [p.lo, p.hi],
+            })
+            .collect(),
+        rules: model
+            .rules
+            .iter()
+            .enumerate()
+            .map(|(i, r)| RuleResult::from_vertex(r, cert.map(|c| rows_of(&c.gains[i]))))
+            .collect(),
+        model: ModelInfo {
+            rules: model.rules.len(),
+            exactness_max_rel_error: model.exactness.max_rel_error,
+            exactness_points: model.exactness.points,
+            redundant_premises: model.redundant_premises.clone(),
+            integral_outputs: model.integral_outputs.clone(),
+            common_b: model.common_b(),
+            uncontrollable_rules,
+            zoh_blend_error: model.zoh_blend_error,
+        },
+        lyapunov: cert.map(lyapunov_matrices),
+        relaxation,
+        discretization: DiscretizationInfo::of(&model.time),
+        compensation,
+        decay: decay.map(|(lambda, bracket, solves)| DecayInfo {
+            lambda,
+            radius: lambda.sqrt(),
+            alpha: period.map_or(f64::NAN, |t| -lambda.ln() / (2.0 * t)),
+            search_bracket: bracket,
+            search_solves: solves,
+        }),
+        mpc,
+        feasible: verified,
+        verdict: verdict(&att),
+        verification: att.verification,
+        solver: SolverInfo {
+            name: solver.name().to_string(),
+            status: att.status,
+            iterations: att.iterations,
+            solve_time_s: att.solve_time_s,
+            objective: att.objective,
+            variables: att.variables,
+            lmis: att.lmis,
+            pairs_dropped: att.pairs_dropped,
+            kkt: solver.factorization(),
+        },
+        warnings,
+    })
+}
+
+/// Designs that cannot be posed: a measured external input that B cannot cancel (theory.md
+/// §2; refused rather than ignored) and MPC weights that are not positive.
+fn refuse_unusable(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Result<()> {
+    let sub = &spec.subsystems[design.subsystem];
     if let Some(c) = &model.compensation
         && let Some(rule) = c.unmatched_rule
     {
@@ -184,7 +272,6 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             ),
         });
     }
-    let cond = condition(&design.theorem, period);
     if let TheoremSpec::FengMpc(m) = &design.theorem
         && let Err(msg) = FengMpc::new(m).weights_ok()
     {
@@ -195,39 +282,59 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             message: msg,
         });
     }
-    let mut warnings = Vec::new();
-    let mut decay = None;
-    let att = match &design.theorem {
-        TheoremSpec::KlugPdlf {
-            decay: Decay::Search,
-            common_q,
-            relaxation,
-        } => {
-            let (a, lambda, bracket, solves) = decay_search(model, *common_q, *relaxation, solver)?;
-            decay = Some((lambda, Some(bracket), Some(solves)));
-            a
-        }
-        _ => attempt(model, cond.as_ref(), solver)?,
-    };
-    if decay.is_none()
-        && let TheoremSpec::KlugPdlf { .. } = design.theorem
-    {
-        decay = Some((
-            att.cert
-                .as_ref()
-                .and_then(|c| match c.lyapunov {
-                    Lyapunov::Pdlf { lambda, .. } => Some(lambda),
-                    _ => None,
-                })
-                .unwrap_or_else(|| lambda_of(&design.theorem, period)),
-            None,
-            None,
-        ));
-    }
-    warnings.extend(att.notes.iter().cloned());
+    Ok(())
+}
 
-    let ctrl = controllability::check_model(model)?;
-    let uncontrollable_rules: Vec<usize> = ctrl.iter().filter(|c| !c.controllable).map(|c| c.rule).collect();
+/// Theorem 4's decay: `(λ, search bracket, solves)`.
+type DecayFound = (f64, Option<[f64; 2]>, Option<usize>);
+
+/// One solve and verification, or Theorem 4's decay search; the decay for Theorem 4.
+fn solve(
+    design: &DesignSpec,
+    model: &TsModel,
+    cond: &dyn Condition,
+    solver: &dyn SdpSolver,
+) -> Result<(Attempt, Option<DecayFound>)> {
+    let TheoremSpec::KlugPdlf {
+        decay,
+        common_q,
+        relaxation,
+    } = &design.theorem
+    else {
+        return Ok((attempt(model, cond, solver)?, None));
+    };
+    if let Decay::Search = decay {
+        let (a, lambda, bracket, solves) = decay_search(model, *common_q, *relaxation, solver)?;
+        return Ok((a, Some((lambda, Some(bracket), Some(solves)))));
+    }
+    let att = attempt(model, cond, solver)?;
+    let lambda = att
+        .cert
+        .as_ref()
+        .and_then(|c| match c.lyapunov {
+            Lyapunov::Pdlf { lambda, .. } => Some(lambda),
+            _ => None,
+        })
+        .unwrap_or_else(|| lambda_of(&design.theorem, model.time.period()));
+    Ok((att, Some((lambda, None, None))))
+}
+
+fn verdict(att: &Attempt) -> Verdict {
+    if att.verified() {
+        Verdict::Feasible
+    } else if att.status.claims_infeasible() {
+        Verdict::Infeasible
+    } else if matches!(att.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+        Verdict::NotVerified
+    } else {
+        Verdict::Inconclusive
+    }
+}
+
+/// What the model itself warns of: uncontrollable vertices, redundant premises, an
+/// approximate ZOH blend.
+fn model_warnings(model: &TsModel, uncontrollable_rules: &[usize]) -> Vec<String> {
+    let mut warnings = Vec::new();
     if !uncontrollable_rules.is_empty() {
         warnings.push(format!(
             "rules {uncontrollable_rules:?} are not controllable (see `tsfc check-controllability`)"
@@ -246,17 +353,14 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             "ZOH vertices blend to the ZOH of the blended model only approximately (max relative error {e:.2e})"
         ));
     }
+    warnings
+}
 
+/// What the answer warns of: a status short of `solved`, unstable cross loops, poles at the
+/// edge of the certified disk, a disk that reaches the right half-plane.
+fn answer_warnings(design: &DesignSpec, att: &Attempt, period: Option<f64>) -> Vec<String> {
+    let mut warnings = Vec::new();
     let verified = att.verified();
-    let verdict = if verified {
-        Verdict::Feasible
-    } else if att.status.claims_infeasible() {
-        Verdict::Infeasible
-    } else if matches!(att.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
-        Verdict::NotVerified
-    } else {
-        Verdict::Inconclusive
-    };
     if verified && att.status != SolverStatus::Solved {
         warnings.push(format!(
             "solver status was '{}'; the design is accepted only because independent verification passed",
@@ -291,157 +395,93 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             "the disk (center {center}, radius {radius}) reaches the right half-plane; stability still comes from the Theorem 1 conditions"
         ));
     }
+    warnings
+}
 
-    let cert = att.cert.as_ref().filter(|_| verified);
-    let lyapunov = cert.map(|c| {
-        let mut m: IndexMap<String, Rows> = c.named_matrices().into_iter().map(|(n, v)| (n, rows_of(v))).collect();
-        if let Lyapunov::Quadratic { x } = &c.lyapunov
-            && let Some(p) = inverse_spd(x.as_ref())
-        {
-            m.insert("P".into(), rows_of(&p));
-        }
-        m
-    });
-    let rules = model
-        .rules
-        .iter()
-        .enumerate()
-        .map(|(i, r)| RuleResult::from_vertex(r, cert.map(|c| rows_of(&c.gains[i]))))
-        .collect();
-    let compensation = model
-        .compensation
-        .as_ref()
-        .and_then(|c| c.gammas.as_ref())
-        .map(|gs| CompensationInfo {
-            external: model.external.clone(),
-            law: "u_comp = sum_i h_i Gamma_i w (B_i Gamma_i = -G_i)".into(),
-            max_residual: model.compensation.as_ref().map_or(0.0, |c| c.max_residual),
-            rules: gs
-                .iter()
-                .enumerate()
-                .map(|(i, g)| GammaRule {
-                    index: i + 1,
-                    gamma: rows_of(g),
-                })
-                .collect(),
-            exact_for_blend: model.common_b(),
-        });
-    if compensation.as_ref().is_some_and(|c| !c.exact_for_blend) {
-        warnings
-            .push("B differs between rules: the blended compensation cancels G exactly only at the vertices".into());
+/// The certificate's matrices by name, with `P = X⁻¹` for a quadratic certificate.
+fn lyapunov_matrices(c: &Certificate) -> IndexMap<String, Rows> {
+    let mut m: IndexMap<String, Rows> = c.named_matrices().into_iter().map(|(n, v)| (n, rows_of(v))).collect();
+    if let Lyapunov::Quadratic { x } = &c.lyapunov
+        && let Some(p) = inverse_spd(x.as_ref())
+    {
+        m.insert("P".into(), rows_of(&p));
     }
+    m
+}
+
+/// The measured-input compensation Γ_i (theory.md §2), when the model has G.
+fn compensation_info(model: &TsModel) -> Option<CompensationInfo> {
+    let c = model.compensation.as_ref()?;
+    let gs = c.gammas.as_ref()?;
+    Some(CompensationInfo {
+        external: model.external.clone(),
+        law: "u_comp = sum_i h_i Gamma_i w (B_i Gamma_i = -G_i)".into(),
+        max_residual: c.max_residual,
+        rules: gs
+            .iter()
+            .enumerate()
+            .map(|(i, g)| GammaRule {
+                index: i + 1,
+                gamma: rows_of(g),
+            })
+            .collect(),
+        exact_for_blend: model.common_b(),
+    })
+}
+
+/// The theorem's settings, relaxation and (for MPC) its quantities.
+fn theorem_info(
+    design: &DesignSpec,
+    cert: Option<&Certificate>,
+) -> (IndexMap<String, f64>, Option<Relaxation>, Option<MpcInfo>) {
     let mut settings = IndexMap::new();
-    let mut relaxation = None;
-    let mut mpc = None;
     match &design.theorem {
-        TheoremSpec::TanakaWang { relaxation: r } => relaxation = Some(*r),
+        TheoremSpec::TanakaWang { relaxation } => (settings, Some(*relaxation), None),
         TheoremSpec::DRegion { center, radius } => {
             settings.insert("center".to_string(), *center);
             settings.insert("radius".to_string(), *radius);
+            (settings, None, None)
         }
         TheoremSpec::KlugPdlf {
-            decay: d,
+            decay,
             common_q,
-            relaxation: r,
+            relaxation,
         } => {
-            relaxation = Some(*r);
             settings.insert("common_q".to_string(), f64::from(u8::from(*common_q)));
-            if let Decay::Alpha(a) = d {
+            if let Decay::Alpha(a) = decay {
                 settings.insert("alpha".to_string(), *a);
             }
+            (settings, Some(*relaxation), None)
         }
-        TheoremSpec::FengMpc(m) => {
-            let f = FengMpc::new(m);
-            let mpc_scalars = cert.and_then(|c| match c.lyapunov {
-                Lyapunov::Mpc { gamma, cost_bound, .. } => Some((gamma, cost_bound)),
-                _ => None,
-            });
-            mpc = Some(MpcInfo {
-                gamma: mpc_scalars.map_or(f64::NAN, |s| s.0),
-                x0: m.x0.clone(),
-                cost_bound: mpc_scalars.map_or(f64::NAN, |s| s.1),
-                q: m.q.clone(),
-                r: m.r.clone(),
-                y: cert
-                    .and_then(|c| {
-                        let x = c.x()?;
-                        Some(c.gains.iter().map(|k| rows_of(&(k * x * faer::Scale(-1.0)))).collect())
-                    })
-                    .unwrap_or_default(),
-                input_bound_imposed: f.u_max.clone(),
-                input_bounds: m
-                    .input_bounds
-                    .as_ref()
-                    .map(|b| b.iter().map(|&(lo, hi)| [lo, hi]).collect()),
-                feedforward: m.feedforward.clone(),
-                output_bounds: m.output_bounds.iter().map(|(_, n, b)| (n.clone(), *b)).collect(),
-            });
-        }
+        TheoremSpec::FengMpc(m) => (settings, None, Some(mpc_info(m, cert))),
     }
-    let decay = decay.map(|(lambda, bracket, solves)| DecayInfo {
-        lambda,
-        radius: lambda.sqrt(),
-        alpha: period.map_or(f64::NAN, |t| -lambda.ln() / (2.0 * t)),
-        search_bracket: bracket,
-        search_solves: solves,
+}
+
+fn mpc_info(m: &crate::spec::MpcSpec, cert: Option<&Certificate>) -> MpcInfo {
+    let scalars = cert.and_then(|c| match c.lyapunov {
+        Lyapunov::Mpc { gamma, cost_bound, .. } => Some((gamma, cost_bound)),
+        _ => None,
     });
-    let mut control_law = CONTROL_LAW.to_string();
-    if compensation.is_some() {
-        control_law.push_str(" + sum_i h_i Gamma_i w");
-    }
-    let discretization = DiscretizationInfo::of(&model.time);
-    Ok(DesignResult {
-        name: design.name.clone(),
-        subsystem: sub.name.clone(),
-        theorem: cond.id(),
-        settings,
-        time: TimeKind::of(&model.time),
-        period,
-        states: model.states.clone(),
-        inputs: model.inputs.clone(),
-        control_law,
-        premises: model
-            .premises
-            .iter()
-            .map(|p| PremiseInfo {
-                name: p.name.clone(),
-                expr: p.expr.clone(),
-                bounds: [p.lo, p.hi],
+    MpcInfo {
+        gamma: scalars.map_or(f64::NAN, |s| s.0),
+        x0: m.x0.clone(),
+        cost_bound: scalars.map_or(f64::NAN, |s| s.1),
+        q: m.q.clone(),
+        r: m.r.clone(),
+        y: cert
+            .and_then(|c| {
+                let x = c.x()?;
+                Some(c.gains.iter().map(|k| rows_of(&(k * x * faer::Scale(-1.0)))).collect())
             })
-            .collect(),
-        rules,
-        model: ModelInfo {
-            rules: model.rules.len(),
-            exactness_max_rel_error: model.exactness.max_rel_error,
-            exactness_points: model.exactness.points,
-            redundant_premises: model.redundant_premises.clone(),
-            integral_outputs: model.integral_outputs.clone(),
-            common_b: model.common_b(),
-            uncontrollable_rules,
-            zoh_blend_error: model.zoh_blend_error,
-        },
-        lyapunov,
-        relaxation,
-        discretization,
-        compensation,
-        decay,
-        mpc,
-        feasible: verified,
-        verdict,
-        verification: att.verification,
-        solver: SolverInfo {
-            name: solver.name().to_string(),
-            status: att.status,
-            iterations: att.iterations,
-            solve_time_s: att.solve_time_s,
-            objective: att.objective,
-            variables: att.variables,
-            lmis: att.lmis,
-            pairs_dropped: att.pairs_dropped,
-            kkt: solver.factorization(),
-        },
-        warnings,
-    })
+            .unwrap_or_default(),
+        input_bound_imposed: FengMpc::new(m).u_max.clone(),
+        input_bounds: m
+            .input_bounds
+            .as_ref()
+            .map(|b| b.iter().map(|&(lo, hi)| [lo, hi]).collect()),
+        feedforward: m.feedforward.clone(),
+        output_bounds: m.output_bounds.iter().map(|(_, n, b)| (n.clone(), *b)).collect(),
+    }
 }
 
 fn lambda_of(t: &TheoremSpec, period: Option<f64>) -> f64 {

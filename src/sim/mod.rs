@@ -310,6 +310,289 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
     })
 }
 
+/// The time series as it is recorded: each group of columns is named by the code that
+/// fills it, so names and values cannot drift apart. Names are taken from the first row.
+struct Series {
+    columns: Vec<String>,
+    rows: Vec<Vec<f64>>,
+    row: Vec<f64>,
+}
+
+impl Series {
+    fn new() -> Self {
+        Series {
+            columns: Vec::new(),
+            rows: Vec::new(),
+            row: Vec::new(),
+        }
+    }
+
+    /// Appends one group of columns: `names` (called on the first row only) and its values.
+    fn group<I: IntoIterator<Item = String>>(
+        &mut self,
+        names: impl FnOnce() -> I,
+        values: impl IntoIterator<Item = f64>,
+    ) {
+        let before = self.row.len();
+        self.row.extend(values);
+        if self.rows.is_empty() {
+            let names: Vec<String> = names().into_iter().collect();
+            assert_eq!(
+                names.len(),
+                self.row.len() - before,
+                "a column group's names and values differ in length"
+            );
+            self.columns.extend(names);
+        }
+    }
+
+    fn end_row(&mut self) {
+        assert_eq!(self.row.len(), self.columns.len(), "every row fills every column");
+        self.rows.push(std::mem::take(&mut self.row));
+    }
+}
+
+/// What one row of the time series records besides the loop's own state.
+struct RowInput<'a> {
+    t: f64,
+    y: &'a [f64],
+    snap: Snapshot,
+    last_eval: &'a [Option<Evaluation>],
+    fallback_now: bool,
+}
+
+/// Discrete controllers: when a sample is due, when the last one ran.
+struct Sampling {
+    next: Vec<Option<(usize, f64)>>,
+    count: Vec<usize>,
+    last_eval: Vec<Option<Evaluation>>,
+}
+
+/// What the integrator did over the run.
+struct Integration {
+    steps: usize,
+    min_step: f64,
+    max_local_error: f64,
+    k: [Vec<f64>; 5],
+    y_half: Vec<f64>,
+    y_full: Vec<f64>,
+}
+
+impl<'a> Loop<'a> {
+    /// The loop and its initial integrator state: plant states, rotor speeds, then the
+    /// integral states of the continuous controllers.
+    fn new(
+        spec: &Spec,
+        scenario: &Scenario,
+        plant: &'a Plant,
+        ctrls: Vec<Controller>,
+        solver: &'a dyn SdpSolver,
+    ) -> Result<(Self, Vec<f64>)> {
+        let layout = &plant.layout;
+        let rotors = scenario
+            .actuator
+            .map(|a| Rotors::new(spec, &spec.actuators[a]))
+            .transpose()?;
+        let n_x = plant.n_states();
+        let mut off = n_x + rotors.as_ref().map_or(0, |r| r.len());
+        let mut cont_xi = Vec::new();
+        for c in &ctrls {
+            let continuous_integral = c.period.is_none() && c.n_integral() > 0;
+            cont_xi.push(continuous_integral.then_some(off));
+            if continuous_integral {
+                off += c.n_integral();
+            }
+        }
+        let mut y = vec![0.0; off];
+        for (name, v) in &scenario.initial {
+            let i = layout.index(name).expect("validated: a plant state");
+            y[i] = *v;
+        }
+        let mut ext_const = vec![0.0; layout.external];
+        for &(i, v) in &scenario.external {
+            ext_const[i] = v;
+        }
+        let lp = Loop {
+            plant,
+            rotors,
+            ctrls,
+            cont_xi,
+            n_x,
+            held: vec![0.0; layout.inputs],
+            ext_const,
+            input_limits: scenario.input_limits.clone(),
+            refs: vec![0.0; scenario.references.len()],
+            env: vec![0.0; layout.len()],
+            solver,
+            anti_windup: scenario.anti_windup,
+        };
+        Ok((lp, y))
+    }
+
+    /// Rotors start at the steady state of the command that holds the zero reference (hover
+    /// before the first step); repeated passes settle the Ω_r the premises read.
+    fn settle_rotors(&mut self, y: &mut [f64]) {
+        if self.rotors.is_none() {
+            return;
+        }
+        for _ in 0..3 {
+            self.fill_env(y);
+            for ci in 0..self.ctrls.len() {
+                if self.ctrls[ci].period.is_some() {
+                    let e = self.ctrls[ci].evaluate_fixed(&self.env, &self.refs);
+                    for (k, &i) in self.ctrls[ci].inputs.iter().enumerate() {
+                        self.held[i] = e.u[k];
+                    }
+                }
+            }
+            let (cmd, _) = self.commands(y, false);
+            let r = self.rotors.as_ref().expect("checked");
+            let s = r.steady(&r.command(&cmd).speeds);
+            let rr = self.rot_range();
+            y[rr].copy_from_slice(&s);
+        }
+    }
+
+    /// Discrete controllers due at `t` sample, compute and hold (ZOH); then their ξ advances
+    /// (unless anti-windup holds it). Returns whether an online MPC step fell back.
+    fn sample_due(&mut self, t: f64, y: &[f64], sampling: &mut Sampling) -> bool {
+        let mut fallback = false;
+        for ci in 0..self.ctrls.len() {
+            let Some((k, p)) = sampling.next[ci] else { continue };
+            if (k as f64 * p - t).abs() >= TIME_EPS {
+                continue;
+            }
+            self.fill_env(y);
+            let xi = self.ctrls[ci].xi.clone();
+            let e = self.ctrls[ci].evaluate(&self.env, &self.refs, &xi, self.solver);
+            for (kk, &i) in self.ctrls[ci].inputs.iter().enumerate() {
+                self.held[i] = e.u[kk];
+            }
+            fallback |= e.fallback;
+            let (env, refs) = (self.env.clone(), self.refs.clone());
+            let hold = self.anti_windup && (e.clamped || self.saturated(&self.held, &self.ctrls[ci].inputs));
+            if !hold {
+                self.ctrls[ci].advance_integral(&env, &refs);
+            }
+            sampling.last_eval[ci] = Some(e);
+            sampling.count[ci] += 1;
+            sampling.next[ci] = Some((k + 1, p));
+        }
+        fallback
+    }
+
+    /// One row of the time series: time, plant states and derived signals, references,
+    /// commanded and applied inputs, rotor speeds, external signals, each controller's
+    /// premises, memberships and outside flag, then the loop's flags.
+    fn record(&self, spec: &Spec, scenario: &Scenario, s: &mut Series, r: RowInput<'_>) {
+        let layout = &self.plant.layout;
+        let nd = layout.n_states + layout.n_derived;
+        s.group(|| ["t".to_string()], [r.t]);
+        s.group(|| layout.names[..nd].to_vec(), self.env[..nd].iter().copied());
+        s.group(
+            || scenario.references.iter().map(|x| format!("ref.{}", x.signal)),
+            self.refs.iter().copied(),
+        );
+        s.group(
+            || spec.inputs.iter().map(|u| format!("cmd.{u}")),
+            r.snap.cmd.iter().copied(),
+        );
+        s.group(|| spec.inputs.clone(), self.env[nd..nd + layout.inputs].iter().copied());
+        if let Some(rot) = &self.rotors {
+            s.group(
+                || rot.names.iter().map(|n| format!("{n}_cmd")),
+                r.snap.speeds_cmd.iter().copied(),
+            );
+            s.group(|| rot.names.clone(), r.y[self.rot_range()].iter().copied());
+        }
+        s.group(|| spec.external.clone(), self.env[nd + layout.inputs..].iter().copied());
+        let mut saturated = r.snap.saturated;
+        for (ci, c) in self.ctrls.iter().enumerate() {
+            let names = || {
+                let d = &c.design;
+                let premises = c.premise_names.iter().map(move |p| format!("{d}.{p}"));
+                let weights = (1..=c.n_rules()).map(move |i| format!("{d}.h{i}"));
+                premises.chain(weights).chain([format!("{d}.outside")])
+            };
+            match r.snap.evals[ci].as_ref().or(r.last_eval[ci].as_ref()) {
+                Some(e) => {
+                    let values = e
+                        .premises
+                        .iter()
+                        .chain(&e.h)
+                        .copied()
+                        .chain([f64::from(u8::from(e.outside))]);
+                    s.group(names, values);
+                    saturated |= e.clamped;
+                }
+                None => s.group(
+                    names,
+                    std::iter::repeat_n(f64::NAN, c.premise_names.len() + c.n_rules() + 1),
+                ),
+            }
+        }
+        s.group(
+            || ["saturated", "rotors_clamped", "mpc_fallback"].map(String::from),
+            [
+                f64::from(u8::from(saturated)),
+                r.snap.clamped_rotors as f64,
+                f64::from(u8::from(r.fallback_now)),
+            ],
+        );
+        s.end_row();
+    }
+
+    /// Integrates from `t` over `dt`. Step doubling on the first step of the interval,
+    /// `|y_h − y_{h/2,h/2}| / 15`: while it exceeds `LOCAL_TOLERANCE` the interval's step is
+    /// halved (down to step / 2^REFINE), so a stiff closed loop (large gains) is integrated
+    /// stably instead of blowing up.
+    fn integrate(&mut self, y: &mut [f64], dt: f64, step: f64, ig: &mut Integration) {
+        let mut n = (dt / step - 1e-9).ceil().max(1.0) as usize;
+        let mut refinements = 0;
+        let h = loop {
+            let h = dt / n as f64;
+            ig.y_full.copy_from_slice(y);
+            self.rk4(&mut ig.y_full, h, &mut ig.k);
+            ig.y_half.copy_from_slice(y);
+            self.rk4(&mut ig.y_half, 0.5 * h, &mut ig.k);
+            self.rk4(&mut ig.y_half, 0.5 * h, &mut ig.k);
+            let err = ig
+                .y_full
+                .iter()
+                .zip(&ig.y_half)
+                .map(|(a, b)| (a - b).abs() / 15.0 / (1.0 + b.abs()))
+                .fold(0.0, f64::max);
+            if err <= LOCAL_TOLERANCE || refinements == REFINE {
+                ig.max_local_error = ig.max_local_error.max(err);
+                ig.min_step = ig.min_step.min(h);
+                break h;
+            }
+            n *= 2;
+            refinements += 1;
+        };
+        y.copy_from_slice(&ig.y_half);
+        ig.steps += 1;
+        for _ in 1..n {
+            self.rk4(y, h, &mut ig.k);
+            ig.steps += 1;
+        }
+    }
+}
+
+/// The next event after `t`: a discrete sample, a reference step, an output time or the end.
+fn next_event(t: f64, duration: f64, next_output: f64, sampling: &Sampling, ref_times: &[f64]) -> f64 {
+    let mut t_next = duration.min(next_output);
+    for (k, p) in sampling.next.iter().flatten() {
+        t_next = t_next.min(*k as f64 * p);
+    }
+    for &rt in ref_times {
+        if rt > t + TIME_EPS {
+            t_next = t_next.min(rt);
+        }
+    }
+    t_next
+}
+
 /// Simulates one run with given controllers (the library entry for tests and tools that
 /// bring their own controllers or solver).
 pub fn run_loop(
@@ -321,222 +604,70 @@ pub fn run_loop(
     solver: &dyn SdpSolver,
 ) -> Result<RunOutput> {
     let wall = Instant::now();
-    let layout = &plant.layout;
-    let rotors = scenario
-        .actuator
-        .map(|a| Rotors::new(spec, &spec.actuators[a]))
-        .transpose()?;
-    let n_x = plant.n_states();
-    let n_rot = rotors.as_ref().map_or(0, |r| r.len());
-    let mut cont_xi = Vec::new();
-    let mut off = n_x + n_rot;
-    for c in &ctrls {
-        if c.period.is_none() && c.n_integral() > 0 {
-            cont_xi.push(Some(off));
-            off += c.n_integral();
-        } else {
-            cont_xi.push(None);
-        }
-    }
-    let mut y = vec![0.0; off];
-    for (name, v) in &scenario.initial {
-        let i = layout.index(name).expect("validated: a plant state");
-        y[i] = *v;
-    }
-    let mut ext_const = vec![0.0; layout.external];
-    for &(i, v) in &scenario.external {
-        ext_const[i] = v;
-    }
-    let mut lp = Loop {
-        plant,
-        rotors,
-        ctrls,
-        cont_xi,
-        n_x,
-        held: vec![0.0; layout.inputs],
-        ext_const,
-        input_limits: scenario.input_limits.clone(),
-        refs: vec![0.0; scenario.references.len()],
-        env: vec![0.0; layout.len()],
-        solver,
-        anti_windup: scenario.anti_windup,
-    };
-
-    // Rotors start at the steady state of the command that holds the zero reference
-    // (hover before the first step); two passes settle the Ω_r the premises read.
-    if lp.rotors.is_some() {
-        for _ in 0..3 {
-            lp.fill_env(&y);
-            for ci in 0..lp.ctrls.len() {
-                if lp.ctrls[ci].period.is_some() {
-                    let e = lp.ctrls[ci].evaluate_fixed(&lp.env, &lp.refs);
-                    for (k, &i) in lp.ctrls[ci].inputs.iter().enumerate() {
-                        lp.held[i] = e.u[k];
-                    }
-                }
-            }
-            let (cmd, _) = lp.commands(&y, false);
-            let r = lp.rotors.as_ref().expect("checked");
-            let s = r.steady(&r.command(&cmd).speeds);
-            y[n_x..n_x + n_rot].copy_from_slice(&s);
-        }
-    }
-
-    // Columns of the time series.
-    let mut columns = vec!["t".to_string()];
-    columns.extend(layout.names[..layout.n_states + layout.n_derived].iter().cloned());
-    columns.extend(scenario.references.iter().map(|r| format!("ref.{}", r.signal)));
-    columns.extend(spec.inputs.iter().map(|u| format!("cmd.{u}")));
-    columns.extend(spec.inputs.iter().cloned());
-    if let Some(r) = &lp.rotors {
-        columns.extend(r.names.iter().map(|n| format!("{n}_cmd")));
-        columns.extend(r.names.iter().cloned());
-    }
-    columns.extend(spec.external.iter().cloned());
-    for c in &lp.ctrls {
-        columns.extend(c.premise_names.iter().map(|p| format!("{}.{p}", c.design)));
-        columns.extend((1..=c.n_rules()).map(|i| format!("{}.h{i}", c.design)));
-        columns.push(format!("{}.outside", c.design));
-    }
-    columns.push("saturated".into());
-    columns.push("rotors_clamped".into());
-    columns.push("mpc_fallback".into());
-
+    let (mut lp, mut y) = Loop::new(spec, scenario, plant, ctrls, solver)?;
+    lp.settle_rotors(&mut y);
     let duration = scenario.duration;
-    let mut next_sample: Vec<Option<(usize, f64)>> = lp.ctrls.iter().map(|c| c.period.map(|p| (0, p))).collect();
-    let mut samples = vec![0usize; lp.ctrls.len()];
-    let mut last_eval: Vec<Option<Evaluation>> = vec![None; lp.ctrls.len()];
+    let n_ctrls = lp.ctrls.len();
+    let mut sampling = Sampling {
+        next: lp.ctrls.iter().map(|c| c.period.map(|p| (0, p))).collect(),
+        count: vec![0; n_ctrls],
+        last_eval: vec![None; n_ctrls],
+    };
     let ref_times: Vec<f64> = scenario
         .references
         .iter()
         .flat_map(|r| r.steps.iter().map(|s| s.0))
         .filter(|&t| t > 0.0 && t < duration)
         .collect();
-    let mut k_out = 0usize;
-    let mut rows = Vec::new();
-    let mut t = 0.0;
-    let mut diverged_at = None;
-    let mut steps = 0usize;
-    let mut max_local_error: f64 = 0.0;
-    let mut min_step = scenario.step;
-    let mut kbuf: [Vec<f64>; 5] = std::array::from_fn(|_| vec![0.0; y.len()]);
-    let mut y_half = vec![0.0; y.len()];
-    let mut y_full = vec![0.0; y.len()];
+    let mut ig = Integration {
+        steps: 0,
+        min_step: scenario.step,
+        max_local_error: 0.0,
+        k: std::array::from_fn(|_| vec![0.0; y.len()]),
+        y_half: vec![0.0; y.len()],
+        y_full: vec![0.0; y.len()],
+    };
+    let mut series = Series::new();
+    let (mut k_out, mut t, mut diverged_at) = (0usize, 0.0, None);
     loop {
         for (r, v) in scenario.references.iter().zip(lp.refs.iter_mut()) {
             *v = r.value(t + TIME_EPS);
         }
-        // Discrete controllers due now sample, compute and hold (ZOH); then ξ advances.
-        let mut fallback_now = false;
-        for ci in 0..lp.ctrls.len() {
-            if let Some((k, p)) = next_sample[ci]
-                && (k as f64 * p - t).abs() < TIME_EPS
-            {
-                lp.fill_env(&y);
-                let xi = lp.ctrls[ci].xi.clone();
-                let e = lp.ctrls[ci].evaluate(&lp.env, &lp.refs, &xi, solver);
-                for (kk, &i) in lp.ctrls[ci].inputs.iter().enumerate() {
-                    lp.held[i] = e.u[kk];
-                }
-                fallback_now |= e.fallback;
-                let env = lp.env.clone();
-                let refs = lp.refs.clone();
-                let hold = lp.anti_windup && (e.clamped || lp.saturated(&lp.held, &lp.ctrls[ci].inputs));
-                if !hold {
-                    lp.ctrls[ci].advance_integral(&env, &refs);
-                }
-                last_eval[ci] = Some(e);
-                samples[ci] += 1;
-                next_sample[ci] = Some((k + 1, p));
-            }
-        }
+        let fallback_now = lp.sample_due(t, &y, &mut sampling);
         if (k_out as f64 * scenario.output_step - t).abs() < TIME_EPS || t >= duration - TIME_EPS {
             let snap = lp.snapshot(&y);
-            let mut row = Vec::with_capacity(columns.len());
-            row.push(t);
-            row.extend_from_slice(&lp.env[..layout.n_states + layout.n_derived]);
-            row.extend_from_slice(&lp.refs);
-            row.extend_from_slice(&snap.cmd);
-            let inp = layout.n_states + layout.n_derived;
-            row.extend_from_slice(&lp.env[inp..inp + layout.inputs]);
-            if lp.rotors.is_some() {
-                row.extend_from_slice(&snap.speeds_cmd);
-                row.extend_from_slice(&y[lp.rot_range()]);
-            }
-            row.extend_from_slice(&lp.env[inp + layout.inputs..]);
-            let mut saturated = snap.saturated;
-            for (ci, c) in lp.ctrls.iter().enumerate() {
-                let e = snap.evals[ci].as_ref().or(last_eval[ci].as_ref());
-                match e {
-                    Some(e) => {
-                        row.extend_from_slice(&e.premises);
-                        row.extend_from_slice(&e.h);
-                        row.push(f64::from(u8::from(e.outside)));
-                        saturated |= e.clamped;
-                    }
-                    None => row.extend(std::iter::repeat_n(f64::NAN, c.premise_names.len() + c.n_rules() + 1)),
-                }
-            }
-            row.push(f64::from(u8::from(saturated)));
-            row.push(snap.clamped_rotors as f64);
-            row.push(f64::from(u8::from(fallback_now)));
-            rows.push(row);
+            let row = RowInput {
+                t,
+                y: &y,
+                snap,
+                last_eval: &sampling.last_eval,
+                fallback_now,
+            };
+            lp.record(spec, scenario, &mut series, row);
             k_out += 1;
         }
         if t >= duration - TIME_EPS || diverged_at.is_some() {
             break;
         }
-        // The next event: a sample, a reference step, an output time or the end.
-        let mut t_next = duration.min(k_out as f64 * scenario.output_step);
-        for (k, p) in next_sample.iter().flatten() {
-            t_next = t_next.min(*k as f64 * p);
-        }
-        for &rt in &ref_times {
-            if rt > t + TIME_EPS {
-                t_next = t_next.min(rt);
-            }
-        }
-        let dt = t_next - t;
-        let mut n = (dt / scenario.step - 1e-9).ceil().max(1.0) as usize;
-        // Step doubling on the first step of the interval, |y_h − y_{h/2,h/2}| / 15: while it
-        // exceeds LOCAL_TOLERANCE the interval's step is halved (down to step / 2^REFINE), so
-        // a stiff closed loop (large gains) is integrated stably instead of blowing up.
-        let mut refinements = 0;
-        let h = loop {
-            let h = dt / n as f64;
-            y_full.copy_from_slice(&y);
-            lp.rk4(&mut y_full, h, &mut kbuf);
-            y_half.copy_from_slice(&y);
-            lp.rk4(&mut y_half, 0.5 * h, &mut kbuf);
-            lp.rk4(&mut y_half, 0.5 * h, &mut kbuf);
-            let err = y_full
-                .iter()
-                .zip(&y_half)
-                .map(|(a, b)| (a - b).abs() / 15.0 / (1.0 + b.abs()))
-                .fold(0.0, f64::max);
-            if err <= LOCAL_TOLERANCE || refinements == REFINE {
-                max_local_error = max_local_error.max(err);
-                min_step = min_step.min(h);
-                break h;
-            }
-            n *= 2;
-            refinements += 1;
-        };
-        y.copy_from_slice(&y_half);
-        steps += 1;
-        for _ in 1..n {
-            lp.rk4(&mut y, h, &mut kbuf);
-            steps += 1;
-        }
+        let t_next = next_event(t, duration, k_out as f64 * scenario.output_step, &sampling, &ref_times);
+        lp.integrate(&mut y, t_next - t, scenario.step, &mut ig);
         t = t_next;
-        if y[..n_x].iter().any(|v| !v.is_finite() || v.abs() > scenario.divergence) {
+        if y[..lp.n_x]
+            .iter()
+            .any(|v| !v.is_finite() || v.abs() > scenario.divergence)
+        {
             diverged_at = Some(t);
         }
     }
-    let controllers = lp.ctrls.iter().zip(&samples).map(|(c, &s)| summary(c, s)).collect();
+    let controllers = lp
+        .ctrls
+        .iter()
+        .zip(&sampling.count)
+        .map(|(c, &s)| summary(c, s))
+        .collect();
     let metrics = metrics::compute(
-        &columns,
-        &rows,
+        &series.columns,
+        &series.rows,
         scenario,
         &lp.ctrls,
         lp.rotors.as_ref().map(|r| r.names.as_slice()),
@@ -546,15 +677,15 @@ pub fn run_loop(
         designs: lp.ctrls.iter().map(|c| c.design.clone()).collect(),
         online: run.online,
         online_solver: run.online.then_some(run.online_solver),
-        columns,
-        rows,
+        columns: series.columns,
+        rows: series.rows,
         diverged_at,
         integration: IntegrationInfo {
             method: "rk4, step halved per interval until the step-doubling estimate is below 1e-9".into(),
             max_step: scenario.step,
-            min_step,
-            steps,
-            max_local_error,
+            min_step: ig.min_step,
+            steps: ig.steps,
+            max_local_error: ig.max_local_error,
         },
         controllers,
         metrics,
