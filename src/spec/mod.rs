@@ -5,6 +5,7 @@
 mod design;
 mod raw;
 mod scenario;
+mod subsystem;
 
 pub use design::{Decay, MpcSpec, Relaxation, Theorem, TheoremSpec};
 pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
@@ -12,7 +13,7 @@ pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain,
 use crate::error::{Result, TsfcError};
 use crate::expr::{BoundExpr, Expr};
 use indexmap::IndexMap;
-use raw::{RawSpec, RawSubsystem, RawValue, SMatrix, SValue};
+use raw::{RawSpec, RawValue, SValue};
 use std::collections::{HashMap, HashSet};
 use std::ops::Range;
 use std::path::{Path, PathBuf};
@@ -230,7 +231,13 @@ impl Ctx<'_> {
         }
         let mut subsystems = Vec::new();
         for (name, rs) in &raw.subsystems {
-            subsystems.push(self.subsystem(name, rs, &parameters, &states, &inputs, &external, &all_signals)?);
+            let signals = subsystem::Signals {
+                states: &states,
+                inputs: &inputs,
+                external: &external,
+                all: &all_signals,
+            };
+            subsystems.push(self.subsystem(name, rs, &parameters, &signals)?);
         }
         let mut designs = Vec::new();
         for (name, rd) in &raw.designs {
@@ -267,18 +274,16 @@ impl Ctx<'_> {
         }
         let mut scenarios = Vec::new();
         for (name, rs) in &raw.scenarios {
-            scenarios.push(self.scenario(
-                name,
-                rs,
-                &parameters,
-                &states,
-                &inputs,
-                &external,
-                &subsystems,
-                &designs,
-                &plants,
-                &actuators,
-            )?);
+            let env = scenario::ScenarioEnv {
+                params: &parameters,
+                inputs: &inputs,
+                external: &external,
+                subsystems: &subsystems,
+                designs: &designs,
+                plants: &plants,
+                actuators: &actuators,
+            };
+            scenarios.push(self.scenario(name, rs, &env)?);
         }
         let meta = raw.spec.as_ref();
         let name = meta.and_then(|m| m.name.clone()).unwrap_or_else(|| {
@@ -503,351 +508,6 @@ impl Ctx<'_> {
             out.push(s.get_ref().clone());
         }
         Ok(out)
-    }
-
-    #[allow(clippy::too_many_arguments)]
-    fn subsystem(
-        &self,
-        name: &str,
-        rs: &RawSubsystem,
-        params: &IndexMap<String, f64>,
-        states: &[String],
-        inputs: &[String],
-        external: &[String],
-        all_signals: &HashSet<&str>,
-    ) -> Result<Subsystem> {
-        let key = format!("subsystems.{name}");
-        let time = match rs.time.as_ref().map(|t| t.get_ref().as_str()) {
-            None | Some("continuous") => {
-                if let Some(p) = &rs.period {
-                    return Err(self.err(
-                        format!("{key}.period"),
-                        Some(p.span()),
-                        "a period only applies to time = \"discrete\"",
-                    ));
-                }
-                if let Some(d) = &rs.discretization {
-                    return Err(self.err(
-                        format!("{key}.discretization"),
-                        Some(d.span()),
-                        "a discretization only applies to time = \"discrete\"",
-                    ));
-                }
-                TimeDomain::Continuous
-            }
-            Some("discrete") => {
-                let t = rs.time.as_ref().expect("matched Some");
-                let p = rs.period.as_ref().ok_or_else(|| {
-                    self.err(
-                        format!("{key}.period"),
-                        Some(t.span()),
-                        "time = \"discrete\" needs period = T (seconds, > 0)",
-                    )
-                })?;
-                let period = self.positive(&format!("{key}.period"), p, params, "the period")?;
-                let method = match rs.discretization.as_ref().map(|d| d.get_ref().as_str()) {
-                    None => None,
-                    Some("euler") => Some(Discretization::Euler),
-                    Some("zoh") => Some(Discretization::Zoh),
-                    Some(other) => {
-                        let d = rs.discretization.as_ref().expect("matched Some");
-                        return Err(self.err(
-                            format!("{key}.discretization"),
-                            Some(d.span()),
-                            format!("unknown discretization '{other}'; expected \"euler\" or \"zoh\" (omit it when A, B are already discrete)"),
-                        ));
-                    }
-                };
-                TimeDomain::Discrete { period, method }
-            }
-            Some(other) => {
-                let t = rs.time.as_ref().expect("matched Some");
-                return Err(self.err(
-                    format!("{key}.time"),
-                    Some(t.span()),
-                    format!("unknown time domain '{other}'; expected \"continuous\" or \"discrete\""),
-                ));
-            }
-        };
-        let sub_states = self.subset(&format!("{key}.states"), &rs.states, states, "state")?;
-        let sub_inputs = self.subset(&format!("{key}.inputs"), &rs.inputs, inputs, "input")?;
-        let sub_external = self.subset(&format!("{key}.external"), &rs.external, external, "external")?;
-        if sub_states.is_empty() {
-            return Err(self.err(format!("{key}.states"), None, "at least one state is required"));
-        }
-        if sub_inputs.is_empty() {
-            return Err(self.err(format!("{key}.inputs"), None, "at least one input is required"));
-        }
-
-        // Premises: a name (new, or a signal it stands for) and an expression over signals.
-        let mut premises = Vec::new();
-        for (j, rp) in rs.premises.iter().enumerate() {
-            let pk = format!("{key}.premises[{j}]");
-            let pname = rp.name.get_ref();
-            self.check_identifier(&format!("{pk}.name"), rp.name.span(), pname)?;
-            if params.contains_key(pname) {
-                return Err(self.err(
-                    format!("{pk}.name"),
-                    Some(rp.name.span()),
-                    format!("'{pname}' is already a parameter"),
-                ));
-            }
-            if premises.iter().any(|p: &Premise| &p.name == pname) {
-                return Err(self.err(
-                    format!("{pk}.name"),
-                    Some(rp.name.span()),
-                    format!("premise '{pname}' is declared twice"),
-                ));
-            }
-            let (text, span) = match &rp.expr {
-                Some(e) => (e.get_ref().clone(), e.span()),
-                None => {
-                    if !all_signals.contains(pname.as_str()) {
-                        return Err(self.err(format!("{pk}.expr"), Some(rp.name.span()), format!("premise '{pname}' is not a signal, so it needs expr = \"...\" (an expression of signals and parameters)")));
-                    }
-                    (pname.clone(), rp.name.span())
-                }
-            };
-            if all_signals.contains(pname.as_str()) && text.trim() != pname {
-                return Err(self.err(
-                    format!("{pk}.expr"),
-                    Some(span),
-                    format!("premise '{pname}' has the name of a signal but a different expression; rename it"),
-                ));
-            }
-            let expr = Expr::parse(&text).map_err(|m| {
-                self.err(
-                    format!("{pk}.expr"),
-                    Some(span.clone()),
-                    format!("cannot parse expression '{text}': {m}"),
-                )
-            })?;
-            for n in expr.names() {
-                if !params.contains_key(n) && !all_signals.contains(n.as_str()) {
-                    return Err(self.err(
-                        format!("{pk}.expr"),
-                        Some(span),
-                        format!(
-                            "unknown name '{n}' in '{text}'; expected a signal (state, input, external) or a parameter"
-                        ),
-                    ));
-                }
-            }
-            if rp.bounds.get_ref().len() != 2 {
-                return Err(self.err(
-                    format!("{pk}.bounds"),
-                    Some(rp.bounds.span()),
-                    format!(
-                        "expected [lo, hi] (2 numbers), got {} values",
-                        rp.bounds.get_ref().len()
-                    ),
-                ));
-            }
-            let lo = self.number(&format!("{pk}.bounds[0]"), &rp.bounds.get_ref()[0], params)?;
-            let hi = self.number(&format!("{pk}.bounds[1]"), &rp.bounds.get_ref()[1], params)?;
-            if lo >= hi {
-                return Err(self.err(
-                    format!("{pk}.bounds"),
-                    Some(rp.bounds.span()),
-                    format!("expected lo < hi, got [{lo}, {hi}]"),
-                ));
-            }
-            premises.push(Premise {
-                name: pname.clone(),
-                expr,
-                lo,
-                hi,
-            });
-        }
-
-        let n = sub_states.len();
-        let m = sub_inputs.len();
-        let premise_index = |n: &str| premises.iter().position(|p| p.name == n);
-        let premise_names: Vec<&str> = premises.iter().map(|p| p.name.as_str()).collect();
-        let entry = |mk: &str, label: String, v: &SValue| -> Result<Entry> {
-            let expr = match v.get_ref() {
-                RawValue::Num(x) => Expr::constant(self.finite(&label, v.span(), *x)?),
-                RawValue::Text(t) => Expr::parse(t)
-                    .map_err(|msg| self.err(&label, Some(v.span()), format!("cannot parse expression '{t}': {msg}")))?,
-            };
-            let text = expr.text().to_string();
-            BoundExpr::bind_parameters(expr, params, premise_index).map(|expr| Entry { key: label.clone(), location: Some(self.line_col(&v.span())), expr }).map_err(|unknown| {
-                let hint = if all_signals.contains(unknown.as_str()) {
-                    format!("'{unknown}' is a signal but not a premise of this subsystem: declare it in {key}.premises to make the entry state-dependent")
-                } else {
-                    format!("expected a parameter or a premise of {key} ({})", if premise_names.is_empty() { "none declared".to_string() } else { premise_names.join(", ") })
-                };
-                self.err(&label, Some(v.span()), format!("unknown name '{unknown}' in {mk} entry '{text}'; {hint}"))
-            })
-        };
-        let matrix = |mk: &str, raw: &SMatrix, rows: usize, cols: usize, what: &str| -> Result<Vec<Vec<Entry>>> {
-            let mkey = format!("{key}.{mk}");
-            let r = raw.get_ref();
-            if r.len() != rows {
-                return Err(self.err(
-                    &mkey,
-                    Some(raw.span()),
-                    format!("expected {rows} rows ({what}), got {}", r.len()),
-                ));
-            }
-            r.iter()
-                .enumerate()
-                .map(|(i, row)| {
-                    if row.len() != cols {
-                        return Err(self.err(
-                            &mkey,
-                            Some(raw.span()),
-                            format!(
-                                "row {} has {} entries; expected {cols} ({})",
-                                i + 1,
-                                row.len(),
-                                column_meaning(mk)
-                            ),
-                        ));
-                    }
-                    row.iter()
-                        .enumerate()
-                        .map(|(j, v)| entry(mk, format!("{mkey} (row {}, column {})", i + 1, j + 1), v))
-                        .collect()
-                })
-                .collect()
-        };
-        let (a, b, vertices) = match (&rs.a, &rs.b, &rs.vertices) {
-            (Some(a), Some(b), None) => (
-                matrix("A", a, n, n, "one per state: A must be square")?,
-                matrix("B", b, n, m, "one per state")?,
-                None,
-            ),
-            (None, None, Some(vs)) => {
-                if !premises.is_empty() {
-                    return Err(self.err(format!("{key}.vertices"), Some(vs.span()), "explicit vertices take no premises (their memberships are not modeled): remove premises or write A and B in the premises"));
-                }
-                if vs.get_ref().is_empty() {
-                    return Err(self.err(
-                        format!("{key}.vertices"),
-                        Some(vs.span()),
-                        "expected at least one vertex { A = ..., B = ... }",
-                    ));
-                }
-                if let Some(g) = &rs.g {
-                    return Err(self.err(
-                        format!("{key}.G"),
-                        Some(g.span()),
-                        "G is not supported with explicit vertices",
-                    ));
-                }
-                let v = vs
-                    .get_ref()
-                    .iter()
-                    .enumerate()
-                    .map(|(i, rv)| {
-                        Ok((
-                            matrix(
-                                &format!("vertices[{i}].A"),
-                                &rv.a,
-                                n,
-                                n,
-                                "one per state: A must be square",
-                            )?,
-                            matrix(&format!("vertices[{i}].B"), &rv.b, n, m, "one per state")?,
-                        ))
-                    })
-                    .collect::<Result<Vec<_>>>()?;
-                (Vec::new(), Vec::new(), Some(v))
-            }
-            (_, _, Some(vs)) => {
-                return Err(self.err(
-                    format!("{key}.vertices"),
-                    Some(vs.span()),
-                    "give either A and B (with premises) or vertices, not both",
-                ));
-            }
-            (None, _, None) => {
-                return Err(self.err(format!("{key}.A"), None, "missing field `A` (or give vertices = [...])"));
-            }
-            (_, None, None) => {
-                return Err(self.err(format!("{key}.B"), None, "missing field `B` (or give vertices = [...])"));
-            }
-        };
-        let g = match &rs.g {
-            Some(g) => {
-                if sub_external.is_empty() {
-                    return Err(self.err(
-                        format!("{key}.G"),
-                        Some(g.span()),
-                        format!("G needs the external signals it multiplies: add {key}.external"),
-                    ));
-                }
-                Some(matrix("G", g, n, sub_external.len(), "one per state")?)
-            }
-            None => None,
-        };
-        let c = match &rs.c {
-            Some(c) => {
-                if c.get_ref().len() != n {
-                    return Err(self.err(
-                        format!("{key}.c"),
-                        Some(c.span()),
-                        format!("expected {n} entries (one per state), got {}", c.get_ref().len()),
-                    ));
-                }
-                Some(
-                    c.get_ref()
-                        .iter()
-                        .enumerate()
-                        .map(|(i, v)| entry("c", format!("{key}.c (row {})", i + 1), v))
-                        .collect::<Result<Vec<_>>>()?,
-                )
-            }
-            None => None,
-        };
-        let integral = match &rs.integral {
-            Some(ri) => {
-                let outs = self.subset(&format!("{key}.integral.outputs"), &ri.outputs, &sub_states, "state")?;
-                if outs.is_empty() {
-                    return Err(self.err(
-                        format!("{key}.integral.outputs"),
-                        None,
-                        "list at least one state to integrate, or remove [integral]",
-                    ));
-                }
-                outs.iter()
-                    .map(|o| sub_states.iter().position(|s| s == o).expect("subset"))
-                    .collect()
-            }
-            None => Vec::new(),
-        };
-        let actuator = match &rs.actuator {
-            None => None,
-            Some(ra) => {
-                let lag = self.positive(
-                    &format!("{key}.actuator.lag"),
-                    &ra.lag,
-                    params,
-                    "the lag (time constant, s)",
-                )?;
-                let gain = match &ra.gain {
-                    Some(g) => self.positive(&format!("{key}.actuator.gain"), g, params, "the gain")?,
-                    None => 1.0,
-                };
-                Some(Actuator { lag, gain })
-            }
-        };
-        Ok(Subsystem {
-            name: name.to_string(),
-            actuator,
-            time,
-            states: sub_states,
-            inputs: sub_inputs,
-            external: sub_external,
-            premises,
-            a,
-            b,
-            vertices,
-            g,
-            c,
-            integral,
-        })
     }
 }
 

@@ -423,29 +423,77 @@ impl Ctx<'_> {
         })
     }
 
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn scenario(
-        &self,
-        name: &str,
-        rs: &RawScenario,
-        params: &IndexMap<String, f64>,
-        spec_states: &[String],
-        inputs: &[String],
-        external: &[String],
-        subsystems: &[super::Subsystem],
-        designs: &[DesignSpec],
-        plants: &[PlantModel],
-        actuators: &[RotorChain],
-    ) -> Result<Scenario> {
-        let key = format!("scenarios.{name}");
-        let positive = |k: &str, v: &SValue, what: &str| self.positive(k, v, params, what);
-        let duration = positive(&format!("{key}.duration"), &rs.duration, "the duration")?;
-        let pk = format!("{key}.plant");
-        let plant = match rs.plant.get_ref() {
+    pub(super) fn scenario(&self, name: &str, rs: &RawScenario, env: &ScenarioEnv<'_>) -> Result<Scenario> {
+        let sc = ScenarioParser {
+            ctx: self,
+            key: format!("scenarios.{name}"),
+            env,
+        };
+        let duration = sc.positive(&format!("{}.duration", sc.key), &rs.duration, "the duration")?;
+        let plant = sc.plant(rs)?;
+        let (plant_states, plant_signals) = sc.plant_signals(&plant);
+        let actuator = sc.actuator(rs)?;
+        let (step, output_step, divergence) = sc.steps(rs, duration)?;
+        Ok(Scenario {
+            name: name.to_string(),
+            description: rs.description.clone(),
+            duration,
+            plant,
+            initial: sc.initial(rs, &plant_states)?,
+            references: sc.references(rs, &plant_states, &plant_signals)?,
+            actuator,
+            external: sc.external(rs, actuator)?,
+            input_limits: sc.input_limits(rs)?,
+            feedforward: sc.feedforward(rs)?,
+            step,
+            output_step,
+            divergence,
+            anti_windup: rs.anti_windup.unwrap_or(false),
+            runs: sc.runs(rs)?,
+        })
+    }
+}
+
+/// What a scenario may refer to: the spec's signals, subsystems, designs, plants and
+/// actuators, all validated already.
+pub(super) struct ScenarioEnv<'a> {
+    pub params: &'a IndexMap<String, f64>,
+    pub inputs: &'a [String],
+    pub external: &'a [String],
+    pub subsystems: &'a [super::Subsystem],
+    pub designs: &'a [DesignSpec],
+    pub plants: &'a [PlantModel],
+    pub actuators: &'a [RotorChain],
+}
+
+/// One `[scenarios.NAME]` table being validated, section by section.
+struct ScenarioParser<'a> {
+    ctx: &'a Ctx<'a>,
+    key: String,
+    env: &'a ScenarioEnv<'a>,
+}
+
+impl<'a> std::ops::Deref for ScenarioParser<'a> {
+    type Target = ScenarioEnv<'a>;
+    fn deref(&self) -> &ScenarioEnv<'a> {
+        self.env
+    }
+}
+
+impl ScenarioParser<'_> {
+    fn positive(&self, key: &str, v: &SValue, what: &str) -> Result<f64> {
+        self.ctx.positive(key, v, self.params, what)
+    }
+
+    /// `plant`: a `[plants.*]` name, or the subsystems whose models make up the plant (each
+    /// state modeled exactly once).
+    fn plant(&self, rs: &RawScenario) -> Result<PlantChoice> {
+        let pk = format!("{}.plant", self.key);
+        Ok(match rs.plant.get_ref() {
             toml::Value::String(s) => {
-                let idx = plants.iter().position(|p| &p.name == s).ok_or_else(|| {
-                    let known: Vec<&str> = plants.iter().map(|p| p.name.as_str()).collect();
-                    self.err(
+                let idx = self.plants.iter().position(|p| &p.name == s).ok_or_else(|| {
+                    let known: Vec<&str> = self.plants.iter().map(|p| p.name.as_str()).collect();
+                    self.ctx.err(
                         &pk,
                         Some(rs.plant.span()),
                         format!(
@@ -464,23 +512,24 @@ impl Ctx<'_> {
                 let mut idx = Vec::new();
                 let mut covered: Vec<&str> = Vec::new();
                 for it in items {
-                    let s = it
-                        .as_str()
-                        .ok_or_else(|| self.err(&pk, Some(rs.plant.span()), "expected subsystem names (strings)"))?;
-                    let i = subsystems
-                        .iter()
-                        .position(|x| x.name == s)
-                        .ok_or_else(|| self.err(&pk, Some(rs.plant.span()), format!("unknown subsystem '{s}'")))?;
-                    let sub = &subsystems[i];
+                    let s = it.as_str().ok_or_else(|| {
+                        self.ctx
+                            .err(&pk, Some(rs.plant.span()), "expected subsystem names (strings)")
+                    })?;
+                    let i = self.subsystems.iter().position(|x| x.name == s).ok_or_else(|| {
+                        self.ctx
+                            .err(&pk, Some(rs.plant.span()), format!("unknown subsystem '{s}'"))
+                    })?;
+                    let sub = &self.subsystems[i];
                     if sub.vertices.is_some() {
-                        return Err(self.err(&pk, Some(rs.plant.span()), format!("subsystem '{s}' is given by explicit vertices: it has no state-dependent model to simulate")));
+                        return Err(self.ctx.err(&pk, Some(rs.plant.span()), format!("subsystem '{s}' is given by explicit vertices: it has no state-dependent model to simulate")));
                     }
                     if let TimeDomain::Discrete { method: None, .. } = sub.time {
-                        return Err(self.err(&pk, Some(rs.plant.span()), format!("subsystem '{s}' is written in discrete form: the plant must be continuous (use a continuous subsystem, or one with a discretization)")));
+                        return Err(self.ctx.err(&pk, Some(rs.plant.span()), format!("subsystem '{s}' is written in discrete form: the plant must be continuous (use a continuous subsystem, or one with a discretization)")));
                     }
                     for st in &sub.states {
                         if covered.contains(&st.as_str()) {
-                            return Err(self.err(
+                            return Err(self.ctx.err(
                                 &pk,
                                 Some(rs.plant.span()),
                                 format!("state '{st}' is in two plant subsystems; each state needs exactly one model"),
@@ -491,57 +540,78 @@ impl Ctx<'_> {
                     idx.push(i);
                 }
                 if idx.is_empty() {
-                    return Err(self.err(&pk, Some(rs.plant.span()), "expected at least one subsystem"));
+                    return Err(self
+                        .ctx
+                        .err(&pk, Some(rs.plant.span()), "expected at least one subsystem"));
                 }
                 PlantChoice::Subsystems(idx)
             }
             _ => {
-                return Err(self.err(
+                return Err(self.ctx.err(
                     &pk,
                     Some(rs.plant.span()),
                     "expected a plant name or a list of subsystem names",
                 ));
             }
-        };
-        // Signals the plant provides (states and derived signals), for references and initial values.
-        let (plant_states, plant_signals): (Vec<String>, Vec<String>) = match &plant {
+        })
+    }
+
+    /// The plant's states and its derived signals (for references and initial values).
+    fn plant_signals(&self, plant: &PlantChoice) -> (Vec<String>, Vec<String>) {
+        match plant {
             PlantChoice::Model(i) => (
-                plants[*i].states.clone(),
-                plants[*i].signals.iter().map(|s| s.0.clone()).collect(),
+                self.plants[*i].states.clone(),
+                self.plants[*i].signals.iter().map(|s| s.0.clone()).collect(),
             ),
             PlantChoice::Subsystems(v) => (
-                v.iter().flat_map(|&i| subsystems[i].states.clone()).collect(),
+                v.iter().flat_map(|&i| self.subsystems[i].states.clone()).collect(),
                 Vec::new(),
             ),
-        };
-        let _ = spec_states;
+        }
+    }
+
+    fn initial(&self, rs: &RawScenario, plant_states: &[String]) -> Result<Vec<(String, f64)>> {
         let mut initial = Vec::new();
         for (s, v) in &rs.initial {
-            let k = format!("{key}.initial.{s}");
+            let k = format!("{}.initial.{s}", self.key);
             if !plant_states.contains(s) {
-                return Err(self.err(
+                return Err(self.ctx.err(
                     &k,
                     Some(v.span()),
                     format!("'{s}' is not a state of the plant ({})", plant_states.join(", ")),
                 ));
             }
-            initial.push((s.clone(), self.number(&k, v, params)?));
+            initial.push((s.clone(), self.ctx.number(&k, v, self.params)?));
         }
+        Ok(initial)
+    }
+
+    /// Reference steps `[[time, value], ...]` per plant state or signal, times increasing.
+    fn references(
+        &self,
+        rs: &RawScenario,
+        plant_states: &[String],
+        plant_signals: &[String],
+    ) -> Result<Vec<Reference>> {
         let mut references = Vec::new();
         for (s, v) in &rs.references {
-            let k = format!("{key}.references.{s}");
+            let k = format!("{}.references.{s}", self.key);
             if !plant_states.contains(s) && !plant_signals.contains(s) {
-                return Err(self.err(&k, Some(v.span()), format!("'{s}' is not a plant state or signal")));
+                return Err(self
+                    .ctx
+                    .err(&k, Some(v.span()), format!("'{s}' is not a plant state or signal")));
             }
             let mut steps = Vec::new();
             for (i, pair) in v.get_ref().iter().enumerate() {
                 if pair.len() != 2 {
-                    return Err(self.err(&k, Some(v.span()), format!("step {}: expected [time, value]", i + 1)));
+                    return Err(self
+                        .ctx
+                        .err(&k, Some(v.span()), format!("step {}: expected [time, value]", i + 1)));
                 }
-                let t = self.number(&format!("{k}[{i}][0]"), &pair[0], params)?;
-                let val = self.number(&format!("{k}[{i}][1]"), &pair[1], params)?;
+                let t = self.ctx.number(&format!("{k}[{i}][0]"), &pair[0], self.params)?;
+                let val = self.ctx.number(&format!("{k}[{i}][1]"), &pair[1], self.params)?;
                 if t < 0.0 || steps.last().is_some_and(|(tp, _): &(f64, f64)| t <= *tp) {
-                    return Err(self.err(
+                    return Err(self.ctx.err(
                         &k,
                         Some(v.span()),
                         format!("step {}: times must be >= 0 and increasing", i + 1),
@@ -554,72 +624,104 @@ impl Ctx<'_> {
                 steps,
             });
         }
-        let actuator = match &rs.actuator {
+        Ok(references)
+    }
+
+    fn actuator(&self, rs: &RawScenario) -> Result<Option<usize>> {
+        Ok(match &rs.actuator {
             None => None,
-            Some(a) => Some(actuators.iter().position(|x| &x.name == a.get_ref()).ok_or_else(|| {
-                self.err(
-                    format!("{key}.actuator"),
-                    Some(a.span()),
-                    format!("unknown actuator '{}'; expected an [actuators.*] name", a.get_ref()),
-                )
-            })?),
-        };
+            Some(a) => Some(
+                self.actuators
+                    .iter()
+                    .position(|x| &x.name == a.get_ref())
+                    .ok_or_else(|| {
+                        self.ctx.err(
+                            format!("{}.actuator", self.key),
+                            Some(a.span()),
+                            format!("unknown actuator '{}'; expected an [actuators.*] name", a.get_ref()),
+                        )
+                    })?,
+            ),
+        })
+    }
+
+    /// Constant external signals, except those the actuator computes.
+    fn external(&self, rs: &RawScenario, actuator: Option<usize>) -> Result<Vec<(usize, f64)>> {
         let mut ext = Vec::new();
         for (s, v) in &rs.external {
-            let k = format!("{key}.external.{s}");
-            let idx = external
-                .iter()
-                .position(|e| e == s)
-                .ok_or_else(|| self.err(&k, Some(v.span()), format!("'{s}' is not an external signal")))?;
+            let k = format!("{}.external.{s}", self.key);
+            let idx = self.external.iter().position(|e| e == s).ok_or_else(|| {
+                self.ctx
+                    .err(&k, Some(v.span()), format!("'{s}' is not an external signal"))
+            })?;
             if let Some(a) = actuator
-                && actuators[a].signals.iter().any(|(i, _)| *i == idx)
+                && self.actuators[a].signals.iter().any(|(i, _)| *i == idx)
             {
-                return Err(self.err(
+                return Err(self.ctx.err(
                     &k,
                     Some(v.span()),
-                    format!("'{s}' is computed by actuator '{}'", actuators[a].name),
+                    format!("'{s}' is computed by actuator '{}'", self.actuators[a].name),
                 ));
             }
-            ext.push((idx, self.number(&k, v, params)?));
+            ext.push((idx, self.ctx.number(&k, v, self.params)?));
         }
+        Ok(ext)
+    }
+
+    fn input_limits(&self, rs: &RawScenario) -> Result<Vec<(usize, f64, f64)>> {
         let mut input_limits = Vec::new();
         for (s, v) in &rs.input_limits {
-            let k = format!("{key}.input_limits.{s}");
-            let idx = self.input_index(&k, s, v.span(), inputs)?;
-            let (lo, hi) = self.interval(&k, v, params)?;
+            let k = format!("{}.input_limits.{s}", self.key);
+            let idx = self.ctx.input_index(&k, s, v.span(), self.inputs)?;
+            let (lo, hi) = self.ctx.interval(&k, v, self.params)?;
             input_limits.push((idx, lo, hi));
         }
+        Ok(input_limits)
+    }
+
+    fn feedforward(&self, rs: &RawScenario) -> Result<Vec<(usize, f64)>> {
         let mut feedforward = Vec::new();
         for (s, v) in &rs.feedforward {
-            let k = format!("{key}.feedforward.{s}");
-            let idx = self.input_index(&k, s, v.span(), inputs)?;
-            feedforward.push((idx, self.number(&k, v, params)?));
+            let k = format!("{}.feedforward.{s}", self.key);
+            let idx = self.ctx.input_index(&k, s, v.span(), self.inputs)?;
+            feedforward.push((idx, self.ctx.number(&k, v, self.params)?));
         }
+        Ok(feedforward)
+    }
+
+    /// Integration step, output step and divergence limit (defaults 1e-3, 0.01, 1e3).
+    fn steps(&self, rs: &RawScenario, duration: f64) -> Result<(f64, f64, f64)> {
         let step = match &rs.step {
-            Some(v) => positive(&format!("{key}.step"), v, "the step")?,
+            Some(v) => self.positive(&format!("{}.step", self.key), v, "the step")?,
             None => 1e-3,
         };
         let output_step = match &rs.output_step {
-            Some(v) => positive(&format!("{key}.output_step"), v, "the output step")?,
+            Some(v) => self.positive(&format!("{}.output_step", self.key), v, "the output step")?,
             None => 0.01,
         };
         let divergence = match &rs.divergence {
-            Some(v) => positive(&format!("{key}.divergence"), v, "the divergence limit")?,
+            Some(v) => self.positive(&format!("{}.divergence", self.key), v, "the divergence limit")?,
             None => 1e3,
         };
         if step > duration || output_step > duration {
-            return Err(self.err(
-                format!("{key}.step"),
+            return Err(self.ctx.err(
+                format!("{}.step", self.key),
                 None,
                 "the integration and output steps must not exceed the duration",
             ));
         }
+        Ok((step, output_step, divergence))
+    }
+
+    /// The runs: a unique label, designs that drive disjoint inputs, period overrides for
+    /// discrete designs, and the online MPC solver.
+    fn runs(&self, rs: &RawScenario) -> Result<Vec<Run>> {
         let mut runs = Vec::new();
         let mut labels = HashSet::new();
         for (r, rr) in rs.runs.get_ref().iter().enumerate() {
-            let rk = format!("{key}.runs[{r}]");
+            let rk = format!("{}.runs[{r}]", self.key);
             if !labels.insert(rr.label.get_ref().clone()) {
-                return Err(self.err(
+                return Err(self.ctx.err(
                     format!("{rk}.label"),
                     Some(rr.label.span()),
                     format!("label '{}' is used twice", rr.label.get_ref()),
@@ -629,36 +731,40 @@ impl Ctx<'_> {
             let mut driven: Vec<(&str, &str)> = Vec::new();
             for (i, d) in rr.designs.iter().enumerate() {
                 let dk = format!("{rk}.designs[{i}]");
-                let di = designs.iter().position(|x| &x.name == d.get_ref()).ok_or_else(|| {
-                    let known: Vec<&str> = designs.iter().map(|x| x.name.as_str()).collect();
-                    self.err(
-                        &dk,
-                        Some(d.span()),
-                        format!(
-                            "unknown design '{}'; expected one of: {}",
-                            d.get_ref(),
-                            known.join(", ")
-                        ),
-                    )
-                })?;
-                let sub = &subsystems[designs[di].subsystem];
+                let di = self
+                    .designs
+                    .iter()
+                    .position(|x| &x.name == d.get_ref())
+                    .ok_or_else(|| {
+                        let known: Vec<&str> = self.designs.iter().map(|x| x.name.as_str()).collect();
+                        self.ctx.err(
+                            &dk,
+                            Some(d.span()),
+                            format!(
+                                "unknown design '{}'; expected one of: {}",
+                                d.get_ref(),
+                                known.join(", ")
+                            ),
+                        )
+                    })?;
+                let sub = &self.subsystems[self.designs[di].subsystem];
                 if sub.vertices.is_some() {
-                    return Err(self.err(&dk, Some(d.span()), format!("design '{}' is on explicit vertices (no premises to evaluate): it cannot drive a simulation", d.get_ref())));
+                    return Err(self.ctx.err(&dk, Some(d.span()), format!("design '{}' is on explicit vertices (no premises to evaluate): it cannot drive a simulation", d.get_ref())));
                 }
                 for u in &sub.inputs {
                     if let Some((_, other)) = driven.iter().find(|(x, _)| *x == u.as_str()) {
-                        return Err(self.err(
+                        return Err(self.ctx.err(
                             &dk,
                             Some(d.span()),
                             format!("input '{u}' is already driven by design '{other}'"),
                         ));
                     }
-                    driven.push((u, &designs[di].name));
+                    driven.push((u, &self.designs[di].name));
                 }
                 ds.push(di);
             }
             if ds.is_empty() {
-                return Err(self.err(
+                return Err(self.ctx.err(
                     format!("{rk}.designs"),
                     Some(rr.label.span()),
                     "expected at least one design",
@@ -667,21 +773,21 @@ impl Ctx<'_> {
             let mut periods = Vec::new();
             for (dname, v) in &rr.periods {
                 let pk = format!("{rk}.periods.{dname}");
-                let Some(pos) = ds.iter().position(|&d| designs[d].name == *dname) else {
-                    return Err(self.err(
+                let Some(pos) = ds.iter().position(|&d| self.designs[d].name == *dname) else {
+                    return Err(self.ctx.err(
                         &pk,
                         Some(v.span()),
                         format!("'{dname}' is not one of this run's designs"),
                     ));
                 };
-                if subsystems[designs[ds[pos]].subsystem].time.period().is_none() {
-                    return Err(self.err(
+                if self.subsystems[self.designs[ds[pos]].subsystem].time.period().is_none() {
+                    return Err(self.ctx.err(
                         &pk,
                         Some(v.span()),
                         format!("design '{dname}' is continuous: it has no sampling period to change"),
                     ));
                 }
-                periods.push((pos, positive(&pk, v, "the period")?));
+                periods.push((pos, self.positive(&pk, v, "the period")?));
             }
             let online = rr.online.unwrap_or(false);
             let online_solver = match &rr.online_solver {
@@ -689,13 +795,13 @@ impl Ctx<'_> {
                 Some(v) => {
                     let sk = format!("{rk}.online_solver");
                     if !online {
-                        return Err(self.err(&sk, Some(v.span()), "is only used with online = true"));
+                        return Err(self.ctx.err(&sk, Some(v.span()), "is only used with online = true"));
                     }
                     match v.get_ref().as_str() {
                         "ipm" => OnlineSolver::Ipm,
                         "clarabel" => OnlineSolver::Clarabel,
                         other => {
-                            return Err(self.err(
+                            return Err(self.ctx.err(
                                 &sk,
                                 Some(v.span()),
                                 format!("unknown solver '{other}' (expected \"ipm\" or \"clarabel\")"),
@@ -713,28 +819,12 @@ impl Ctx<'_> {
             });
         }
         if runs.is_empty() {
-            return Err(self.err(
-                format!("{key}.runs"),
+            return Err(self.ctx.err(
+                format!("{}.runs", self.key),
                 Some(rs.runs.span()),
                 "expected at least one run ([[scenarios.NAME.runs]] with label and designs)",
             ));
         }
-        Ok(Scenario {
-            name: name.to_string(),
-            description: rs.description.clone(),
-            duration,
-            plant,
-            initial,
-            references,
-            actuator,
-            external: ext,
-            input_limits,
-            feedforward,
-            step,
-            output_step,
-            divergence,
-            anti_windup: rs.anti_windup.unwrap_or(false),
-            runs,
-        })
+        Ok(runs)
     }
 }
