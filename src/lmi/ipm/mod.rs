@@ -222,8 +222,7 @@ impl InteriorPointSolver {
         if total == 0 {
             return done(SolverStatus::Solved, vec![0.0; nvar], 0, None);
         }
-        let c_norm = norm2(c).sqrt();
-        let f0_norm = blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt();
+        let scales = (norm2(c).sqrt(), blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt());
         let Iterate { mut y, mut s, mut z } = match start {
             Some(it) => recentred(it, blocks),
             None => default_start(blocks, c, nvar),
@@ -233,189 +232,42 @@ impl InteriorPointSolver {
         // (iteration, value) of the last halving of the dual residual
         let mut pinf_progress = (0u32, f64::INFINITY);
         for iter in 0..self.max_iter {
-            // Residuals and measures.
-            let rd: Vec<Vec<f64>> = blocks
-                .iter()
-                .zip(&s)
-                .map(|(b, sb)| {
-                    let mut r = b.linear(&y);
-                    axpy(&mut r, 1.0, &b.f0);
-                    axpy(&mut r, -1.0, sb);
-                    r
-                })
-                .collect();
-            let mut az = vec![0.0; nvar];
-            for (b, zb) in blocks.iter().zip(&z) {
-                b.adjoint_into(zb, 1.0, &mut az);
-            }
-            let rp: Vec<f64> = c.iter().zip(&az).map(|(ck, a)| ck - a).collect();
-            let gap: f64 = s.iter().zip(&z).map(|(a, b)| dot(a, b)).sum();
-            let mu = gap / total as f64;
-            let pobj = dot(c, &y);
-            let dobj = -blocks.iter().zip(&z).map(|(b, zb)| dot(&b.f0, zb)).sum::<f64>();
-            let pinf = norm2(&rp).sqrt() / (1.0 + c_norm);
-            let dinf = rd.iter().map(|r| norm2(r)).sum::<f64>().sqrt() / (1.0 + f0_norm);
-            let relgap = gap / (1.0 + pobj.abs() + dobj.abs());
-            if saved.is_none() && relgap < WARM_GAP && pinf < WARM_GAP && dinf < WARM_GAP {
+            let ms = Measures::at(blocks, c, &y, &s, &z, scales);
+            if saved.is_none() && ms.relgap < WARM_GAP && ms.pinf < WARM_GAP && ms.dinf < WARM_GAP {
                 saved = Some(Iterate {
                     y: y.clone(),
                     s: s.clone(),
                     z: z.clone(),
                 });
             }
-            if relgap < self.tol_gap && pinf < self.tol_feas && dinf < self.tol_feas {
+            if ms.relgap < self.tol_gap && ms.pinf < self.tol_feas && ms.dinf < self.tol_feas {
                 return done(SolverStatus::Solved, y, iter, saved);
             }
             // The best iterate within the reduced tolerances: a run that breaks down or
             // stalls later returns it as almost solved.
-            let merit = relgap.max(pinf / 10.0).max(dinf);
+            let merit = ms.relgap.max(ms.pinf / 10.0).max(ms.dinf);
             if merit < self.tol_reduced && best.as_ref().is_none_or(|b| merit < b.0) {
-                best = Some((merit, y.clone(), pinf));
+                best = Some((merit, y.clone(), ms.pinf));
             }
             let stop = |status: SolverStatus, y: Vec<f64>, saved: Option<Iterate>| match best.clone() {
                 Some((_, yb, _)) => done(SolverStatus::AlmostSolved, yb, iter, saved),
                 None => done(status, y, iter, None),
             };
-            // Near the optimum the HKM update of Z loses accuracy (S⁻¹ grows like 1/μ): once
-            // the dual residual jumps above the best iterate's, or stops shrinking while the
-            // gap and y's residual are converged, more iterations do not help.
-            if let Some((_, _, best_pinf)) = &best
-                && pinf > 10.0 * best_pinf.max(self.tol_feas)
-            {
-                return stop(SolverStatus::InsufficientProgress, y, saved);
+            if ms.pinf < 0.5 * pinf_progress.1 {
+                pinf_progress = (iter, ms.pinf);
             }
-            if pinf < 0.5 * pinf_progress.1 {
-                pinf_progress = (iter, pinf);
-            }
-            if best.is_some() && relgap < self.tol_gap && dinf < self.tol_feas && iter >= pinf_progress.0 + 3 {
-                return stop(SolverStatus::InsufficientProgress, y, saved);
-            }
-            // Z ⪰ 0 with Σ⟨F_k, Z⟩ ≈ 0 and ⟨F_0, Z⟩ < 0 proves that no y has F(y) ⪰ 0.
-            if dobj > 0.0 && norm2(&az).sqrt() < self.tol_infeasible * dobj {
-                return done(SolverStatus::PrimalInfeasible, y, iter, None);
-            }
-            if !pobj.is_finite() || !dobj.is_finite() {
-                return done(SolverStatus::NumericalError, y, iter, None);
-            }
-            let stop = |status, y| stop(status, y, saved.clone());
-            // Factor the blocks and assemble M.
-            let mut fac = Vec::with_capacity(blocks.len());
-            for ((b, sb), zb) in blocks.iter().zip(&s).zip(&z) {
-                let (Some(s_linv), Some(z_linv)) = (cholesky_inverse_factor(sb, b.n), cholesky_inverse_factor(zb, b.n))
-                else {
-                    return stop(SolverStatus::NumericalError, y);
+            if let Some(status) = self.early_end(&ms, best.as_ref().map(|b| b.2), iter, pinf_progress.0) {
+                return match status {
+                    SolverStatus::InsufficientProgress => stop(status, y, saved),
+                    _ => done(status, y, iter, None),
                 };
-                let s_inv = inverse_from_factor(&s_linv, b.n);
-                fac.push(Factored { s_linv, z_linv, s_inv });
             }
-            let mut m = Mat::<f64>::zeros(nvar, nvar);
-            for ((b, f), zb) in blocks.iter().zip(&fac).zip(&z) {
-                schur_block(b, &f.s_inv, zb, &mut m);
-            }
-            // Variables in no LMI would make M singular; pin them (a zero step).
-            for k in 0..nvar {
-                if m[(k, k)] == 0.0 {
-                    m[(k, k)] = 1.0;
-                }
-            }
-            // Near the optimum M is ill-conditioned and round-off can make it numerically
-            // indefinite: factor it with a tiny diagonal shift then, and refine each solve
-            // against the unshifted M.
-            let m_llt = match m.llt(Side::Lower) {
-                Ok(f) => f,
-                Err(_) => {
-                    let top = (0..nvar).map(|k| m[(k, k)]).fold(0.0, f64::max);
-                    let mut shifted = m.clone();
-                    for k in 0..nvar {
-                        shifted[(k, k)] += 1e-13 * top;
-                    }
-                    let Ok(f) = shifted.llt(Side::Lower) else {
-                        return stop(SolverStatus::NumericalError, y);
-                    };
-                    f
-                }
+            let Some(newton) = Newton::new(blocks, c, &s, &z, &ms.rd, nvar) else {
+                return stop(SolverStatus::NumericalError, y, saved);
             };
-            // Base right-hand side: Σ⟨F_k, −S⁻¹ Rd Z⟩ − c_k (the σμS⁻¹ and corrector terms
-            // are added per direction).
-            let s_rd_z: Vec<Vec<f64>> = blocks
-                .iter()
-                .zip(&fac)
-                .zip(rd.iter().zip(&z))
-                .map(|((b, f), (r, zb))| matmul(&matmul(&f.s_inv, r, b.n), zb, b.n))
-                .collect();
-            let direction = |sigma_mu: f64, corr: Option<&[Vec<f64>]>| -> (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>) {
-                let mut rhs: Vec<f64> = c.iter().map(|v| -v).collect();
-                for (i, b) in blocks.iter().enumerate() {
-                    let mut g = s_rd_z[i].iter().map(|v| -v).collect::<Vec<f64>>();
-                    axpy(&mut g, sigma_mu, &fac[i].s_inv);
-                    if let Some(cr) = corr {
-                        axpy(&mut g, -1.0, &cr[i]);
-                    }
-                    b.adjoint_into(&g, 1.0, &mut rhs);
-                }
-                let rhs_m = Mat::from_fn(nvar, 1, |i, _| rhs[i]);
-                let mut dy_m = m_llt.solve(&rhs_m);
-                for _ in 0..2 {
-                    let residual = &rhs_m - &m * &dy_m;
-                    dy_m += m_llt.solve(&residual);
-                }
-                let dy: Vec<f64> = (0..nvar).map(|i| dy_m[(i, 0)]).collect();
-                let mut ds = Vec::with_capacity(blocks.len());
-                let mut dz = Vec::with_capacity(blocks.len());
-                for (i, b) in blocks.iter().enumerate() {
-                    let n = b.n;
-                    let mut dsb = b.linear(&dy);
-                    axpy(&mut dsb, 1.0, &rd[i]);
-                    let mut dzb = matmul(&matmul(&fac[i].s_inv, &dsb, n), &z[i], n);
-                    if let Some(cr) = corr {
-                        axpy(&mut dzb, 1.0, &cr[i]);
-                    }
-                    symmetrize(&mut dzb, n);
-                    for v in dzb.iter_mut() {
-                        *v = -*v;
-                    }
-                    axpy(&mut dzb, sigma_mu, &fac[i].s_inv);
-                    axpy(&mut dzb, -1.0, &z[i]);
-                    ds.push(dsb);
-                    dz.push(dzb);
-                }
-                (dy, ds, dz)
-            };
-            let steps = |ds: &[Vec<f64>], dz: &[Vec<f64>]| -> (f64, f64) {
-                let mut ap = f64::INFINITY;
-                let mut ad = f64::INFINITY;
-                for (i, b) in blocks.iter().enumerate() {
-                    ap = ap.min(max_step(&fac[i].s_linv, &ds[i], b.n));
-                    ad = ad.min(max_step(&fac[i].z_linv, &dz[i], b.n));
-                }
-                (ap, ad)
-            };
-            // Predictor (affine scaling).
-            let (_, ds_a, dz_a) = direction(0.0, None);
-            let (ap, ad) = steps(&ds_a, &dz_a);
-            let (ap, ad) = (ap.min(1.0), ad.min(1.0));
-            let mut gap_aff = 0.0;
-            for i in 0..blocks.len() {
-                let mut sa = s[i].clone();
-                axpy(&mut sa, ap, &ds_a[i]);
-                let mut za = z[i].clone();
-                axpy(&mut za, ad, &dz_a[i]);
-                gap_aff += dot(&sa, &za);
-            }
-            let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
-            // Corrector: second-order term S⁻¹ ΔS_a ΔZ_a.
-            let corr: Vec<Vec<f64>> = blocks
-                .iter()
-                .enumerate()
-                .map(|(i, b)| matmul(&matmul(&fac[i].s_inv, &ds_a[i], b.n), &dz_a[i], b.n))
-                .collect();
-            let (dy, ds, dz) = direction(sigma * mu, Some(&corr));
-            let (ap, ad) = steps(&ds, &dz);
-            // Step-length factor after SDPT3: closer to the boundary when the steps are long.
-            let t = 0.9 + 0.09 * ap.min(ad).min(1.0);
-            let (ap, ad) = ((t * ap).min(1.0), (t * ad).min(1.0));
+            let ((dy, ds, dz), ap, ad) = newton.predictor_corrector(&s, &z, ms.gap, ms.mu);
             if ap < 1e-10 && ad < 1e-10 {
-                return stop(SolverStatus::InsufficientProgress, y);
+                return stop(SolverStatus::InsufficientProgress, y, saved);
             }
             axpy(&mut y, ap, &dy);
             for i in 0..blocks.len() {
@@ -428,8 +280,256 @@ impl InteriorPointSolver {
             None => done(SolverStatus::MaxIterations, y, self.max_iter, None),
         }
     }
+
+    /// Reasons to stop before the next step: progress stalled (with a best iterate to return),
+    /// a certificate of infeasibility, or non-finite objectives.
+    fn early_end(
+        &self,
+        ms: &Measures,
+        best_pinf: Option<f64>,
+        iter: u32,
+        last_pinf_halving: u32,
+    ) -> Option<SolverStatus> {
+        // Near the optimum the HKM update of Z loses accuracy (S⁻¹ grows like 1/μ): once
+        // the dual residual jumps above the best iterate's, or stops shrinking while the
+        // gap and y's residual are converged, more iterations do not help.
+        if let Some(bp) = best_pinf {
+            if ms.pinf > 10.0 * bp.max(self.tol_feas) {
+                return Some(SolverStatus::InsufficientProgress);
+            }
+            if ms.relgap < self.tol_gap && ms.dinf < self.tol_feas && iter >= last_pinf_halving + 3 {
+                return Some(SolverStatus::InsufficientProgress);
+            }
+        }
+        // Z ⪰ 0 with Σ⟨F_k, Z⟩ ≈ 0 and ⟨F_0, Z⟩ < 0 proves that no y has F(y) ⪰ 0.
+        if ms.dobj > 0.0 && norm2(&ms.az).sqrt() < self.tol_infeasible * ms.dobj {
+            return Some(SolverStatus::PrimalInfeasible);
+        }
+        if !ms.pobj.is_finite() || !ms.dobj.is_finite() {
+            return Some(SolverStatus::NumericalError);
+        }
+        None
+    }
 }
 
+/// Residuals and progress measures at an iterate.
+struct Measures {
+    /// Primal residuals `F(y) − S` per block.
+    rd: Vec<Vec<f64>>,
+    /// `Σ_b ⟨F_bk, Z_b⟩` per scalar.
+    az: Vec<f64>,
+    gap: f64,
+    mu: f64,
+    pobj: f64,
+    dobj: f64,
+    /// Relative residual of the dual equality `A* Z = c`.
+    pinf: f64,
+    /// Relative primal residual.
+    dinf: f64,
+    relgap: f64,
+}
+
+impl Measures {
+    fn at(
+        blocks: &[Block],
+        c: &[f64],
+        y: &[f64],
+        s: &[Vec<f64>],
+        z: &[Vec<f64>],
+        (c_norm, f0_norm): (f64, f64),
+    ) -> Self {
+        let total: usize = blocks.iter().map(|b| b.n).sum();
+        let rd: Vec<Vec<f64>> = blocks
+            .iter()
+            .zip(s)
+            .map(|(b, sb)| {
+                let mut r = b.linear(y);
+                axpy(&mut r, 1.0, &b.f0);
+                axpy(&mut r, -1.0, sb);
+                r
+            })
+            .collect();
+        let mut az = vec![0.0; y.len()];
+        for (b, zb) in blocks.iter().zip(z) {
+            b.adjoint_into(zb, 1.0, &mut az);
+        }
+        let rp: Vec<f64> = c.iter().zip(&az).map(|(ck, a)| ck - a).collect();
+        let gap: f64 = s.iter().zip(z).map(|(a, b)| dot(a, b)).sum();
+        let pobj = dot(c, y);
+        let dobj = -blocks.iter().zip(z).map(|(b, zb)| dot(&b.f0, zb)).sum::<f64>();
+        let pinf = norm2(&rp).sqrt() / (1.0 + c_norm);
+        let dinf = rd.iter().map(|r| norm2(r)).sum::<f64>().sqrt() / (1.0 + f0_norm);
+        Measures {
+            rd,
+            az,
+            gap,
+            mu: gap / total as f64,
+            pobj,
+            dobj,
+            pinf,
+            dinf,
+            relgap: gap / (1.0 + pobj.abs() + dobj.abs()),
+        }
+    }
+}
+
+/// A search direction `(Δy, ΔS, ΔZ)`.
+type Direction = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
+
+/// The Newton system of one iteration: each block's factors, the Schur complement
+/// `M_kj = Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` and its Cholesky factor.
+struct Newton<'a> {
+    blocks: &'a [Block],
+    c: &'a [f64],
+    rd: &'a [Vec<f64>],
+    z: &'a [Vec<f64>],
+    fac: Vec<Factored>,
+    m: Mat<f64>,
+    m_llt: faer::linalg::solvers::Llt<f64>,
+    /// `S⁻¹ Rd Z` per block (the base right-hand side).
+    s_rd_z: Vec<Vec<f64>>,
+}
+
+impl<'a> Newton<'a> {
+    /// `None` when a block or M cannot be factored.
+    fn new(
+        blocks: &'a [Block],
+        c: &'a [f64],
+        s: &[Vec<f64>],
+        z: &'a [Vec<f64>],
+        rd: &'a [Vec<f64>],
+        nvar: usize,
+    ) -> Option<Self> {
+        let mut fac = Vec::with_capacity(blocks.len());
+        for ((b, sb), zb) in blocks.iter().zip(s).zip(z) {
+            let s_linv = cholesky_inverse_factor(sb, b.n)?;
+            let z_linv = cholesky_inverse_factor(zb, b.n)?;
+            let s_inv = inverse_from_factor(&s_linv, b.n);
+            fac.push(Factored { s_linv, z_linv, s_inv });
+        }
+        let mut m = Mat::<f64>::zeros(nvar, nvar);
+        for ((b, f), zb) in blocks.iter().zip(&fac).zip(z) {
+            schur_block(b, &f.s_inv, zb, &mut m);
+        }
+        // Variables in no LMI would make M singular; pin them (a zero step).
+        for k in 0..nvar {
+            if m[(k, k)] == 0.0 {
+                m[(k, k)] = 1.0;
+            }
+        }
+        // Near the optimum M is ill-conditioned and round-off can make it numerically
+        // indefinite: factor it with a tiny diagonal shift then, and refine each solve
+        // against the unshifted M.
+        let m_llt = match m.llt(Side::Lower) {
+            Ok(f) => f,
+            Err(_) => {
+                let top = (0..nvar).map(|k| m[(k, k)]).fold(0.0, f64::max);
+                let mut shifted = m.clone();
+                for k in 0..nvar {
+                    shifted[(k, k)] += 1e-13 * top;
+                }
+                shifted.llt(Side::Lower).ok()?
+            }
+        };
+        let s_rd_z: Vec<Vec<f64>> = blocks
+            .iter()
+            .zip(&fac)
+            .zip(rd.iter().zip(z))
+            .map(|((b, f), (r, zb))| matmul(&matmul(&f.s_inv, r, b.n), zb, b.n))
+            .collect();
+        Some(Newton {
+            blocks,
+            c,
+            rd,
+            z,
+            fac,
+            m,
+            m_llt,
+            s_rd_z,
+        })
+    }
+
+    /// The HKM direction for the centring target `σμ` and an optional second-order
+    /// correction; the right-hand side is `Σ⟨F_k, −S⁻¹ Rd Z + σμ S⁻¹ − corr⟩ − c_k`.
+    fn direction(&self, sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Direction {
+        let (blocks, fac, nvar) = (self.blocks, &self.fac, self.c.len());
+        let mut rhs: Vec<f64> = self.c.iter().map(|v| -v).collect();
+        for (i, b) in blocks.iter().enumerate() {
+            let mut g = self.s_rd_z[i].iter().map(|v| -v).collect::<Vec<f64>>();
+            axpy(&mut g, sigma_mu, &fac[i].s_inv);
+            if let Some(cr) = corr {
+                axpy(&mut g, -1.0, &cr[i]);
+            }
+            b.adjoint_into(&g, 1.0, &mut rhs);
+        }
+        let rhs_m = Mat::from_fn(nvar, 1, |i, _| rhs[i]);
+        let mut dy_m = self.m_llt.solve(&rhs_m);
+        for _ in 0..2 {
+            let residual = &rhs_m - &self.m * &dy_m;
+            dy_m += self.m_llt.solve(&residual);
+        }
+        let dy: Vec<f64> = (0..nvar).map(|i| dy_m[(i, 0)]).collect();
+        let mut ds = Vec::with_capacity(blocks.len());
+        let mut dz = Vec::with_capacity(blocks.len());
+        for (i, b) in blocks.iter().enumerate() {
+            let n = b.n;
+            let mut dsb = b.linear(&dy);
+            axpy(&mut dsb, 1.0, &self.rd[i]);
+            let mut dzb = matmul(&matmul(&fac[i].s_inv, &dsb, n), &self.z[i], n);
+            if let Some(cr) = corr {
+                axpy(&mut dzb, 1.0, &cr[i]);
+            }
+            symmetrize(&mut dzb, n);
+            for v in dzb.iter_mut() {
+                *v = -*v;
+            }
+            axpy(&mut dzb, sigma_mu, &fac[i].s_inv);
+            axpy(&mut dzb, -1.0, &self.z[i]);
+            ds.push(dsb);
+            dz.push(dzb);
+        }
+        (dy, ds, dz)
+    }
+
+    /// The longest primal and dual steps that keep S and Z positive definite.
+    fn steps(&self, ds: &[Vec<f64>], dz: &[Vec<f64>]) -> (f64, f64) {
+        let mut ap = f64::INFINITY;
+        let mut ad = f64::INFINITY;
+        for (i, b) in self.blocks.iter().enumerate() {
+            ap = ap.min(max_step(&self.fac[i].s_linv, &ds[i], b.n));
+            ad = ad.min(max_step(&self.fac[i].z_linv, &dz[i], b.n));
+        }
+        (ap, ad)
+    }
+
+    /// Mehrotra's predictor (affine scaling) and corrector (centring with the second-order
+    /// term `S⁻¹ ΔS_a ΔZ_a`); returns the direction and the primal and dual step lengths.
+    fn predictor_corrector(&self, s: &[Vec<f64>], z: &[Vec<f64>], gap: f64, mu: f64) -> (Direction, f64, f64) {
+        let (_, ds_a, dz_a) = self.direction(0.0, None);
+        let (ap, ad) = self.steps(&ds_a, &dz_a);
+        let (ap, ad) = (ap.min(1.0), ad.min(1.0));
+        let mut gap_aff = 0.0;
+        for i in 0..self.blocks.len() {
+            let mut sa = s[i].clone();
+            axpy(&mut sa, ap, &ds_a[i]);
+            let mut za = z[i].clone();
+            axpy(&mut za, ad, &dz_a[i]);
+            gap_aff += dot(&sa, &za);
+        }
+        let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
+        let corr: Vec<Vec<f64>> = self
+            .blocks
+            .iter()
+            .enumerate()
+            .map(|(i, b)| matmul(&matmul(&self.fac[i].s_inv, &ds_a[i], b.n), &dz_a[i], b.n))
+            .collect();
+        let (dy, ds, dz) = self.direction(sigma * mu, Some(&corr));
+        let (ap, ad) = self.steps(&ds, &dz);
+        // Step-length factor after SDPT3: closer to the boundary when the steps are long.
+        let t = 0.9 + 0.09 * ap.min(ad).min(1.0);
+        ((dy, ds, dz), (t * ap).min(1.0), (t * ad).min(1.0))
+    }
+}
 /// The interior-point solver with a memory, for a sequence of similar problems (one online
 /// MPC step per sample): each solve starts from the iterate saved by the previous solve of
 /// the same shape, and runs again from the default point if that start does not converge.
