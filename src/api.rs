@@ -106,7 +106,9 @@ pub fn read_results(path: &Path) -> Result<ResultsFile> {
 /// A partial result of `sweep-ts --shard` or `map --shard`.
 #[derive(Debug, Clone)]
 pub enum GridPart {
+    /// Partial results of `sweep-ts --shard`.
     Sweep(SweepResult),
+    /// Partial results of `map --shard`.
     Map(MapResult),
 }
 

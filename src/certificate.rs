@@ -75,10 +75,13 @@ impl Certificate {
     }
 }
 
+/// Which definiteness a required matrix must have.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Definiteness {
+    /// Strictly `≻ 0`.
     PositiveDefinite,
+    /// Strictly `≺ 0`.
     NegativeDefinite,
     /// Non-strict `⪰ 0` (the MPC conditions): passes within a round-off tolerance.
     PositiveSemidefinite,
@@ -87,8 +90,11 @@ pub enum Definiteness {
 /// A matrix the theorem requires to be definite, rebuilt from numbers.
 #[derive(Debug, Clone)]
 pub struct RequiredLmi {
+    /// What the matrix is (names the condition in every message).
     pub label: String,
+    /// The matrix rebuilt from the model and the certificate.
     pub matrix: Mat<f64>,
+    /// The definiteness it must have.
     pub kind: Definiteness,
     /// Size of the terms summed into `matrix` (sum of their Frobenius norms): round-off in
     /// forming it is relative to this, not to the (possibly cancelled) result.
@@ -116,9 +122,13 @@ impl RequiredLmi {
 /// A scalar bound a design must respect (e.g. the peak input over the invariant ellipsoid).
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct BoundCheck {
+    /// What is bounded (names the input or output).
     pub label: String,
+    /// The largest value over the certified set.
     pub peak: f64,
+    /// The bound it must respect.
     pub bound: f64,
+    /// `peak ≤ bound`.
     pub passed: bool,
 }
 
@@ -131,9 +141,12 @@ pub const RELATIVE_TOLERANCE: f64 = 1e-9;
 /// smallest eigenvalue is at least `−PSD_TOLERANCE · scale` (the solver's relative accuracy).
 pub const PSD_TOLERANCE: f64 = 1e-7;
 
+/// The check of one required matrix.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LmiCheck {
+    /// The condition's label.
     pub label: String,
+    /// The definiteness required.
     pub kind: Definiteness,
     /// λ_max for "< 0", λ_min for "> 0" and "⪰ 0".
     #[serde(with = "crate::json::nan_as_null")]
@@ -143,10 +156,13 @@ pub struct LmiCheck {
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub margin: f64,
+    /// Size of the terms that formed the matrix; the tolerance is relative to it.
     pub scale: f64,
+    /// `margin / scale`.
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub relative_margin: f64,
+    /// Whether the condition holds with the tolerance.
     pub passed: bool,
 }
 

@@ -2,34 +2,56 @@
 use std::path::PathBuf;
 use thiserror::Error;
 
+/// Every way a tsfc call can fail; each names the file, key or flag it is about. A negative
+/// engineering answer (infeasible, not verified) is a verdict in the result, not an error,
+/// except [`TsfcError::Refused`].
 #[derive(Debug, Error)]
 pub enum TsfcError {
     /// An input file could not be read; `what` names its kind ("spec", "results file", ...).
     #[error("{}: cannot read the {what}: {source}", file.display())]
     Read {
+        /// The file.
         file: PathBuf,
+        /// Its kind.
         what: &'static str,
+        /// Why it could not be read.
         #[source]
         source: std::io::Error,
     },
     /// TOML syntax or shape error (toml's message carries line and column).
     #[error("{}: {message}", file.display())]
-    Toml { file: PathBuf, message: String },
+    Toml {
+        /// The spec file.
+        file: PathBuf,
+        /// toml's message.
+        message: String,
+    },
     /// A semantic problem with the spec, located by its key path (and line:column when known).
     #[error("{}{}: {key}: {message}", file.display(), location.map(|(l, c)| format!(":{l}:{c}")).unwrap_or_default())]
     Spec {
+        /// The spec file.
         file: PathBuf,
+        /// The key path (`subsystems.attitude.A (row 2, column 4)`).
         key: String,
+        /// `(line, column)` in the file, when known.
         location: Option<(usize, usize)>,
+        /// What is wrong and what was expected.
         message: String,
     },
     /// A results file (input to a later stage) is not what tsfc wrote.
     #[error("{}: {message}", file.display())]
-    Results { file: PathBuf, message: String },
+    Results {
+        /// The file.
+        file: PathBuf,
+        /// What is wrong.
+        message: String,
+    },
     /// Writing an output failed (nothing partial is left behind).
     #[error("{}: cannot write: {source}", file.display())]
     Write {
+        /// The output file or folder.
         file: PathBuf,
+        /// Why it could not be written.
         #[source]
         source: std::io::Error,
     },
@@ -45,4 +67,5 @@ pub enum TsfcError {
     Internal(String),
 }
 
+/// The result of every fallible tsfc call.
 pub type Result<T, E = TsfcError> = std::result::Result<T, E>;

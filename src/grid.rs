@@ -59,10 +59,12 @@ pub fn in_shard(index: usize, shard: Option<(usize, usize)>) -> bool {
     shard.is_none_or(|(k, n)| index % n == k - 1)
 }
 
+/// The format of sweep and map result files.
 pub const SCHEMA_VERSION: u32 = 1;
 
 /// A point of a grid run, identified by its position in the full grid.
 pub trait GridPoint {
+    /// Position in the full grid.
     fn index(&self) -> usize;
 }
 
@@ -70,17 +72,24 @@ pub trait GridPoint {
 /// only one shard of them.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GridRun<C, P> {
+    /// [`SCHEMA_VERSION`] of the writer.
     pub schema_version: u32,
+    /// The tsfc version that wrote the file.
     pub tsfc_version: String,
+    /// The spec file.
     pub spec: String,
+    /// What was run.
     pub config: C,
     /// `[k, N]` for a partial result of `--shard k/N`, null when complete.
     pub shard: Option<[usize; 2]>,
+    /// Points in the full grid (all shards).
     pub grid_points: usize,
+    /// The points computed (one shard's, or all).
     pub points: Vec<P>,
 }
 
 impl<C: Clone + PartialEq, P: GridPoint> GridRun<C, P> {
+    /// A result of `grid_points` points, of which `points` were computed (one shard, or all).
     pub fn new(spec: String, config: C, shard: Option<(usize, usize)>, grid_points: usize, points: Vec<P>) -> Self {
         GridRun {
             schema_version: SCHEMA_VERSION,

@@ -4,6 +4,7 @@ use crate::error::{Result, TsfcError};
 use std::io::Write;
 use std::path::Path;
 
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let err = |source| TsfcError::Write {
         file: path.to_path_buf(),

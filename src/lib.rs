@@ -42,6 +42,7 @@
 //! [`results`] → [`synth`] → [`sim`], [`codegen`], [`sweep`], [`map`] → [`api`]; no module
 //! reaches upwards (`tests/architecture.rs` checks it).
 #![forbid(unsafe_code)]
+#![warn(missing_docs)]
 
 // The LAPACK shim must be referenced or the linker drops its symbols.
 use tsfc_lapack as _;
@@ -65,6 +66,7 @@ pub mod sim;
 pub mod spec;
 pub mod sweep;
 pub mod synth;
+#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod theorems;
 pub mod verify;
 

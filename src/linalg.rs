@@ -14,6 +14,7 @@ pub fn to_rows(m: MatRef<'_, f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The n × n identity.
 pub fn identity(n: usize) -> Mat<f64> {
     Mat::identity(n, n)
 }

@@ -13,9 +13,12 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
+/// One axis of a map: a spec parameter and its grid.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct Axis {
+    /// The parameter.
     pub param: String,
+    /// Its values.
     pub values: Vec<f64>,
 }
 
@@ -30,17 +33,22 @@ pub fn parse_axis(text: &str) -> std::result::Result<Axis, String> {
     })
 }
 
+/// What a map runs: designs over one or two parameter axes.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct MapConfig {
     /// One or two axes: rows (first) and columns (second).
     pub axes: Vec<Axis>,
+    /// The designs mapped.
     pub designs: Vec<String>,
 }
 
+/// The outcome of one design at one grid point.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum Cell {
+    /// Verified independently.
     Feasible,
+    /// The solver certified infeasibility.
     Infeasible,
     /// Not verified, or the solver stopped without a certificate either way.
     Inconclusive,
@@ -49,6 +57,7 @@ pub enum Cell {
 }
 
 impl Cell {
+    /// The character the text map uses.
     pub fn symbol(&self) -> char {
         match self {
             Cell::Feasible => '#',
@@ -57,6 +66,7 @@ impl Cell {
             Cell::Error => '!',
         }
     }
+    /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {
             Cell::Feasible => "feasible",
@@ -67,8 +77,10 @@ impl Cell {
     }
 }
 
+/// One grid point of a map.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct MapPoint {
+    /// Position in the full grid.
     pub index: usize,
     /// Parameter values, one per axis.
     pub values: Vec<f64>,
@@ -267,6 +279,7 @@ pub fn text(r: &MapResult) -> String {
     s
 }
 
+/// The map as CSV (one line per point).
 pub fn csv(r: &MapResult) -> String {
     let names: Vec<&str> = r.config.axes.iter().map(|a| a.param.as_str()).collect();
     let mut s = format!("index,{},{}\n", names.join(","), r.config.designs.join(","));

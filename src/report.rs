@@ -14,25 +14,38 @@ use serde::Serialize;
 /// The TS model of one subsystem as `tsfc model` reports it.
 #[derive(Debug, Clone, Serialize)]
 pub struct ModelReport {
+    /// The subsystem's name.
     pub subsystem: String,
+    /// Design-model state names.
     pub states: Vec<String>,
+    /// Input names.
     pub inputs: Vec<String>,
+    /// Premises and their boxes.
     pub premises: Vec<PremiseBounds>,
+    /// The exactness check against the state-dependent model.
     pub exactness: Exactness,
+    /// Premises the vertex matrices do not depend on.
     pub redundant_premises: Vec<String>,
+    /// Whether every rule has the same B.
     pub common_b: bool,
+    /// Continuous or discrete time.
     pub time: TimeKind,
+    /// The sampling period [s] in discrete time.
     pub period: Option<f64>,
+    /// ZOH only: the blend of ZOH vertices against the ZOH of the blended model.
     pub zoh_blend_error: Option<f64>,
     /// Γ_i per rule when G is matched (null without G or when unmatched).
     pub compensation_gammas: Option<Vec<Rows>>,
+    /// Largest relative residual of `B_i Γ_i = −G_i`.
     pub compensation_residual: Option<f64>,
     /// The first rule at which G is not matched by B (designs are then refused).
     pub compensation_unmatched_rule: Option<usize>,
+    /// Every rule with its corner and vertex matrices.
     pub rules: Vec<RuleResult>,
 }
 
 impl ModelReport {
+    /// The report of one TS model.
     pub fn new(m: &TsModel) -> Self {
         let comp = m.compensation.as_ref();
         ModelReport {
@@ -59,21 +72,32 @@ impl ModelReport {
 /// Which premises the state-dependent entries of one subsystem use (`tsfc rules`).
 #[derive(Debug, Clone, Serialize)]
 pub struct RulesReport {
+    /// The subsystem's name.
     pub subsystem: String,
+    /// Its premises, in spec order.
     pub premises: Vec<String>,
+    /// Each state-dependent entry and the premises it uses.
     pub entries: Vec<EntryDependence>,
+    /// Premises no entry depends on.
     pub redundant_premises: Vec<String>,
+    /// Rules of the model as written.
     pub rules: usize,
+    /// Rules once the redundant premises are dropped.
     pub rules_after_reduction: usize,
 }
 
 /// Rank and PBH test of every vertex of one subsystem (`tsfc check-controllability`).
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllabilityReport {
+    /// The subsystem's name.
     pub subsystem: String,
+    /// Design-model state names.
     pub states: Vec<String>,
+    /// Input names.
     pub inputs: Vec<String>,
+    /// Whether every vertex passed both tests.
     pub all_controllable: bool,
+    /// Each vertex's rank and PBH results.
     pub vertices: Vec<VertexControllability>,
 }
 

@@ -8,9 +8,12 @@ use crate::verify::Verification;
 use indexmap::IndexMap;
 use serde::{Deserialize, Serialize};
 
+/// The results file format this tsfc writes and reads.
 pub const SCHEMA_VERSION: u32 = 1;
+/// The control law every design's gains are for (compensation adds `+ sum_i h_i Gamma_i w`).
 pub const CONTROL_LAW: &str = "u = -sum_i h_i K_i x";
 
+/// A matrix as row-major nested arrays (the JSON form of every matrix).
 pub type Rows = Vec<Vec<f64>>;
 
 /// The JSON Schema of the results file, generated from these types (the copy shipped in
@@ -19,17 +22,26 @@ pub fn json_schema() -> serde_json::Value {
     serde_json::to_value(schemars::schema_for!(ResultsFile)).expect("a schema is plain JSON")
 }
 
+/// The file `tsfc synth -o` writes: every selected design with its model, gains, certificate,
+/// verification and solver record.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ResultsFile {
+    /// [`SCHEMA_VERSION`] of the writer.
     pub schema_version: u32,
+    /// The tsfc version that wrote the file.
     pub tsfc_version: String,
+    /// Which spec the designs come from.
     pub spec: SpecInfo,
+    /// One entry per selected design, in the spec's order.
     pub designs: Vec<DesignResult>,
 }
 
+/// The spec a results file was written from.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SpecInfo {
+    /// The spec file's path as given to `tsfc synth`.
     pub file: String,
+    /// The spec's `[spec] name` (or the file stem).
     pub name: String,
     /// Resolved parameter values (premise expressions may use them; codegen needs them).
     #[serde(default)]
@@ -42,33 +54,48 @@ pub struct SpecInfo {
 /// A rotor chain: `U = mix · [Ω_1² .. Ω_n²]` over `inputs`, commanded-input limits.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ActuatorInfo {
+    /// The chain's name (`[actuators.NAME]`).
     pub name: String,
+    /// Rotor speed signals, one per mix column.
     pub speeds: Vec<String>,
+    /// The inputs the mix produces, one per mix row.
     pub inputs: Vec<String>,
+    /// `U = mix · [Ω_1² .. Ω_n²]`, inputs × speeds.
     pub mix: Rows,
+    /// Motor time constant [s].
     pub lag: f64,
+    /// Motor gain (actual over commanded speed).
     pub gain: f64,
+    /// Whether commands are divided by the gain before the motors.
     pub precompensate: bool,
     /// input → [lo, hi]
     pub limits: IndexMap<String, [f64; 2]>,
 }
 
+/// A premise and its box, as the design used them.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct PremiseInfo {
+    /// The premise's name.
     pub name: String,
+    /// Its expression over signals and parameters.
     pub expr: String,
+    /// `[lo, hi]`: the TS model is exact for premise values in this interval.
     pub bounds: [f64; 2],
 }
 
+/// One rule of the TS model: its corner of the premise box, its vertex matrices and gain.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct RuleResult {
+    /// 1-based rule number (thesis order: first premise varies slowest, upper corner first).
     pub index: usize,
     /// premise → corner value
     pub corner: IndexMap<String, f64>,
     /// premise → "hi" | "lo"
     pub corner_side: IndexMap<String, CornerSide>,
+    /// `A_i`, states × states.
     #[serde(rename = "A")]
     pub a: Rows,
+    /// `B_i`, states × inputs.
     #[serde(rename = "B")]
     pub b: Rows,
     /// Gain for `u = −Σ h_i K_i x`; absent when no verified design exists.
@@ -93,8 +120,10 @@ impl RuleResult {
 /// How a discrete design model was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum DiscretizationInfo {
+    /// `x(k+1) = (I + T A) x(k) + T B u(k)` per vertex (keeps the TS structure exactly).
     #[serde(rename = "euler")]
     Euler,
+    /// Exact zero-order hold per vertex.
     #[serde(rename = "zoh")]
     Zoh,
     /// The subsystem's matrices were written in discrete form.
@@ -103,6 +132,7 @@ pub enum DiscretizationInfo {
 }
 
 impl DiscretizationInfo {
+    /// How a subsystem's time domain was sampled (`None` in continuous time).
     pub fn of(t: &TimeDomain) -> Option<Self> {
         match t {
             TimeDomain::Discrete {
@@ -118,6 +148,7 @@ impl DiscretizationInfo {
         }
     }
 
+    /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {
             Self::Euler => "euler",
@@ -131,11 +162,14 @@ impl DiscretizationInfo {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum TimeKind {
+    /// `ẋ = Σ h_i (A_i x + B_i u)`.
     Continuous,
+    /// `x(k+1) = Σ h_i (A_i x(k) + B_i u(k))`, with the period beside it.
     Discrete,
 }
 
 impl TimeKind {
+    /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {
             TimeKind::Continuous => "continuous",
@@ -143,6 +177,7 @@ impl TimeKind {
         }
     }
 
+    /// The kind of a subsystem's time domain.
     pub fn of(t: &TimeDomain) -> Self {
         match t {
             TimeDomain::Continuous => TimeKind::Continuous,
@@ -151,21 +186,31 @@ impl TimeKind {
     }
 }
 
+/// What the model stage found (theory.md §1).
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ModelInfo {
+    /// Number of rules (`2^p` for p premises).
     pub rules: usize,
+    /// Largest relative error of the TS model against the state-dependent model at random points in the box.
     pub exactness_max_rel_error: f64,
+    /// How many random points the exactness check used.
     pub exactness_points: usize,
+    /// Premises the vertex matrices do not depend on (duplicate rules).
     pub redundant_premises: Vec<String>,
+    /// States whose integral the design model adds (`int_<y>`, theory.md §3).
     pub integral_outputs: Vec<String>,
+    /// Whether every rule has the same B (then the pair conditions are implied and dropped).
     pub common_b: bool,
+    /// Rules whose vertex `(A_i, B_i)` is not controllable.
     pub uncontrollable_rules: Vec<usize>,
     /// ZOH only: the blend of ZOH vertices vs the ZOH of the blended model.
     pub zoh_blend_error: Option<f64>,
 }
 
+/// Γ_i of one rule.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct GammaRule {
+    /// 1-based rule number.
     pub index: usize,
     /// Γ_i (inputs × external), `u = ... + Σ h_i Γ_i w`.
     #[serde(rename = "Gamma")]
@@ -175,9 +220,13 @@ pub struct GammaRule {
 /// Measured-input compensation (theory.md §2): `B_i Γ_i = −G_i` per rule.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct CompensationInfo {
+    /// The external signals w that G multiplies.
     pub external: Vec<String>,
+    /// The compensation term as a formula.
     pub law: String,
+    /// Largest relative residual of `B_i Γ_i = −G_i` over the rules.
     pub max_residual: f64,
+    /// Γ_i per rule.
     pub rules: Vec<GammaRule>,
     /// B differs across rules: the blended Γ cancels G exactly only at the vertices.
     pub exact_for_blend: bool,
@@ -186,6 +235,7 @@ pub struct CompensationInfo {
 /// Theorem 4 decay (theory.md §6).
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct DecayInfo {
+    /// `V(k+1) ≤ λ V(k)`.
     pub lambda: f64,
     /// Local poles are certified inside |z| < sqrt(lambda).
     pub radius: f64,
@@ -195,22 +245,27 @@ pub struct DecayInfo {
     pub alpha: f64,
     /// Bisection bracket [infeasible, feasible] when decay_search = true.
     pub search_bracket: Option<[f64; 2]>,
+    /// Solves the bisection took (decay_search only).
     pub search_solves: Option<usize>,
 }
 
 /// Theorem 5 (theory.md §7) quantities.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct MpcInfo {
+    /// The cost bound variable γ (null without a certificate).
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub gamma: f64,
+    /// The design state x0 the cost bound is for.
     pub x0: Vec<f64>,
     /// x0' P x0 with P = gamma X^{-1} (≤ gamma): the worst-case cost bound.
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub cost_bound: f64,
+    /// State weight Q.
     #[serde(rename = "Q")]
     pub q: Rows,
+    /// Input weight R.
     #[serde(rename = "R")]
     pub r: Rows,
     /// `Y_j = -K_j X` per rule.
@@ -221,25 +276,38 @@ pub struct MpcInfo {
     /// The spec's bounds `[lo, hi]` on the total input (feedforward + feedback), if any.
     #[serde(default)]
     pub input_bounds: Option<Vec<[f64; 2]>>,
+    /// Feedforward per input (the equilibrium input the feedback acts around).
     pub feedforward: Vec<f64>,
+    /// `|x_k(k+1)| ≤ max` per bounded state (Kothare's output form).
     pub output_bounds: IndexMap<String, f64>,
 }
 
+/// What the solver did: its own report, never taken as proof.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct SolverInfo {
+    /// The solver's name (`clarabel`, `tsfc-ipm`).
     pub name: String,
+    /// The solver's status.
     pub status: SolverStatus,
+    /// Interior-point iterations.
     pub iterations: u32,
+    /// Wall time of the solve [s].
     pub solve_time_s: f64,
+    /// The objective value (null when the solver gave none).
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub objective: f64,
+    /// Scalar variables of the SDP.
     pub variables: usize,
+    /// LMIs in the SDP (normalization included).
     pub lmis: usize,
+    /// Pair conditions left out because every rule has the same B (theory.md §4).
     pub pairs_dropped: usize,
+    /// How the solver factored its Newton systems.
     pub kkt: crate::lmi::Factorization,
 }
 
+/// The outcome of a design, decided by the independent verification, not by the solver.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Verdict {
@@ -254,6 +322,7 @@ pub enum Verdict {
 }
 
 impl Verdict {
+    /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {
             Verdict::Feasible => "feasible",
@@ -264,31 +333,54 @@ impl Verdict {
     }
 }
 
+/// One design of a results file.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct DesignResult {
+    /// The design's name (`[designs.NAME]`).
     pub name: String,
+    /// The subsystem it is designed on.
     pub subsystem: String,
+    /// The design condition.
     pub theorem: Theorem,
+    /// Numeric settings of the condition (`center`, `radius`, `alpha`, `common_q` as 0/1).
     pub settings: IndexMap<String, f64>,
+    /// Continuous or discrete time.
     pub time: TimeKind,
+    /// The sampling period [s] in discrete time.
     pub period: Option<f64>,
+    /// Design-model state names (integral states `int_<y>` last).
     pub states: Vec<String>,
+    /// Input names.
     pub inputs: Vec<String>,
+    /// The control law the gains are for.
     pub control_law: String,
+    /// The premises and their boxes.
     pub premises: Vec<PremiseInfo>,
+    /// The rules with their corners, vertex matrices and (verified designs only) gains.
     pub rules: Vec<RuleResult>,
+    /// What the model stage found.
     pub model: ModelInfo,
     /// Certificate matrices by name (`X` and `P = X^{-1}`; `Q1..Qr`/`Q` and `U` for
     /// Theorem 4; `X`, `P = gamma X^{-1}` for MPC); null unless verified.
     pub lyapunov: Option<IndexMap<String, Rows>>,
+    /// The double-sum relaxation (Theorems 1 and 4).
     pub relaxation: Option<Relaxation>,
+    /// How a discrete model was obtained.
     pub discretization: Option<DiscretizationInfo>,
+    /// Measured-input compensation, when the subsystem has G.
     pub compensation: Option<CompensationInfo>,
+    /// Theorem 4's decay.
     pub decay: Option<DecayInfo>,
+    /// Theorem 5's quantities.
     pub mpc: Option<MpcInfo>,
+    /// `verdict == feasible` (kept for readers of schema version 1).
     pub feasible: bool,
+    /// The outcome.
     pub verdict: Verdict,
+    /// The independent re-check (null when there was no candidate to check).
     pub verification: Option<Verification>,
+    /// The solver's own report.
     pub solver: SolverInfo,
+    /// Everything the user should know about this design that is not a failure.
     pub warnings: Vec<String>,
 }

@@ -22,13 +22,18 @@ pub fn parse_grid(text: &str) -> std::result::Result<Vec<f64>, String> {
     crate::grid::parse_range(text, true)
 }
 
+/// What a sweep runs: one discrete design over design and actual periods.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SweepConfig {
+    /// The design.
     pub design: String,
+    /// Design periods T_d [s].
     pub design_periods: Vec<f64>,
+    /// Actual periods T_a the gains run at [s].
     pub actual_periods: Vec<f64>,
     /// How the true plant is sampled at T_a.
     pub evaluation: Discretization,
+    /// The actuator lag put in the loop, if any.
     pub actuator: Option<ActuatorInfo>,
     /// Also simulate this scenario on the nonlinear plant at every point (the first of its
     /// runs that uses the design; the design's gains from T_d sampled at T_a).
@@ -39,7 +44,9 @@ pub struct SweepConfig {
 /// The nonlinear closed loop at one sweep point (`--simulate`).
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SimCheck {
+    /// The scenario simulated.
     pub scenario: String,
+    /// The run of it that uses the design.
     pub run: String,
     /// First time a plant state exceeded the scenario's divergence limit.
     pub diverged_at: Option<f64>,
@@ -47,15 +54,20 @@ pub struct SimCheck {
     pub iae: f64,
     /// Largest |y − r| over the referenced outputs in the last 10 % of the run.
     pub final_max_error: f64,
+    /// Time with a saturated input [s].
     pub saturation_time: f64,
 }
 
+/// A first-order actuator `gain / (lag s + 1)` in the evaluated loop.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct ActuatorInfo {
+    /// Time constant [s].
     pub lag: f64,
+    /// Gain.
     pub gain: f64,
 }
 
+/// The stability verdict at one sweep point.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
 #[serde(rename_all = "kebab-case")]
 pub enum PointVerdict {
@@ -71,6 +83,7 @@ pub enum PointVerdict {
 }
 
 impl PointVerdict {
+    /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {
             PointVerdict::Stable => "stable",
@@ -81,17 +94,28 @@ impl PointVerdict {
     }
 }
 
+/// One grid point of a sweep.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 pub struct SweepPoint {
+    /// Position in the full grid.
     pub index: usize,
+    /// Design period T_d [s].
     pub t_design: f64,
+    /// Actual period T_a [s].
     pub t_actual: f64,
+    /// Verdict of the design at T_d.
     pub design_verdict: Verdict,
+    /// Largest spectral radius of the frozen-premise local loops at T_a.
     pub rho_local: Option<f64>,
+    /// Largest spectral radius of the cross loops.
     pub rho_cross: Option<f64>,
+    /// The common quadratic Lyapunov analysis (null: not run).
     pub cqlf: Option<AnalysisVerdict>,
+    /// The parameter-dependent Lyapunov analysis (null: not run).
     pub pdlf: Option<AnalysisVerdict>,
+    /// The point's verdict.
     pub verdict: PointVerdict,
+    /// The nonlinear closed loop at this point (`--simulate`).
     #[serde(default)]
     pub simulation: Option<SimCheck>,
 }
@@ -473,6 +497,7 @@ fn opt(v: Option<f64>) -> String {
     v.map_or("-".into(), |x| format!("{x:.6}"))
 }
 
+/// The sweep as CSV (one line per point).
 pub fn csv(r: &SweepResult) -> String {
     let mut s = String::from(
         "index,t_design,t_actual,design,rho_local,rho_cross,cqlf,pdlf,verdict,sim_diverged_at,sim_iae,sim_final_max_error\n",
@@ -498,6 +523,7 @@ pub fn csv(r: &SweepResult) -> String {
     s
 }
 
+/// The sweep as a text table.
 pub fn table(r: &SweepResult) -> String {
     let mut s = format!(
         "{:>9} {:>9} {:>13} {:>10} {:>10} {:>13} {:>13}  {}\n",

@@ -36,6 +36,7 @@ pub fn select<'a>(spec: &'a Spec, names: &[String]) -> Result<Vec<&'a DesignSpec
         .collect()
 }
 
+/// Synthesizes and verifies the named designs (all when empty): the results file.
 pub fn run(spec: &Spec, names: &[String], solver: &dyn SdpSolver) -> Result<ResultsFile> {
     let selected = select(spec, names)?;
     let models = models(spec)?;
@@ -75,24 +76,36 @@ pub fn run(spec: &Spec, names: &[String], solver: &dyn SdpSolver) -> Result<Resu
 
 /// One solve + verification of a condition.
 pub struct Attempt {
+    /// The solver's status.
     pub status: SolverStatus,
+    /// Its iterations.
     pub iterations: u32,
+    /// Its wall time [s].
     pub solve_time_s: f64,
+    /// Its objective.
     pub objective: f64,
+    /// Scalar variables of the SDP.
     pub variables: usize,
+    /// LMIs of the SDP.
     pub lmis: usize,
+    /// Pair conditions dropped for a common B.
     pub pairs_dropped: usize,
+    /// The certificate read from the solution, if it exists.
     pub cert: Option<Certificate>,
+    /// The independent re-check of it.
     pub verification: Option<Verification>,
+    /// Notes for the user (statuses, retries).
     pub notes: Vec<String>,
 }
 
 impl Attempt {
+    /// Whether the certificate verified.
     pub fn verified(&self) -> bool {
         self.verification.as_ref().is_some_and(|v| v.passed)
     }
 }
 
+/// One solve of a condition and the independent verification of its answer.
 pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) -> Result<Attempt> {
     let built = cond.build(model);
     let sol = solver.solve(&built.problem)?;

@@ -2,6 +2,7 @@
 //! a `no_std`, allocation-free Rust module (plus a consts-only gain file) or C99 header +
 //! source, with the rotor allocation of theory.md §2 when the spec has a rotor chain.
 mod emit;
+#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod law;
 
 use crate::error::{Result, TsfcError};
@@ -9,32 +10,45 @@ use crate::results::{ActuatorInfo, ResultsFile};
 use law::PdcLaw;
 use std::fmt::Write as _;
 
+/// Target language.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Lang {
+    /// `no_std`, allocation-free Rust.
     Rust,
+    /// C99.
     C,
 }
 
+/// Floating-point precision of the generated code.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Precision {
+    /// `double` / `f64`.
     F64,
+    /// `float` / `f32`.
     F32,
 }
 
 /// One generated file.
 #[derive(Debug, Clone)]
 pub struct GeneratedFile {
+    /// File name.
     pub name: String,
+    /// File contents.
     pub text: String,
 }
 
 /// What `generate` produced for one design, with its per-step cost.
 #[derive(Debug, Clone)]
 pub struct Generated {
+    /// The design.
     pub design: String,
+    /// Its files.
     pub files: Vec<GeneratedFile>,
+    /// Floating-point operations per control step.
     pub flops: usize,
+    /// Bytes of constant data.
     pub const_bytes: usize,
+    /// Math functions the premises call.
     pub math_functions: Vec<&'static str>,
 }
 
@@ -525,9 +539,13 @@ fn gen_rotors(a: &ActuatorInfo, lang: Lang, prec: Precision) -> Result<Vec<Gener
 /// Options of `generate`.
 #[derive(Debug, Clone)]
 pub struct CodegenOptions {
+    /// Target language.
     pub lang: Lang,
+    /// Precision.
     pub precision: Precision,
+    /// Constant feedforward per input name (overrides the design's).
     pub feedforward: Vec<(String, f64)>,
+    /// Host step [s] for the integral states of a continuous design.
     pub period: Option<f64>,
 }
 

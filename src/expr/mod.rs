@@ -72,6 +72,7 @@ impl Expr {
         }
     }
 
+    /// The expression as written.
     pub fn text(&self) -> &str {
         &self.text
     }
@@ -112,9 +113,12 @@ pub struct BoundExpr {
     slots: Vec<Slot>,
 }
 
+/// What a name in a bound expression refers to.
 #[derive(Debug, Clone, Copy)]
 pub enum Slot {
+    /// A parameter's value.
     Const(f64),
+    /// Position in the runtime vector (a premise).
     Var(usize),
 }
 
@@ -144,6 +148,7 @@ impl BoundExpr {
         })
     }
 
+    /// The expression as written.
     pub fn text(&self) -> &str {
         self.expr.text()
     }
@@ -156,6 +161,7 @@ impl BoundExpr {
         })
     }
 
+    /// The value with `vars` as the runtime vector.
     pub fn eval(&self, vars: &[f64]) -> f64 {
         let value = |s: &Slot| match *s {
             Slot::Const(c) => c,

@@ -4,12 +4,18 @@
 //! accepts for premises; tests compare both evaluations at random points).
 use std::fmt::Write as _;
 
+/// A parsed expression (the tree code emission walks).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Node {
+    /// A number.
     Num(f64),
+    /// A name.
     Var(String),
+    /// `-a`.
     Neg(Box<Node>),
+    /// `a op b` for `+ - * / ^`.
     Bin(char, Box<Node>, Box<Node>),
+    /// `f(a)` for a supported function.
     Call(&'static str, Box<Node>),
 }
 
@@ -199,6 +205,7 @@ impl Node {
         }
     }
 
+    /// Appends the names it uses (each once).
     pub fn vars(&self, out: &mut Vec<String>) {
         match self {
             Node::Num(_) => {}
@@ -245,6 +252,7 @@ impl Node {
         }
     }
 
+    /// Its value, with `var` giving each name's value.
     pub fn eval(&self, var: &dyn Fn(&str) -> f64) -> f64 {
         match self {
             Node::Num(v) => *v,

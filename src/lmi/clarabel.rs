@@ -18,10 +18,14 @@ pub enum KktMethod {
     Qdldl,
 }
 
+/// The Clarabel adapter, with its settings.
 #[derive(Debug, Clone)]
 pub struct ClarabelSolver {
+    /// KKT factorization.
     pub kkt: KktMethod,
+    /// Iteration limit.
     pub max_iter: u32,
+    /// Print Clarabel's iteration log (to stderr).
     pub verbose: bool,
     /// Threads for the faer KKT factorization. 1 by default: on tsfc's small SDPs rayon
     /// overhead doubles the solve time (4-vertex Tanaka–Wang: 23.6 ms with 2 threads, 11.2 ms
@@ -60,12 +64,17 @@ fn map_status(s: clarabel::solver::SolverStatus) -> SolverStatus {
 
 /// Problem data in Clarabel's form.
 pub struct ConicData {
+    /// Constraint matrix.
     pub a: CscMatrix<f64>,
+    /// Constraint offset.
     pub b: Vec<f64>,
+    /// One PSD-triangle cone per LMI.
     pub cones: Vec<SupportedConeT<f64>>,
+    /// Linear objective.
     pub q: Vec<f64>,
 }
 
+/// The problem in Clarabel's form.
 pub fn assemble(problem: &LmiProblem) -> ConicData {
     let n = problem.n_scalars();
     let (mut ri, mut ci, mut vals) = (Vec::new(), Vec::new(), Vec::new());

@@ -2,6 +2,7 @@
 //! a linear objective. Theorem code builds an [`LmiProblem`]; a [`SdpSolver`] (the Clarabel
 //! adapter in [`clarabel`]) solves it. Nothing here names solver types.
 pub mod clarabel;
+#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 mod expr;
 pub mod ipm;
 pub mod svec;
@@ -16,6 +17,7 @@ use faer::Mat;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct VarId(usize);
 
+/// The shape of a matrix variable.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum VarShape {
     /// `n x n` symmetric: `n(n+1)/2` scalars (upper triangle by columns).
@@ -25,12 +27,14 @@ pub enum VarShape {
 }
 
 impl VarShape {
+    /// Number of scalars.
     pub fn scalars(&self) -> usize {
         match *self {
             VarShape::Symmetric(n) => n * (n + 1) / 2,
             VarShape::Full(r, c) => r * c,
         }
     }
+    /// `(rows, cols)`.
     pub fn dims(&self) -> (usize, usize) {
         match *self {
             VarShape::Symmetric(n) => (n, n),
@@ -49,7 +53,9 @@ struct VarBlock {
 /// `expr ⪰ 0` for a symmetric affine expression.
 #[derive(Debug, Clone)]
 pub struct LmiConstraint {
+    /// The constraint's label.
     pub name: String,
+    /// The affine matrix expression required `⪰ 0`.
     pub expr: AffineMat,
 }
 
@@ -63,14 +69,17 @@ pub struct LmiProblem {
 }
 
 impl LmiProblem {
+    /// An empty problem.
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// A symmetric `n × n` matrix variable.
     pub fn symmetric(&mut self, name: &str, n: usize) -> VarId {
         self.add_var(name, VarShape::Symmetric(n))
     }
 
+    /// An unstructured `rows × cols` matrix variable.
     pub fn full(&mut self, name: &str, rows: usize, cols: usize) -> VarId {
         self.add_var(name, VarShape::Full(rows, cols))
     }
@@ -90,14 +99,17 @@ impl LmiProblem {
         VarId(self.vars.len() - 1)
     }
 
+    /// Number of scalar unknowns.
     pub fn n_scalars(&self) -> usize {
         self.n_scalars
     }
 
+    /// The name a variable was declared with.
     pub fn var_name(&self, v: VarId) -> &str {
         &self.vars[v.0].name
     }
 
+    /// The shape of a variable.
     pub fn shape(&self, v: VarId) -> VarShape {
         self.vars[v.0].shape
     }
@@ -158,6 +170,7 @@ impl LmiProblem {
         self.objective.push((self.vars[v.0].offset, weight));
     }
 
+    /// The constraints, in the order they were added.
     pub fn constraints(&self) -> &[LmiConstraint] {
         &self.constraints
     }
@@ -196,17 +209,29 @@ impl LmiProblem {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverStatus {
+    /// Converged to the solver's tolerances.
     Solved,
+    /// Converged to reduced tolerances.
     AlmostSolved,
+    /// A certificate that the LMIs have no solution.
     PrimalInfeasible,
+    /// An infeasibility certificate to reduced tolerances.
     AlmostPrimalInfeasible,
+    /// The objective is unbounded below.
     DualInfeasible,
+    /// Unboundedness to reduced tolerances.
     AlmostDualInfeasible,
+    /// Stopped at the iteration limit.
     MaxIterations,
+    /// Stopped at the time limit.
     MaxTime,
+    /// A numerical breakdown.
     NumericalError,
+    /// Stopped making progress.
     InsufficientProgress,
+    /// Stopped by a callback.
     CallbackTerminated,
+    /// Not solved (no run).
     Unsolved,
 }
 
@@ -218,6 +243,7 @@ impl SolverStatus {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
         )
     }
+    /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {
             SolverStatus::Solved => "solved",
@@ -239,10 +265,15 @@ impl SolverStatus {
 /// What a solver returned: the raw primal vector is only a candidate until verified.
 #[derive(Debug, Clone)]
 pub struct SdpSolution {
+    /// The solver's status.
     pub status: SolverStatus,
+    /// The primal vector: a candidate until verified.
     pub x: Vec<f64>,
+    /// The objective value.
     pub objective: f64,
+    /// Interior-point iterations.
     pub iterations: u32,
+    /// Wall time [s].
     pub solve_time_s: f64,
 }
 
@@ -261,7 +292,10 @@ pub enum Factorization {
 /// A semidefinite-programming backend. It describes itself: what the results file records
 /// comes from the solver that ran, never from the caller.
 pub trait SdpSolver {
+    /// The solver's name, as the results file records it.
     fn name(&self) -> &str;
+    /// How it factors its Newton systems.
     fn factorization(&self) -> Factorization;
+    /// Solves the problem; an infeasible or failed solve is a status, not an error.
     fn solve(&self, problem: &LmiProblem) -> crate::Result<SdpSolution>;
 }

@@ -3,6 +3,7 @@
 use faer::Mat;
 use std::f64::consts::SQRT_2;
 
+/// `n(n+1)/2`, the length of `svec` of an n × n matrix.
 pub fn svec_len(n: usize) -> usize {
     n * (n + 1) / 2
 }

@@ -6,7 +6,9 @@ use crate::error::{Result, TsfcError};
 use crate::expr::BoundExpr;
 use crate::spec::{RotorChain, Spec};
 
+/// A rotor chain as the simulator runs it.
 pub struct Rotors {
+    /// Rotor speed signal names.
     pub names: Vec<String>,
     /// Spec input index per mix row.
     inputs: Vec<usize>,
@@ -40,6 +42,7 @@ impl Command {
 }
 
 impl Rotors {
+    /// The chain of `[actuators.NAME]` with the spec's signals.
     pub fn new(spec: &Spec, chain: &RotorChain) -> Result<Self> {
         let inv = mix_inverse(&chain.mix)
             .ok_or_else(|| TsfcError::Usage(format!("actuator '{}': the mix matrix cannot be inverted", chain.name)))?;
@@ -71,6 +74,7 @@ impl Rotors {
         })
     }
 
+    /// Number of rotors.
     pub fn len(&self) -> usize {
         self.names.len()
     }
@@ -81,6 +85,7 @@ impl Rotors {
         c.limited_inputs.contains(&i) || (c.clamped_rotors > 0 && self.inputs.contains(&i))
     }
 
+    /// Whether the chain has no rotors.
     pub fn is_empty(&self) -> bool {
         self.names.is_empty()
     }

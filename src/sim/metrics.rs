@@ -7,9 +7,13 @@ use serde::Serialize;
 /// The response of one output to one reference step.
 #[derive(Debug, Clone, Serialize)]
 pub struct StepMetrics {
+    /// The output.
     pub signal: String,
+    /// When the step happened [s].
     pub t_step: f64,
+    /// Reference before the step.
     pub from: f64,
+    /// Reference after the step.
     pub to: f64,
     /// 10 % → 90 % of the step; `None` if 90 % is never reached before the next step.
     pub rise_time: Option<f64>,
@@ -22,13 +26,16 @@ pub struct StepMetrics {
     pub final_error: f64,
 }
 
+/// The metrics of one run.
 #[derive(Debug, Clone, Serialize, Default)]
 pub struct RunMetrics {
+    /// One entry per reference step.
     pub steps: Vec<StepMetrics>,
     /// ∫ |y − r| dt per referenced output.
     pub iae: IndexMap<String, f64>,
     /// max |commanded input| per input.
     pub peak_input: IndexMap<String, f64>,
+    /// Largest rotor speed.
     pub max_rotor_speed: Option<f64>,
     /// Time with any premise of the design outside its bounds (validity region, theory.md §1).
     pub time_outside: IndexMap<String, f64>,
@@ -39,10 +46,13 @@ pub struct RunMetrics {
     /// Time with at least one unrealizable (negative squared speed) rotor command clamped to 0,
     /// and the largest number of rotors clamped at once.
     pub rotor_clamp_time: f64,
+    /// Most rotors clamped at once.
     pub max_rotors_clamped: usize,
+    /// Online MPC fallbacks.
     pub mpc_fallbacks: usize,
 }
 
+/// Metrics of a run from its time series.
 pub fn compute(
     columns: &[String],
     rows: &[Vec<f64>],

@@ -3,9 +3,11 @@
 //! continuously, discrete controllers sampling at their own periods with zero-order hold,
 //! the optional rotor chain, and online MPC with fallback (theory.md §2, §3, §7).
 pub mod actuator;
+#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod controller;
 pub mod metrics;
 pub mod output;
+#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod plant;
 pub mod validate;
 
@@ -28,63 +30,95 @@ const REFINE: u32 = 8;
 /// One run of a scenario: its time series and summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunOutput {
+    /// The run's label (`[[scenarios.NAME.runs]] label`).
     pub label: String,
+    /// The designs it flies.
     pub designs: Vec<String>,
+    /// Whether MPC designs solve online.
     pub online: bool,
     /// Solver of the online MPC steps (online runs only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub online_solver: Option<crate::spec::OnlineSolver>,
+    /// Time-series column names (`t`, states, references, `cmd.<u>`, inputs, rotors, premises, memberships, flags).
     #[serde(skip)]
     pub columns: Vec<String>,
+    /// One row per output time.
     #[serde(skip)]
     pub rows: Vec<Vec<f64>>,
     /// First time a plant state exceeded the divergence limit (or became non-finite).
     pub diverged_at: Option<f64>,
+    /// What the integrator did.
     pub integration: IntegrationInfo,
+    /// Per controller: samples, online MPC statistics.
     pub controllers: Vec<ControllerSummary>,
+    /// Step responses, IAE, peaks, saturation and flags.
     pub metrics: metrics::RunMetrics,
+    /// Wall time of the run [s].
     pub wall_time_s: f64,
 }
 
+/// How the run was integrated.
 #[derive(Debug, Clone, Serialize)]
 pub struct IntegrationInfo {
+    /// The method, in words.
     pub method: String,
+    /// The scenario's step [s].
     pub max_step: f64,
     /// Smallest step the error check refined to.
     pub min_step: f64,
+    /// Steps taken.
     pub steps: usize,
     /// Largest step-doubling estimate of the local RK4 error (first step of every interval),
     /// relative to 1 + |state|.
     pub max_local_error: f64,
 }
 
+/// One controller of a run.
 #[derive(Debug, Clone, Serialize)]
 pub struct ControllerSummary {
+    /// Its design.
     pub design: String,
+    /// Its theorem.
     pub theorem: crate::spec::Theorem,
+    /// Its period [s] (null: continuous).
     pub period: Option<f64>,
+    /// Its rules.
     pub rules: usize,
+    /// Whether it solves MPC online.
     pub online: bool,
+    /// Samples taken (discrete controllers).
     pub samples: usize,
+    /// Online MPC solves.
     pub mpc_solves: usize,
+    /// Online steps that fell back to the last verified gains.
     pub mpc_fallbacks: usize,
     /// Online steps whose interior-point answer failed verification and were re-solved by
     /// Clarabel (a fallback is counted only when that also fails).
     pub mpc_retries: usize,
+    /// Median online solve time [s].
     pub mpc_solve_time_median_s: Option<f64>,
+    /// Longest online solve time [s].
     pub mpc_solve_time_max_s: Option<f64>,
+    /// Median interior-point iterations per online solve.
     pub mpc_iterations_median: Option<u32>,
 }
 
 /// Everything about one scenario.
 #[derive(Debug, Clone, Serialize)]
 pub struct SimReport {
+    /// The spec file.
     pub spec: String,
+    /// The scenario's name.
     pub scenario: String,
+    /// Its description.
     pub description: Option<String>,
+    /// The plant that was integrated.
     pub plant: String,
+    /// Simulated time [s].
     pub duration: f64,
+    /// The referenced signals.
     pub references: Vec<String>,
+    /// One output per run.
     pub runs: Vec<RunOutput>,
 }
 

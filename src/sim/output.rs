@@ -121,6 +121,7 @@ pub fn metrics_table(r: &SimReport) -> String {
     s
 }
 
+/// The metrics of every run as CSV.
 pub fn metrics_csv(r: &SimReport) -> String {
     let mut s = String::from("run,output,t_step,from,to,rise_time,overshoot_pct,settling_time,final_error,iae\n");
     for run in &r.runs {

@@ -10,18 +10,24 @@ use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 
+/// How `tsfc validate` drives the two models.
 #[derive(Debug, Clone)]
 pub struct ValidateOptions {
+    /// Simulated time [s] (steps for discrete subsystems).
     pub duration: f64,
+    /// RK4 step [s].
     pub step: f64,
     /// Inputs are uniform in ±input_amp, redrawn every `hold` seconds.
     pub input_amp: f64,
+    /// How long each random input is held [s].
     pub hold: f64,
     /// Signals read by the premises but not states of the subsystem (other subsystems'
     /// states, external signals): uniform within the bounds of a premise that is exactly that
     /// signal, else in ±signal_amp.
     pub signal_amp: f64,
+    /// Largest relative error accepted inside the box.
     pub tolerance: f64,
+    /// Random seed (the same seed gives the same run).
     pub seed: u64,
 }
 
@@ -39,11 +45,14 @@ impl Default for ValidateOptions {
     }
 }
 
+/// The comparison of one subsystem's TS model with its state-dependent model.
 #[derive(Debug, Clone, Serialize)]
 pub struct SubsystemValidation {
+    /// The subsystem.
     pub subsystem: String,
     /// "continuous" (RK4 on both models) or "discrete" (the recursions, spec already discrete).
     pub compared: String,
+    /// Its rules.
     pub rules: usize,
     /// max |x_nl − x_ts|∞ / (1 + |x_nl|∞) while every premise is inside its bounds.
     pub max_error_inside: f64,
@@ -53,14 +62,20 @@ pub struct SubsystemValidation {
     pub left_bounds: Option<(String, f64)>,
     /// The same error measure after leaving (the TS model no longer interpolates).
     pub max_error_after: Option<f64>,
+    /// Whether the error inside the box stayed below the tolerance.
     pub passed: bool,
 }
 
+/// What `tsfc validate` found.
 #[derive(Debug, Clone, Serialize)]
 pub struct ValidationReport {
+    /// The spec file.
     pub spec: String,
+    /// The tolerance used.
     pub tolerance: f64,
+    /// The seed used.
     pub seed: u64,
+    /// One comparison per subsystem.
     pub subsystems: Vec<SubsystemValidation>,
     /// Subsystems not validated, with the reason.
     pub skipped: Vec<(String, String)>,
@@ -322,6 +337,7 @@ pub fn validate(spec: &Spec, names: &[String], o: &ValidateOptions) -> Result<Va
     })
 }
 
+/// The report as a text table.
 pub fn table(r: &ValidationReport) -> String {
     let mut s = format!(
         "{:<14} {:>5} {:>10} {:>14} {:>11}  {}\n",

@@ -2,8 +2,10 @@
 //!
 //! Every problem is a [`TsfcError::Spec`] naming the file, the key path (and line:column) and
 //! what was expected; TOML syntax and shape errors come from toml with their own positions.
+#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 mod design;
 mod raw;
+#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 mod scenario;
 mod subsystem;
 
@@ -22,40 +24,59 @@ use toml::Spanned;
 /// A validated plant spec.
 #[derive(Debug, Clone)]
 pub struct Spec {
+    /// The spec file.
     pub file: PathBuf,
+    /// `[spec] name`, or the file stem.
     pub name: String,
+    /// `[spec] description`.
     pub description: Option<String>,
     /// Parameter values, resolved (expressions evaluated), in file order.
     pub parameters: IndexMap<String, f64>,
+    /// Global state names (`[signals] states`).
     pub states: Vec<String>,
+    /// Global input names.
     pub inputs: Vec<String>,
+    /// Measured external signal names.
     pub external: Vec<String>,
+    /// `[subsystems.*]`, in file order.
     pub subsystems: Vec<Subsystem>,
+    /// `[designs.*]`, in file order.
     pub designs: Vec<DesignSpec>,
+    /// `[plants.*]`: explicit ODE plants for simulation.
     pub plants: Vec<PlantModel>,
+    /// `[actuators.*]`: rotor chains.
     pub actuators: Vec<RotorChain>,
+    /// `[scenarios.*]`: closed-loop simulations.
     pub scenarios: Vec<Scenario>,
 }
 
+/// Continuous or sampled time.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum TimeDomain {
+    /// `ẋ = A(z) x + B(z) u`.
     Continuous,
     /// Sampled with period `period`; the spec's matrices are continuous and discretized by
     /// `method`, or (method `None`) already written in discrete form.
     Discrete {
+        /// Sampling period [s].
         period: f64,
+        /// How continuous matrices are sampled.
         method: Option<Discretization>,
     },
 }
 
+/// How a discrete subsystem's continuous matrices are sampled.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Discretization {
+    /// `I + T A`, `T B` per vertex.
     Euler,
+    /// Exact zero-order hold per vertex.
     Zoh,
 }
 
 impl Discretization {
+    /// The spec string.
     pub fn as_str(&self) -> &'static str {
         match self {
             Discretization::Euler => "euler",
@@ -65,12 +86,14 @@ impl Discretization {
 }
 
 impl TimeDomain {
+    /// The spec string.
     pub fn as_str(&self) -> &'static str {
         match self {
             TimeDomain::Continuous => "continuous",
             TimeDomain::Discrete { .. } => "discrete",
         }
     }
+    /// The sampling period, in discrete time.
     pub fn period(&self) -> Option<f64> {
         match self {
             TimeDomain::Continuous => None,
@@ -82,18 +105,27 @@ impl TimeDomain {
 /// One subsystem: `xdot = A(z) x + B(z) u + G(z) w + c` with entries in parameters and premises.
 #[derive(Debug, Clone)]
 pub struct Subsystem {
+    /// The subsystem's name.
     pub name: String,
+    /// Its time domain.
     pub time: TimeDomain,
+    /// Its states (a subset of the global ones).
     pub states: Vec<String>,
+    /// Its inputs.
     pub inputs: Vec<String>,
+    /// The external signals G multiplies.
     pub external: Vec<String>,
+    /// Its premises.
     pub premises: Vec<Premise>,
     /// A(z), B(z) over the premises (empty when `vertices` is given).
     pub a: Vec<Vec<Entry>>,
+    /// `B(z)`, states × inputs.
     pub b: Vec<Vec<Entry>>,
     /// Explicit vertex models `(A_i, B_i)` without premises (memberships not modeled).
     pub vertices: Option<Vec<ExplicitVertex>>,
+    /// `G(z)`, states × external.
     pub g: Option<Vec<Vec<Entry>>>,
+    /// The constant term `c(z)` (not used by the LMI designs).
     pub c: Option<Vec<Entry>>,
     /// Indices (into `states`) of the outputs with integral action (theory.md §3).
     pub integral: Vec<usize>,
@@ -105,7 +137,9 @@ pub struct Subsystem {
 /// `0.936 / (0.178 s + 1)`, linearized around hover so it acts on U).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuator {
+    /// Time constant [s].
     pub lag: f64,
+    /// Gain.
     pub gain: f64,
 }
 
@@ -115,9 +149,13 @@ pub type ExplicitVertex = (Vec<Vec<Entry>>, Vec<Vec<Entry>>);
 /// A premise variable `z_j = expr(signals)` with bounds `[lo, hi]`, `lo < hi`.
 #[derive(Debug, Clone)]
 pub struct Premise {
+    /// The premise's name.
     pub name: String,
+    /// Its expression over signals and parameters.
     pub expr: Expr,
+    /// Lower bound of its box.
     pub lo: f64,
+    /// Upper bound of its box.
     pub hi: f64,
 }
 
@@ -125,17 +163,22 @@ pub struct Premise {
 /// j), with its key for error messages.
 #[derive(Debug, Clone)]
 pub struct Entry {
+    /// The entry's key path, for messages.
     pub key: String,
     /// Line and column of the entry in the spec file.
     pub location: Option<(usize, usize)>,
+    /// The entry bound to the subsystem's premises.
     pub expr: BoundExpr,
 }
 
+/// A `[designs.NAME]` table: a theorem and its settings on one subsystem.
 #[derive(Debug, Clone)]
 pub struct DesignSpec {
+    /// The design's name.
     pub name: String,
     /// Index into `Spec::subsystems`.
     pub subsystem: usize,
+    /// The condition and its settings.
     pub theorem: TheoremSpec,
 }
 

@@ -11,6 +11,7 @@ use crate::model::TsModel;
 use crate::theorems::Condition;
 use serde::{Deserialize, Serialize};
 
+/// The closed-loop poles of one loop `A_i − B_i K_j`.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct LoopPoles {
     /// 1-based rule of the A, B pair.
@@ -19,46 +20,67 @@ pub struct LoopPoles {
     pub gain: usize,
     /// `[re, im]`, sorted by real part.
     pub poles: Vec<[f64; 2]>,
+    /// Largest real part (the continuous-time stability measure).
     pub max_real: f64,
     /// Spectral radius (the stability measure in discrete time).
     pub max_modulus: f64,
 }
 
+/// Where the local poles lie against the theorem's disk.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct RegionCheck {
     /// "s" (continuous D-region) or "z" (discrete decay disk |z| < sqrt(lambda)).
     pub plane: String,
+    /// The disk's center.
     pub center: f64,
+    /// The disk's radius.
     pub radius: f64,
     /// max over local poles of |λ − center| / radius (< 1: inside).
     pub max_distance_ratio: f64,
+    /// Whether every local pole is inside (required by the theorem).
     pub local_poles_inside: bool,
     /// Cross loops are not constrained by the theorems; reported for information.
     pub cross_poles_inside: bool,
 }
 
+/// The independent re-check of one design.
 #[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct Verification {
+    /// Whether every required matrix and bound passed.
     pub passed: bool,
+    /// Tolerance of the strict conditions, relative to their scale.
     pub relative_tolerance: f64,
+    /// Tolerance of the non-strict conditions, relative to their scale.
     pub psd_tolerance: f64,
     /// Smallest margin over all checked matrices (absolute).
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub worst_margin: f64,
+    /// The smallest relative margin.
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub worst_relative_margin: f64,
+    /// The condition with the smallest relative margin.
     pub worst_label: String,
+    /// How many matrices were checked.
     pub lmis_checked: usize,
+    /// Each matrix's check.
     pub lmis: Vec<LmiCheck>,
+    /// Each scalar bound's check.
     pub bounds: Vec<BoundCheck>,
+    /// Poles of the local loops `A_i − B_i K_i`.
     pub local_poles: Vec<LoopPoles>,
+    /// Poles of the cross loops `A_i − B_i K_j`, i ≠ j (not certified individually).
     pub cross_poles: Vec<LoopPoles>,
+    /// Largest real part over the local loops.
     pub max_local_real: f64,
+    /// Largest real part over the cross loops.
     pub max_cross_real: f64,
+    /// Largest spectral radius over the local loops.
     pub max_local_radius: f64,
+    /// Largest spectral radius over the cross loops.
     pub max_cross_radius: f64,
+    /// The pole region check, for theorems that place poles.
     pub region: Option<RegionCheck>,
 }
 
@@ -77,6 +99,8 @@ fn loop_poles(model: &TsModel, cert: &Certificate, i: usize, j: usize) -> Result
     })
 }
 
+/// Re-checks a certificate: every matrix the condition requires, rebuilt from the model and
+/// the gains, and the closed-loop poles of every local and cross loop.
 pub fn verify(model: &TsModel, condition: &dyn Condition, cert: &Certificate) -> Result<Verification> {
     let lmis: Vec<LmiCheck> = condition.required(model, cert).iter().map(check).collect();
     let bounds = condition.bounds(model, cert);

@@ -30,6 +30,7 @@ use std::time::Instant;
 /// Settings of the interior-point solver.
 #[derive(Debug, Clone)]
 pub struct InteriorPointSolver {
+    /// Iteration limit.
     pub max_iter: u32,
     /// Relative duality gap `⟨S, Z⟩ / (1 + |c'y| + |dual objective|)` at which it stops.
     pub tol_gap: f64,
@@ -535,6 +536,7 @@ impl<'a> Newton<'a> {
 /// the same shape, and runs again from the default point if that start does not converge.
 #[derive(Debug, Default)]
 pub struct WarmStarted {
+    /// The solver and its settings.
     pub solver: InteriorPointSolver,
     state: Mutex<WarmState>,
 }
