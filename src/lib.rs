@@ -7,8 +7,8 @@
 //!
 //! # The facade
 //!
-//! The functions at the crate root ([`load_spec`], [`synthesize`], [`simulate`], [`sweep`],
-//! [`map`], [`generate_code`], [`read_results`] and the reports [`model_reports`],
+//! The functions at the crate root ([`load_spec`], [`synthesize`], [`simulate`], [`sweep()`],
+//! [`map()`], [`generate_code`], [`read_results`] and the reports [`model_reports`],
 //! [`rules_reports`], [`controllability_reports`]) are what the `tsfc` binary calls; they
 //! take and return plain data.
 //!
@@ -39,7 +39,7 @@
 //! # Layers
 //!
 //! [`expr`] → [`spec`] → [`model`] → [`lmi`] → [`certificate`] → [`theorems`] → [`verify`] →
-//! [`results`] → [`synth`] → [`sim`], [`codegen`], [`sweep`], [`map`] → [`api`]; no module
+//! [`results`] → [`synth`] → [`sim`], [`codegen`], [`mod@sweep`], [`mod@map`] → [`api`]; no module
 //! reaches upwards (`tests/architecture.rs` checks it).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]

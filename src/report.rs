@@ -30,7 +30,7 @@ pub struct ModelReport {
     pub common_b: bool,
     /// Continuous or discrete time.
     pub time: TimeKind,
-    /// The sampling period [s] in discrete time.
+    /// The sampling period (s) in discrete time.
     pub period: Option<f64>,
     /// ZOH only: the blend of ZOH vertices against the ZOH of the blended model.
     pub zoh_blend_error: Option<f64>,

@@ -62,7 +62,7 @@ pub struct ActuatorInfo {
     pub inputs: Vec<String>,
     /// `U = mix · [Ω_1² .. Ω_n²]`, inputs × speeds.
     pub mix: Rows,
-    /// Motor time constant [s].
+    /// Motor time constant (s).
     pub lag: f64,
     /// Motor gain (actual over commanded speed).
     pub gain: f64,
@@ -291,7 +291,7 @@ pub struct SolverInfo {
     pub status: SolverStatus,
     /// Interior-point iterations.
     pub iterations: u32,
-    /// Wall time of the solve [s].
+    /// Wall time of the solve (s).
     pub solve_time_s: f64,
     /// The objective value (null when the solver gave none).
     #[serde(with = "crate::json::nan_as_null")]
@@ -346,7 +346,7 @@ pub struct DesignResult {
     pub settings: IndexMap<String, f64>,
     /// Continuous or discrete time.
     pub time: TimeKind,
-    /// The sampling period [s] in discrete time.
+    /// The sampling period (s) in discrete time.
     pub period: Option<f64>,
     /// Design-model state names (integral states `int_<y>` last).
     pub states: Vec<String>,

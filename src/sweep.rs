@@ -27,9 +27,9 @@ pub fn parse_grid(text: &str) -> std::result::Result<Vec<f64>, String> {
 pub struct SweepConfig {
     /// The design.
     pub design: String,
-    /// Design periods T_d [s].
+    /// Design periods T_d (s).
     pub design_periods: Vec<f64>,
-    /// Actual periods T_a the gains run at [s].
+    /// Actual periods T_a the gains run at (s).
     pub actual_periods: Vec<f64>,
     /// How the true plant is sampled at T_a.
     pub evaluation: Discretization,
@@ -54,14 +54,14 @@ pub struct SimCheck {
     pub iae: f64,
     /// Largest |y − r| over the referenced outputs in the last 10 % of the run.
     pub final_max_error: f64,
-    /// Time with a saturated input [s].
+    /// Time with a saturated input (s).
     pub saturation_time: f64,
 }
 
 /// A first-order actuator `gain / (lag s + 1)` in the evaluated loop.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
 pub struct ActuatorInfo {
-    /// Time constant [s].
+    /// Time constant (s).
     pub lag: f64,
     /// Gain.
     pub gain: f64,
@@ -99,9 +99,9 @@ impl PointVerdict {
 pub struct SweepPoint {
     /// Position in the full grid.
     pub index: usize,
-    /// Design period T_d [s].
+    /// Design period T_d (s).
     pub t_design: f64,
-    /// Actual period T_a [s].
+    /// Actual period T_a (s).
     pub t_actual: f64,
     /// Verdict of the design at T_d.
     pub design_verdict: Verdict,

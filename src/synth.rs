@@ -80,7 +80,7 @@ pub struct Attempt {
     pub status: SolverStatus,
     /// Its iterations.
     pub iterations: u32,
-    /// Its wall time [s].
+    /// Its wall time (s).
     pub solve_time_s: f64,
     /// Its objective.
     pub objective: f64,

@@ -545,7 +545,7 @@ pub struct CodegenOptions {
     pub precision: Precision,
     /// Constant feedforward per input name (overrides the design's).
     pub feedforward: Vec<(String, f64)>,
-    /// Host step [s] for the integral states of a continuous design.
+    /// Host step (s) for the integral states of a continuous design.
     pub period: Option<f64>,
 }
 

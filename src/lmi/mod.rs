@@ -273,7 +273,7 @@ pub struct SdpSolution {
     pub objective: f64,
     /// Interior-point iterations.
     pub iterations: u32,
-    /// Wall time [s].
+    /// Wall time (s).
     pub solve_time_s: f64,
 }
 

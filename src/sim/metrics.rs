@@ -9,7 +9,7 @@ use serde::Serialize;
 pub struct StepMetrics {
     /// The output.
     pub signal: String,
-    /// When the step happened [s].
+    /// When the step happened (s).
     pub t_step: f64,
     /// Reference before the step.
     pub from: f64,

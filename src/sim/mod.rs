@@ -53,7 +53,7 @@ pub struct RunOutput {
     pub controllers: Vec<ControllerSummary>,
     /// Step responses, IAE, peaks, saturation and flags.
     pub metrics: metrics::RunMetrics,
-    /// Wall time of the run [s].
+    /// Wall time of the run (s).
     pub wall_time_s: f64,
 }
 
@@ -62,7 +62,7 @@ pub struct RunOutput {
 pub struct IntegrationInfo {
     /// The method, in words.
     pub method: String,
-    /// The scenario's step [s].
+    /// The scenario's step (s).
     pub max_step: f64,
     /// Smallest step the error check refined to.
     pub min_step: f64,
@@ -80,7 +80,7 @@ pub struct ControllerSummary {
     pub design: String,
     /// Its theorem.
     pub theorem: crate::spec::Theorem,
-    /// Its period [s] (null: continuous).
+    /// Its period (s) (null: continuous).
     pub period: Option<f64>,
     /// Its rules.
     pub rules: usize,
@@ -95,9 +95,9 @@ pub struct ControllerSummary {
     /// Online steps whose interior-point answer failed verification and were re-solved by
     /// Clarabel (a fallback is counted only when that also fails).
     pub mpc_retries: usize,
-    /// Median online solve time [s].
+    /// Median online solve time (s).
     pub mpc_solve_time_median_s: Option<f64>,
-    /// Longest online solve time [s].
+    /// Longest online solve time (s).
     pub mpc_solve_time_max_s: Option<f64>,
     /// Median interior-point iterations per online solve.
     pub mpc_iterations_median: Option<u32>,
@@ -114,7 +114,7 @@ pub struct SimReport {
     pub description: Option<String>,
     /// The plant that was integrated.
     pub plant: String,
-    /// Simulated time [s].
+    /// Simulated time (s).
     pub duration: f64,
     /// The referenced signals.
     pub references: Vec<String>,

@@ -13,13 +13,13 @@ use serde::Serialize;
 /// How `tsfc validate` drives the two models.
 #[derive(Debug, Clone)]
 pub struct ValidateOptions {
-    /// Simulated time [s] (steps for discrete subsystems).
+    /// Simulated time (s) (steps for discrete subsystems).
     pub duration: f64,
-    /// RK4 step [s].
+    /// RK4 step (s).
     pub step: f64,
     /// Inputs are uniform in ±input_amp, redrawn every `hold` seconds.
     pub input_amp: f64,
-    /// How long each random input is held [s].
+    /// How long each random input is held (s).
     pub hold: f64,
     /// Signals read by the premises but not states of the subsystem (other subsystems'
     /// states, external signals): uniform within the bounds of a premise that is exactly that

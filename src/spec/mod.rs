@@ -58,7 +58,7 @@ pub enum TimeDomain {
     /// Sampled with period `period`; the spec's matrices are continuous and discretized by
     /// `method`, or (method `None`) already written in discrete form.
     Discrete {
-        /// Sampling period [s].
+        /// Sampling period (s).
         period: f64,
         /// How continuous matrices are sampled.
         method: Option<Discretization>,
@@ -137,7 +137,7 @@ pub struct Subsystem {
 /// `0.936 / (0.178 s + 1)`, linearized around hover so it acts on U).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Actuator {
-    /// Time constant [s].
+    /// Time constant (s).
     pub lag: f64,
     /// Gain.
     pub gain: f64,

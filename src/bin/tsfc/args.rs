@@ -75,7 +75,7 @@ pub struct CodegenArgs {
     /// Constant feedforward for an input, NAME=VALUE (repeatable; default: the MPC design's, else 0).
     #[arg(long = "feedforward", value_name = "NAME=VALUE")]
     pub feedforward: Vec<String>,
-    /// Host step [s] for the integral state of a continuous design with integral action.
+    /// Host step (s) for the integral state of a continuous design with integral action.
     #[arg(long)]
     pub period: Option<f64>,
     /// Print what was generated (files, flops, constant bytes) as JSON on stdout.
@@ -108,16 +108,16 @@ pub struct ValidateArgs {
     /// Only these subsystems (repeatable); default: all with a state-dependent model.
     #[arg(long = "subsystem", value_name = "NAME")]
     pub subsystems: Vec<String>,
-    /// Simulated time [s] (number of steps for subsystems written in discrete form).
+    /// Simulated time (s) (number of steps for subsystems written in discrete form).
     #[arg(long, default_value_t = 2.0)]
     pub duration: f64,
-    /// RK4 step [s].
+    /// RK4 step (s).
     #[arg(long, default_value_t = 1e-3)]
     pub step: f64,
     /// Random inputs are uniform in +-AMP, redrawn every --hold seconds.
     #[arg(long, default_value_t = 0.01)]
     pub input_amp: f64,
-    /// How long each random input value is held [s].
+    /// How long each random input value is held (s).
     #[arg(long, default_value_t = 0.05)]
     pub hold: f64,
     /// Other signals the premises read: uniform within the premise's bounds, else +-AMP.
@@ -165,7 +165,7 @@ pub struct SweepArgs {
     /// The discrete design to judge.
     #[arg(long)]
     pub design: String,
-    /// Design periods T_d: START:END:STEP (inclusive), a value, or a comma list [s].
+    /// Design periods T_d: START:END:STEP (inclusive), a value, or a comma list (s).
     #[arg(long, value_name = "GRID")]
     pub design_periods: String,
     /// Actual periods T_a the gains run at (same forms); default: the spec's period.
