@@ -147,3 +147,56 @@ fn the_library_never_names_the_cli() {
         }
     }
 }
+
+/// `(file, function, lines)` of every function in `src/` longer than `limit` lines with no
+/// `// Length:` reason in the lines just above it.
+fn long_functions_without_a_reason(src: &Path, limit: usize) -> Vec<(String, String, usize)> {
+    let mut files = Vec::new();
+    rust_files(src, &mut files);
+    let mut out = Vec::new();
+    for f in files {
+        let text = std::fs::read_to_string(&f).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        for (i, line) in lines.iter().enumerate() {
+            let trimmed = line.trim_start();
+            let indent = line.len() - trimmed.len();
+            let decl = [
+                "fn ",
+                "pub fn ",
+                "pub(crate) fn ",
+                "pub(super) fn ",
+                "pub unsafe extern \"C\" fn ",
+                "unsafe fn ",
+            ]
+            .iter()
+            .find_map(|p| trimmed.strip_prefix(p));
+            let Some(rest) = decl else { continue };
+            if line.trim_end().ends_with(';') {
+                continue;
+            }
+            let close = lines[i + 1..]
+                .iter()
+                .position(|l| l.len() > indent && l[..indent].trim().is_empty() && l[indent..].starts_with('}'))
+                .map_or(lines.len(), |p| i + 1 + p);
+            let len = close - i + 1;
+            let reason = lines[i.saturating_sub(6)..i].iter().any(|l| l.contains("// Length:"));
+            if len > limit && !reason {
+                let name: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+                out.push((f.display().to_string(), name, len));
+            }
+        }
+    }
+    out
+}
+
+#[test]
+fn functions_over_100_lines_say_why() {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("src");
+    let found = long_functions_without_a_reason(&src, 100);
+    assert!(
+        found.is_empty(),
+        "split these or write `// Length: <why>` above them: {found:?}"
+    );
+    // The checker itself: every function counts at a limit of 1 line.
+    assert!(!long_functions_without_a_reason(&src, 1).is_empty());
+}

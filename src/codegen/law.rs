@@ -54,6 +54,7 @@ impl PdcLaw {
     /// The law of a verified design. `feedforward` overrides per input (else the MPC design's
     /// own, else 0); `period` is required for a continuous design with integral action (the
     /// host's integration step for ξ).
+    // Length: reading and checking every part of a results design the law needs, field by field.
     pub fn from_result(
         r: &DesignResult,
         parameters: &IndexMap<String, f64>,

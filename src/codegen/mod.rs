@@ -412,6 +412,7 @@ pub fn allocate(a: &ActuatorInfo, inv: &[Vec<f64>], u: &[f64]) -> (Vec<f64>, usi
     (speeds, clamped, !limited.is_empty())
 }
 
+// Length: mostly the two targets' source templates of a short allocation routine.
 fn gen_rotors(a: &ActuatorInfo, lang: Lang, prec: Precision) -> Result<Vec<GeneratedFile>> {
     let t = Target { lang, prec };
     let inv = mix_inverse(a)?;

@@ -172,6 +172,8 @@ fn all_entries(sub: &Subsystem) -> Vec<&Entry> {
 }
 
 /// Builds the vertex models, checks exactness and detects redundant premises.
+// Length: the model stage in order (vertices, exactness, redundancy, compensation, integral
+// augmentation, discretization), each step a few lines on the same intermediate data.
 pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
     let p = sub.premises.len();
     if p > 16 {

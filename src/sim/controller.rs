@@ -78,6 +78,8 @@ pub struct Evaluation {
 }
 
 impl Controller {
+    // Length: the controller binds a design to the plant's signal layout (states, references,
+    // premises, feedforward, online MPC) in one pass over the same index maps.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         spec: &Spec,

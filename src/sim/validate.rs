@@ -146,6 +146,8 @@ impl Models {
     }
 }
 
+// Length: one stepping loop over shared state (the random drive, both models, the inside/outside
+// bookkeeping); it is to be restructured when validate also compares against `[plants.*]` ODEs.
 fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<SubsystemValidation> {
     let n = sub.states.len();
     let m = sub.inputs.len();

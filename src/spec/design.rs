@@ -178,7 +178,6 @@ impl Ctx<'_> {
                 ),
             ));
         }
-        let num = |field: &str, v: &SValue| self.number(&format!("{key}.{field}"), v, params);
         let relaxation = || -> Result<Relaxation> {
             match rd.relaxation.as_ref().map(|s| s.get_ref().as_str()) {
                 None | Some("tanaka-wang") => Ok(Relaxation::TanakaWang),
@@ -194,77 +193,9 @@ impl Ctx<'_> {
             Theorem::TanakaWang => TheoremSpec::TanakaWang {
                 relaxation: relaxation()?,
             },
-            Theorem::DRegion => {
-                let need = |field: &str, v: &Option<SValue>| -> Result<f64> {
-                    let v = v.as_ref().ok_or_else(|| {
-                        self.err(
-                            format!("{key}.{field}"),
-                            Some(rd.theorem.span()),
-                            format!("theorem 'd-region' needs '{field}' (a number)"),
-                        )
-                    })?;
-                    num(field, v)
-                };
-                let center = need("center", &rd.center)?;
-                let radius = need("radius", &rd.radius)?;
-                if center >= 0.0 {
-                    return Err(self.err(
-                        format!("{key}.center"),
-                        rd.center.as_ref().map(|v| v.span()),
-                        format!("the disk center must be negative (a point −q of the left half-plane), got {center}"),
-                    ));
-                }
-                if radius <= 0.0 {
-                    return Err(self.err(
-                        format!("{key}.radius"),
-                        rd.radius.as_ref().map(|v| v.span()),
-                        format!("the disk radius must be positive, got {radius}"),
-                    ));
-                }
-                TheoremSpec::DRegion { center, radius }
-            }
+            Theorem::DRegion => self.d_region(&key, rd, params)?,
             Theorem::KlugPdlf => {
-                let search = rd.decay_search.as_ref().is_some_and(|b| *b.get_ref());
-                let decay = match (&rd.lambda, &rd.alpha, search) {
-                    (Some(_), Some(a), _) | (None, Some(a), true) => {
-                        return Err(self.err(
-                            format!("{key}.alpha"),
-                            Some(a.span()),
-                            "give one of lambda, alpha or decay_search = true",
-                        ));
-                    }
-                    (Some(l), None, true) => {
-                        return Err(self.err(
-                            format!("{key}.lambda"),
-                            Some(l.span()),
-                            "give one of lambda, alpha or decay_search = true",
-                        ));
-                    }
-                    (Some(l), None, false) => {
-                        let v = num("lambda", l)?;
-                        if !(v > 0.0 && v <= 1.0) {
-                            return Err(self.err(
-                                format!("{key}.lambda"),
-                                Some(l.span()),
-                                format!("lambda must be in (0, 1], got {v}"),
-                            ));
-                        }
-                        Decay::Lambda(v)
-                    }
-                    (None, Some(a), false) => {
-                        let v = num("alpha", a)?;
-                        if v < 0.0 {
-                            return Err(self.err(
-                                format!("{key}.alpha"),
-                                Some(a.span()),
-                                format!("alpha must be ≥ 0, got {v}"),
-                            ));
-                        }
-                        Decay::Alpha(v)
-                    }
-                    (None, None, true) => Decay::Search,
-                    (None, None, false) => Decay::Lambda(1.0),
-                };
+                let decay = self.decay(&key, rd, params)?;
                 TheoremSpec::KlugPdlf {
                     decay,
                     common_q: rd.common_q.as_ref().is_some_and(|b| *b.get_ref()),
@@ -272,6 +203,85 @@ impl Ctx<'_> {
                 }
             }
             Theorem::FengMpc => TheoremSpec::FengMpc(Box::new(self.mpc(&key, rd, sub, params)?)),
+        })
+    }
+
+    /// Theorem 3's disk: `center < 0`, `radius > 0`.
+    fn d_region(&self, key: &str, rd: &RawDesign, params: &IndexMap<String, f64>) -> Result<TheoremSpec> {
+        let num = |field: &str, v: &SValue| self.number(&format!("{key}.{field}"), v, params);
+        let need = |field: &str, v: &Option<SValue>| -> Result<f64> {
+            let v = v.as_ref().ok_or_else(|| {
+                self.err(
+                    format!("{key}.{field}"),
+                    Some(rd.theorem.span()),
+                    format!("theorem 'd-region' needs '{field}' (a number)"),
+                )
+            })?;
+            num(field, v)
+        };
+        let center = need("center", &rd.center)?;
+        let radius = need("radius", &rd.radius)?;
+        if center >= 0.0 {
+            return Err(self.err(
+                format!("{key}.center"),
+                rd.center.as_ref().map(|v| v.span()),
+                format!("the disk center must be negative (a point −q of the left half-plane), got {center}"),
+            ));
+        }
+        if radius <= 0.0 {
+            return Err(self.err(
+                format!("{key}.radius"),
+                rd.radius.as_ref().map(|v| v.span()),
+                format!("the disk radius must be positive, got {radius}"),
+            ));
+        }
+        Ok(TheoremSpec::DRegion { center, radius })
+    }
+
+    /// Theorem 4's decay: one of `lambda` in (0, 1], `alpha ≥ 0` or `decay_search = true`
+    /// (none: λ = 1).
+    fn decay(&self, key: &str, rd: &RawDesign, params: &IndexMap<String, f64>) -> Result<Decay> {
+        let num = |field: &str, v: &SValue| self.number(&format!("{key}.{field}"), v, params);
+        let search = rd.decay_search.as_ref().is_some_and(|b| *b.get_ref());
+        Ok(match (&rd.lambda, &rd.alpha, search) {
+            (Some(_), Some(a), _) | (None, Some(a), true) => {
+                return Err(self.err(
+                    format!("{key}.alpha"),
+                    Some(a.span()),
+                    "give one of lambda, alpha or decay_search = true",
+                ));
+            }
+            (Some(l), None, true) => {
+                return Err(self.err(
+                    format!("{key}.lambda"),
+                    Some(l.span()),
+                    "give one of lambda, alpha or decay_search = true",
+                ));
+            }
+            (Some(l), None, false) => {
+                let v = num("lambda", l)?;
+                if !(v > 0.0 && v <= 1.0) {
+                    return Err(self.err(
+                        format!("{key}.lambda"),
+                        Some(l.span()),
+                        format!("lambda must be in (0, 1], got {v}"),
+                    ));
+                }
+                Decay::Lambda(v)
+            }
+            (None, Some(a), false) => {
+                let v = num("alpha", a)?;
+                if v < 0.0 {
+                    return Err(self.err(
+                        format!("{key}.alpha"),
+                        Some(a.span()),
+                        format!("alpha must be ≥ 0, got {v}"),
+                    ));
+                }
+                Decay::Alpha(v)
+            }
+            (None, None, true) => Decay::Search,
+            (None, None, false) => Decay::Lambda(1.0),
         })
     }
 
@@ -371,6 +381,7 @@ impl Ctx<'_> {
         Ok(m)
     }
 
+    // Length: the MPC settings (x0, Q, R, bounds, feedforward, output bounds) checked key by key.
     fn mpc(&self, key: &str, rd: &RawDesign, sub: &Subsystem, params: &IndexMap<String, f64>) -> Result<MpcSpec> {
         let mut states = sub.states.clone();
         states.extend(sub.integral.iter().map(|&k| format!("int_{}", sub.states[k])));

@@ -319,6 +319,7 @@ impl Ctx<'_> {
         })
     }
 
+    // Length: the rotor chain's keys checked in file order, one error message each.
     pub(super) fn rotors(
         &self,
         name: &str,
@@ -715,6 +716,7 @@ impl ScenarioParser<'_> {
 
     /// The runs: a unique label, designs that drive disjoint inputs, period overrides for
     /// discrete designs, and the online MPC solver.
+    // Length: each run's keys are checked in file order, one error message each.
     fn runs(&self, rs: &RawScenario) -> Result<Vec<Run>> {
         let mut runs = Vec::new();
         let mut labels = HashSet::new();

@@ -437,6 +437,8 @@ impl OnlineMpc {
     /// Solves the online problem at state `x` with rule weights `h` (Σ h = 1). The problem
     /// is homogeneous in the state scale, so it is solved for x/‖x‖ with the bounds divided
     /// by ‖x‖, and scaled back (theory.md §7, Numerics). At x = 0 the answer is u = 0.
+    // Length: the online problem (theory.md §7) is built, solved, read back and checked in one
+    // place so that the normalization by ‖x‖ is undone exactly where it was applied.
     pub fn step(&self, x: &[f64], h: &[f64], solver: &dyn SdpSolver) -> Result<OnlineStep> {
         let n = self.model.states.len();
         let m = self.model.inputs.len();
