@@ -1,45 +1,55 @@
-//! Expressions in spec entries (`"a1*dpsi - a2*Omega_r"`, `"cos(phi)*cos(theta)"`), parsed by
-//! exmex: floating point throughout (no integer division), the usual functions (`sin`, `cos`,
-//! `sqrt`, `exp`, `^`, ...) and constants `PI`, `E`. Two exmex defaults are changed or guarded:
-//! number literals accept scientific notation (`3.357e-5`), and `-x^2` is rejected because
-//! exmex binds unary minus tighter than `^` (it would mean `(-x)^2`).
+//! The expression language of spec entries (`"a1*dpsi - a2*Omega_r"`, `"cos(phi)*cos(theta)"`):
+//! one parser ([`tree`]) whose tree serves evaluation here and code emission in `codegen`.
+//! Floating point throughout (no integer division); `+ - * / ^` (`^` left-associative, as
+//! the specs were written for); the functions of [`tree`]; constants `PI`, `E`, `TAU`;
+//! scientific notation (`3.357e-5`). A unary minus before a power (`-x^2`, `-cos(x)^2`) is
+//! refused as ambiguous: earlier tsfc versions read it as `(-x)^2`.
+//!
+//! Why a parser of our own and not a crate: code emission (and the interval enclosure of
+//! premises) needs the expression tree with explicit precedence, which exmex, used before,
+//! does not expose; with two parsers the evaluation and the generated code could disagree
+//! (they did on `-cos(x)^2`).
 pub mod tree;
 
-use exmex::prelude::*;
-use exmex::{FloatOpsFactory, MatchLiteral, literal_matcher_from_pattern};
-
-literal_matcher_from_pattern!(SciNumber, r"^([0-9]+(\.[0-9]*)?|\.[0-9]+)([eE][+-]?[0-9]+)?");
-
-type Flat = FlatEx<f64, FloatOpsFactory<f64>, SciNumber>;
-
-#[derive(Debug, Clone)]
-enum Inner {
-    Const(f64),
-    Parsed(Box<Flat>),
-}
+use tree::Node;
 
 /// A parsed expression and the names it uses.
 #[derive(Debug, Clone)]
 pub struct Expr {
     text: String,
-    inner: Inner,
+    node: Node,
+    /// Names it reads, sorted (the order [`Expr::eval_ordered`] expects).
+    names: Vec<String>,
 }
 
 /// True when a unary minus applies to an operand that is then raised to a power (`-x^2`,
-/// `2*-a^3`): exmex reads that as `(-x)^2`, unlike mathematics.
+/// `2*-a^3`, `-cos(x)^2`, `-(a+b)^2`): mathematics reads `-(x^2)`, while specs written for
+/// earlier tsfc versions meant `(-x)^2`, so it is refused rather than guessed.
 fn ambiguous_negative_power(text: &str) -> bool {
     let chars: Vec<char> = text.chars().filter(|c| !c.is_whitespace()).collect();
     for (i, &c) in chars.iter().enumerate() {
-        if c != '-' {
-            continue;
-        }
-        let unary = i == 0 || matches!(chars[i - 1], '(' | '+' | '-' | '*' | '/' | '^' | ',');
+        let unary = c == '-' && (i == 0 || matches!(chars[i - 1], '(' | '+' | '-' | '*' | '/' | '^' | ','));
         if !unary {
             continue;
         }
         let mut j = i + 1;
         while j < chars.len() && (chars[j].is_ascii_alphanumeric() || chars[j] == '_' || chars[j] == '.') {
             j += 1;
+        }
+        // A function call or a parenthesized base: skip to the matching parenthesis.
+        if j < chars.len() && chars[j] == '(' {
+            let mut depth = 0;
+            while j < chars.len() {
+                match chars[j] {
+                    '(' => depth += 1,
+                    ')' => depth -= 1,
+                    _ => {}
+                }
+                j += 1;
+                if depth == 0 {
+                    break;
+                }
+            }
         }
         if j > i + 1 && j < chars.len() && chars[j] == '^' {
             return true;
@@ -55,12 +65,16 @@ impl Expr {
             return Err("empty expression".into());
         }
         if ambiguous_negative_power(text) {
-            return Err("a unary minus before a power is ambiguous here (the parser reads -x^2 as (-x)^2): write -(x^2) or (-x)^2".into());
+            return Err("a unary minus before a power is ambiguous here (earlier versions read -x^2 as (-x)^2): write -(x^2) or (-x)^2".into());
         }
-        let flat = Flat::parse(text).map_err(|e| e.to_string())?;
+        let node = tree::parse(text)?;
+        let mut names = Vec::new();
+        node.vars(&mut names);
+        names.sort();
         Ok(Expr {
             text: text.to_string(),
-            inner: Inner::Parsed(Box::new(flat)),
+            node,
+            names,
         })
     }
 
@@ -68,7 +82,8 @@ impl Expr {
     pub fn constant(v: f64) -> Self {
         Expr {
             text: format!("{v:?}"),
-            inner: Inner::Const(v),
+            node: Node::Num(v),
+            names: Vec::new(),
         }
     }
 
@@ -77,20 +92,28 @@ impl Expr {
         &self.text
     }
 
+    /// The parsed tree (code emission walks it).
+    pub fn tree(&self) -> &Node {
+        &self.node
+    }
+
     /// Variable names, in the order `eval_ordered` expects their values (alphabetical).
     pub fn names(&self) -> &[String] {
-        match &self.inner {
-            Inner::Const(_) => &[],
-            Inner::Parsed(f) => f.var_names(),
-        }
+        &self.names
     }
 
     /// Evaluates with the variable values in the order of [`Expr::names`].
     pub fn eval_ordered(&self, values: &[f64]) -> Result<f64, String> {
-        match &self.inner {
-            Inner::Const(v) => Ok(*v),
-            Inner::Parsed(f) => f.eval(values).map_err(|e| e.to_string()),
+        if values.len() != self.names.len() {
+            return Err(format!("expected {} values, got {}", self.names.len(), values.len()));
         }
+        Ok(self.node.eval(&|n| {
+            let k = self
+                .names
+                .binary_search_by(|x| x.as_str().cmp(n))
+                .expect("a name of the tree");
+            values[k]
+        }))
     }
 
     /// Evaluates, looking each name up; an unknown name is an error naming it.
@@ -105,12 +128,49 @@ impl Expr {
 }
 
 /// An expression bound to fixed slots: each variable is either a known constant (parameter)
-/// or an index into a runtime vector (premise values). Evaluation allocates nothing but one
-/// small buffer, which matters in exactness checks and simulations.
+/// or an index into a runtime vector (premise values). Binding compiles the tree with the
+/// constants folded in, so evaluation allocates nothing, which matters in exactness checks
+/// and simulations.
 #[derive(Debug, Clone)]
 pub struct BoundExpr {
-    expr: Expr,
+    text: String,
+    code: Compiled,
     slots: Vec<Slot>,
+}
+
+/// A tree whose names are runtime-vector positions.
+#[derive(Debug, Clone)]
+enum Compiled {
+    Num(f64),
+    Var(usize),
+    Neg(Box<Compiled>),
+    Bin(char, Box<Compiled>, Box<Compiled>),
+    Call(fn(f64) -> f64, Box<Compiled>),
+}
+
+impl Compiled {
+    fn new(node: &Node, slot: &dyn Fn(&str) -> Slot) -> Self {
+        match node {
+            Node::Num(v) => Compiled::Num(*v),
+            Node::Var(n) => match slot(n) {
+                Slot::Const(c) => Compiled::Num(c),
+                Slot::Var(i) => Compiled::Var(i),
+            },
+            Node::Neg(a) => Compiled::Neg(Box::new(Compiled::new(a, slot))),
+            Node::Bin(o, a, b) => Compiled::Bin(*o, Box::new(Compiled::new(a, slot)), Box::new(Compiled::new(b, slot))),
+            Node::Call(f, a) => Compiled::Call(tree::function(f), Box::new(Compiled::new(a, slot))),
+        }
+    }
+
+    fn eval(&self, vars: &[f64]) -> f64 {
+        match self {
+            Compiled::Num(v) => *v,
+            Compiled::Var(i) => vars[*i],
+            Compiled::Neg(a) => -a.eval(vars),
+            Compiled::Bin(o, a, b) => tree::binary(*o, a.eval(vars), b.eval(vars)),
+            Compiled::Call(f, a) => f(a.eval(vars)),
+        }
+    }
 }
 
 /// What a name in a bound expression refers to.
@@ -130,7 +190,18 @@ impl BoundExpr {
             .iter()
             .map(|n| bind(n).ok_or_else(|| n.clone()))
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(BoundExpr { expr, slots })
+        let slot = |n: &str| {
+            slots[expr
+                .names
+                .binary_search_by(|x| x.as_str().cmp(n))
+                .expect("a name of the tree")]
+        };
+        let code = Compiled::new(&expr.node, &slot);
+        Ok(BoundExpr {
+            text: expr.text,
+            code,
+            slots,
+        })
     }
 
     /// Binds the spec's parameters as constants and every other name through `var` (its
@@ -150,7 +221,7 @@ impl BoundExpr {
 
     /// The expression as written.
     pub fn text(&self) -> &str {
-        self.expr.text()
+        &self.text
     }
 
     /// Indices of the runtime variables this expression reads.
@@ -163,24 +234,7 @@ impl BoundExpr {
 
     /// The value with `vars` as the runtime vector.
     pub fn eval(&self, vars: &[f64]) -> f64 {
-        let value = |s: &Slot| match *s {
-            Slot::Const(c) => c,
-            Slot::Var(i) => vars[i],
-        };
-        // The arity matches by construction, so exmex cannot fail here. A stack buffer for
-        // the usual few variables keeps simulations allocation-free.
-        if let Inner::Const(c) = self.expr.inner {
-            return c;
-        }
-        if self.slots.len() <= 16 {
-            let mut buf = [0.0; 16];
-            for (b, s) in buf.iter_mut().zip(&self.slots) {
-                *b = value(s);
-            }
-            return self.expr.eval_ordered(&buf[..self.slots.len()]).unwrap_or(f64::NAN);
-        }
-        let vals: Vec<f64> = self.slots.iter().map(value).collect();
-        self.expr.eval_ordered(&vals).unwrap_or(f64::NAN)
+        self.code.eval(vars)
     }
 
     /// The value when the expression reads no runtime variable (parameters only).
@@ -230,13 +284,23 @@ mod tests {
 
     #[test]
     fn unary_minus_before_power_is_rejected_not_misread() {
-        for bad in ["-x^2", "2*-a^3", "(-b^2)", "1 + -c^2"] {
+        for bad in [
+            "-x^2",
+            "2*-a^3",
+            "(-b^2)",
+            "1 + -c^2",
+            "-cos(x)^2",
+            "-(a+b)^2",
+            "2*-sqrt(y)^3",
+        ] {
             assert!(Expr::parse(bad).is_err(), "{bad}");
         }
         assert_eq!(Expr::parse("-(x^2)").unwrap().eval_ordered(&[3.0]).unwrap(), -9.0);
         assert_eq!(Expr::parse("0-x^2").unwrap().eval_ordered(&[3.0]).unwrap(), -9.0);
         assert_eq!(Expr::parse("a-b^2").unwrap().eval_ordered(&[1.0, 3.0]).unwrap(), -8.0);
         assert_eq!(Expr::parse("-x*y").unwrap().eval_ordered(&[2.0, 3.0]).unwrap(), -6.0);
+        assert_eq!(Expr::parse("-cos(x)*2").unwrap().eval_ordered(&[0.0]).unwrap(), -2.0);
+        assert_eq!(Expr::parse("(-x)^2").unwrap().eval_ordered(&[3.0]).unwrap(), 9.0);
     }
 
     #[test]

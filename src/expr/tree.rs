@@ -1,7 +1,6 @@
-//! Premise expressions as C and Rust source. The spec's expressions are evaluated by exmex;
-//! generated code needs them as source text with explicit precedence, `pow` for `^` and the
-//! target's math functions, so they are parsed here into a small tree (the grammar exmex
-//! accepts for premises; tests compare both evaluations at random points).
+//! The parser of spec expressions and its tree: evaluated by [`super::BoundExpr`] and
+//! emitted as C or Rust source (explicit precedence, `pow` for `^`, the target's math
+//! functions) by code generation, so both read an expression the same way.
 use std::fmt::Write as _;
 
 /// A parsed expression (the tree code emission walks).
@@ -19,7 +18,7 @@ pub enum Node {
     Call(&'static str, Box<Node>),
 }
 
-/// Functions code generation supports: (spec name, C / libm name).
+/// The functions of the expression language: (spec name, C / libm name).
 const FUNCTIONS: &[(&str, &str)] = &[
     ("sin", "sin"),
     ("cos", "cos"),
@@ -101,7 +100,7 @@ impl Parser<'_> {
             return self.unary();
         }
         let mut base = self.atom()?;
-        // Left-associative like exmex (2^3^2 = (2^3)^2), which defines what the spec means;
+        // Left-associative (2^3^2 = (2^3)^2), as specs were written for earlier versions (exmex);
         // the exponent may carry a sign (x^-2).
         while self.eat(b'^') {
             let exp = if self.eat(b'-') {
@@ -153,10 +152,10 @@ impl Parser<'_> {
                 }
                 let name = std::str::from_utf8(&self.s[start..self.i]).map_err(|e| e.to_string())?;
                 if self.peek() == Some(b'(') {
-                    let (_, c_name) = FUNCTIONS
-                        .iter()
-                        .find(|(n, _)| *n == name)
-                        .ok_or_else(|| format!("function '{name}' is not supported by code generation"))?;
+                    let (_, c_name) = FUNCTIONS.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+                        let known: Vec<&str> = FUNCTIONS.iter().map(|f| f.0).collect();
+                        format!("unknown function '{name}' (functions: {})", known.join(", "))
+                    })?;
                     self.i += 1;
                     let arg = self.expr()?;
                     if !self.eat(b')') {
@@ -168,6 +167,7 @@ impl Parser<'_> {
                     "PI" => Node::Num(std::f64::consts::PI),
                     "E" => Node::Num(std::f64::consts::E),
                     "TAU" => Node::Num(std::f64::consts::TAU),
+                    "e" => Node::Num(std::f64::consts::E),
                     _ => Node::Var(name.to_string()),
                 })
             }
@@ -177,7 +177,46 @@ impl Parser<'_> {
     }
 }
 
-/// Parses a premise expression; the error names what is not supported.
+/// The Rust function for a C / libm name of [`FUNCTIONS`].
+pub fn function(c_name: &str) -> fn(f64) -> f64 {
+    match c_name {
+        "sin" => f64::sin,
+        "cos" => f64::cos,
+        "tan" => f64::tan,
+        "asin" => f64::asin,
+        "acos" => f64::acos,
+        "atan" => f64::atan,
+        "sinh" => f64::sinh,
+        "cosh" => f64::cosh,
+        "tanh" => f64::tanh,
+        "asinh" => f64::asinh,
+        "acosh" => f64::acosh,
+        "atanh" => f64::atanh,
+        "exp" => f64::exp,
+        "sqrt" => f64::sqrt,
+        "cbrt" => f64::cbrt,
+        "log" => f64::ln,
+        "log2" => f64::log2,
+        "log10" => f64::log10,
+        "fabs" => f64::abs,
+        "floor" => f64::floor,
+        "ceil" => f64::ceil,
+        _ => f64::trunc,
+    }
+}
+
+/// `x op y` for `+ - * / ^`.
+pub fn binary(op: char, x: f64, y: f64) -> f64 {
+    match op {
+        '+' => x + y,
+        '-' => x - y,
+        '*' => x * y,
+        '/' => x / y,
+        _ => x.powf(y),
+    }
+}
+
+/// Parses an expression; the error says what is wrong.
 pub fn parse(text: &str) -> Result<Node, String> {
     let mut p = Parser {
         s: text.as_bytes(),
@@ -185,10 +224,7 @@ pub fn parse(text: &str) -> Result<Node, String> {
     };
     let n = p.expr()?;
     if p.peek().is_some() {
-        return Err(format!(
-            "unexpected '{}' (operators other than + - * / ^ are not supported by code generation)",
-            &text[p.i..]
-        ));
+        return Err(format!("unexpected '{}' (the operators are + - * / ^)", &text[p.i..]));
     }
     Ok(n)
 }
@@ -258,43 +294,8 @@ impl Node {
             Node::Num(v) => *v,
             Node::Var(v) => var(v),
             Node::Neg(a) => -a.eval(var),
-            Node::Bin(o, a, b) => {
-                let (x, y) = (a.eval(var), b.eval(var));
-                match o {
-                    '+' => x + y,
-                    '-' => x - y,
-                    '*' => x * y,
-                    '/' => x / y,
-                    _ => x.powf(y),
-                }
-            }
-            Node::Call(f, a) => {
-                let x = a.eval(var);
-                match *f {
-                    "sin" => x.sin(),
-                    "cos" => x.cos(),
-                    "tan" => x.tan(),
-                    "asin" => x.asin(),
-                    "acos" => x.acos(),
-                    "atan" => x.atan(),
-                    "sinh" => x.sinh(),
-                    "cosh" => x.cosh(),
-                    "tanh" => x.tanh(),
-                    "asinh" => x.asinh(),
-                    "acosh" => x.acosh(),
-                    "atanh" => x.atanh(),
-                    "exp" => x.exp(),
-                    "sqrt" => x.sqrt(),
-                    "cbrt" => x.cbrt(),
-                    "log" => x.ln(),
-                    "log2" => x.log2(),
-                    "log10" => x.log10(),
-                    "fabs" => x.abs(),
-                    "floor" => x.floor(),
-                    "ceil" => x.ceil(),
-                    _ => x.trunc(),
-                }
-            }
+            Node::Bin(o, a, b) => binary(*o, a.eval(var), b.eval(var)),
+            Node::Call(f, a) => function(f)(a.eval(var)),
         }
     }
 
@@ -355,32 +356,33 @@ mod tests {
     use crate::expr::Expr;
 
     #[test]
-    fn agrees_with_exmex_on_premise_like_expressions() {
-        let cases = [
-            "cos(phi)*cos(theta)",
-            "a1*dpsi - a2*Omega_r",
-            "2^3^0.5 + x^-2",
-            "x^2*y^0.5 - 2^-x",
-            "-x*y + 3.5e-2/(1 + abs(y))",
-            "sqrt(x^2 + y^2) - ln(2 + x*x)",
-            "1 - (x - y) - x/y/2",
-        ];
-        for text in cases {
-            let node = parse(text).unwrap();
-            let e = Expr::parse(text).unwrap();
-            for k in 0..20 {
-                let vals = |n: &str| -> f64 {
-                    let h = n.bytes().map(|b| b as f64).sum::<f64>();
-                    0.3 + ((h * 0.37 + k as f64 * 0.71).sin()).abs()
-                };
-                let want = e.eval_with(|n| Some(vals(n))).unwrap();
-                let got = node.eval(&vals);
-                assert!(
-                    (want - got).abs() <= 1e-14 * (1.0 + want.abs()),
-                    "{text}: {want} vs {got}"
-                );
-            }
-        }
+    fn known_values_with_the_usual_precedence() {
+        let at = |text: &str, x: f64, y: f64| {
+            parse(text).unwrap().eval(&|n| match n {
+                "x" => x,
+                "y" => y,
+                other => panic!("unexpected name {other}"),
+            })
+        };
+        assert_eq!(at("1 - (x - y) - x/y/2", 4.0, 2.0), 1.0 - 2.0 - 1.0);
+        assert_eq!(at("2^3^0.5", 0.0, 0.0), 8f64.powf(0.5)); // left-associative
+        assert_eq!(at("x^-2 + 2^-x", 2.0, 0.0), 0.25 + 0.25);
+        assert_eq!(at("-x*y + 3.5e-2/(1 + abs(y))", 2.0, -3.0), 6.0 + 0.035 / 4.0);
+        assert!((at("sqrt(x^2 + y^2) - ln(E)", 3.0, 4.0) - 4.0).abs() < 1e-15);
+        assert!((at("cos(x)*cos(y)", 0.0, PI_OVER_3) - 0.5).abs() < 1e-15);
+        assert_eq!(at("-(x^2)", 3.0, 0.0), -9.0);
+        assert_eq!(at("(-x)^2", 3.0, 0.0), 9.0);
+    }
+
+    const PI_OVER_3: f64 = std::f64::consts::FRAC_PI_3;
+
+    #[test]
+    fn the_evaluated_expression_is_the_emitted_one() {
+        // Expr (evaluation) and code emission walk the same tree.
+        let e = Expr::parse("a1*dpsi - a2*Omega_r + cos(phi)^2").unwrap();
+        assert_eq!(e.tree(), &parse("a1*dpsi - a2*Omega_r + cos(phi)^2").unwrap());
+        let v = e.eval_with(|n| Some(if n == "phi" { 0.0 } else { 2.0 })).unwrap();
+        assert_eq!(v, 2.0 * 2.0 - 2.0 * 2.0 + 1.0);
     }
 
     #[test]
@@ -392,6 +394,6 @@ mod tests {
         parse("cos(x)*sqrt(y)^2").unwrap().functions(&mut f);
         assert_eq!(f, vec!["cos", "pow", "sqrt"]);
         assert!(parse("x atan2 y").is_err());
-        assert!(parse("signum(x)").unwrap_err().contains("not supported"));
+        assert!(parse("signum(x)").unwrap_err().contains("unknown function 'signum'"));
     }
 }

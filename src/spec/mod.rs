@@ -182,7 +182,7 @@ pub struct DesignSpec {
     pub theorem: TheoremSpec,
 }
 
-/// Names exmex reserves as constants; they cannot be parameters or signals.
+/// Names the expression language reserves as constants; they cannot be parameters or signals.
 const RESERVED: &[&str] = &["PI", "E", "e", "TAU", "π", "τ"];
 
 /// Reads, parses and validates a spec file.
