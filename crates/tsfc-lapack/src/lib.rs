@@ -73,6 +73,21 @@ fn xerbla(routine: &str, position: c_int) {
     eprintln!("tsfc-lapack: on entry to {routine} parameter number {position} had an illegal value");
 }
 
+/// The head of a LAPACK driver with a workspace: `info` names the first failed check, or a
+/// workspace query is answered; returns whether the routine goes on to compute.
+fn checked_or_answered(checks: &[(bool, c_int)], query: bool, info: &mut c_int, answer: impl FnOnce()) -> bool {
+    if let Some(bad) = first_bad(checks) {
+        *info = -bad;
+        return false;
+    }
+    *info = 0;
+    if query {
+        answer();
+        return false;
+    }
+    true
+}
+
 /// Writes a LAPACK `info` result (a function so that `return set_info(..)` reads as one step).
 fn set_info(info: &mut c_int, value: c_int) {
     *info = value;
@@ -756,16 +771,12 @@ pub unsafe extern "C" fn dsyevr_(
         (query || lwork >= min_lwork, 18),
         (query || liwork >= min_liwork, 20),
     ];
-    if let Some(bad) = first_bad(&checks) {
-        return set_info(info, -bad);
-    }
-    set_info(info, 0);
-    if query {
-        // SAFETY: a workspace query passes work and iwork with at least one element.
-        unsafe {
-            *work = min_lwork as f64;
-            *iwork = min_liwork;
-        }
+    // SAFETY: a workspace query passes work and iwork with at least one element.
+    let answer = || unsafe {
+        *work = min_lwork as f64;
+        *iwork = min_liwork;
+    };
+    if !checked_or_answered(&checks, query, info, answer) {
         return;
     }
     // SAFETY: m is an output scalar.
@@ -949,13 +960,9 @@ pub unsafe extern "C" fn dgesdd_(
         (ldvt >= 1 && ldvt >= vt_rows(job, m, n), 10),
         (lwork == -1 || lwork >= min_lwork, 12),
     ];
-    if let Some(bad) = first_bad(&checks) {
-        return set_info(info, -bad);
-    }
-    set_info(info, 0);
-    if lwork == -1 {
-        // SAFETY: a workspace query passes work with at least one element.
-        unsafe { *work = min_lwork as f64 };
+    // SAFETY: a workspace query passes work with at least one element.
+    let answer = || unsafe { *work = min_lwork as f64 };
+    if !checked_or_answered(&checks, lwork == -1, info, answer) {
         return;
     }
     // SAFETY: sizes and leading dimensions were checked against the jobs above.
@@ -1029,13 +1036,9 @@ pub unsafe extern "C" fn dgesvd_(
         (ldvt >= 1 && ldvt >= vt_rows(jv, m, n), 11),
         (lwork == -1 || lwork >= min_lwork, 13),
     ];
-    if let Some(bad) = first_bad(&checks) {
-        return set_info(info, -bad);
-    }
-    set_info(info, 0);
-    if lwork == -1 {
-        // SAFETY: a workspace query passes work with at least one element.
-        unsafe { *work = min_lwork as f64 };
+    // SAFETY: a workspace query passes work with at least one element.
+    let answer = || unsafe { *work = min_lwork as f64 };
+    if !checked_or_answered(&checks, lwork == -1, info, answer) {
         return;
     }
     // SAFETY: sizes and leading dimensions were checked against the jobs above.

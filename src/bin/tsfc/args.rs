@@ -144,15 +144,8 @@ pub struct MapArgs {
     /// Designs to map (repeatable); default: all.
     #[arg(long = "design", value_name = "NAME")]
     pub designs: Vec<String>,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Run only slice k of N of the grid and write a partial result.
-    #[arg(long, value_name = "k/N")]
-    pub shard: Option<String>,
-    /// Output folder for map.json, map.csv and map.svg (written atomically).
-    #[arg(short, long, value_name = "DIR")]
-    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub grid: GridArgs,
     /// Print the map result as JSON on stdout instead of the text map.
     #[arg(long)]
     pub json: bool,
@@ -177,15 +170,8 @@ pub struct SweepArgs {
     /// Put the spec's actuator lag (subsystems.X.actuator) in the loop.
     #[arg(long)]
     pub actuator: bool,
-    /// Worker threads (default: all cores).
-    #[arg(long)]
-    pub threads: Option<usize>,
-    /// Run only slice k of N of the grid (deterministic) and write a partial result.
-    #[arg(long, value_name = "k/N")]
-    pub shard: Option<String>,
-    /// Output folder for sweep.json, sweep.csv and sweep.svg (written atomically).
-    #[arg(short, long, value_name = "DIR")]
-    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub grid: GridArgs,
     /// Exit 1 if any grid point is unstable (for CI); with --simulate also if a simulation diverged.
     #[arg(long)]
     pub fail_on_unstable: bool,
@@ -264,4 +250,18 @@ pub struct CompletionsArgs {
     /// The shell to complete for.
     #[arg(value_enum)]
     pub shell: clap_complete::Shell,
+}
+
+/// How a grid run (sweep-ts, map) is spread and where it writes.
+#[derive(Debug, clap::Args)]
+pub struct GridArgs {
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Run only slice k of N of the grid (deterministic) and write a partial result.
+    #[arg(long, value_name = "k/N")]
+    pub shard: Option<String>,
+    /// Output folder for the JSON, CSV and SVG (`sweep.*` or `map.*`; written atomically).
+    #[arg(short, long, value_name = "DIR")]
+    pub output: Option<PathBuf>,
 }

@@ -37,6 +37,16 @@ fn exit_if_all(passed: bool) -> u8 {
     if passed { exit::OK } else { exit::NEGATIVE }
 }
 
+/// A command's result on stdout: JSON with `--json`, else its text rendering.
+fn print_result<T: serde::Serialize>(value: &T, json: bool, text: impl FnOnce(&T) -> String) -> Result<()> {
+    if json {
+        print!("{}", to_json(value)?);
+    } else {
+        print!("{}", text(value));
+    }
+    Ok(())
+}
+
 fn synth(a: SynthArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
     let solver = ClarabelSolver {
@@ -67,33 +77,21 @@ fn synth(a: SynthArgs) -> Result<u8> {
 fn model(a: ModelArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
     let reports = tsfc::model_reports(&spec, a.subsystem.as_deref())?;
-    if a.json {
-        print!("{}", to_json(&reports)?);
-    } else {
-        print!("{}", render::model_reports(&reports));
-    }
+    print_result(&reports, a.json, |r| render::model_reports(r))?;
     Ok(exit::OK)
 }
 
 fn rules(a: ModelArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
     let reports = tsfc::rules_reports(&spec, a.subsystem.as_deref())?;
-    if a.json {
-        print!("{}", to_json(&reports)?);
-    } else {
-        print!("{}", render::rules_reports(&reports));
-    }
+    print_result(&reports, a.json, |r| render::rules_reports(r))?;
     Ok(exit::OK)
 }
 
 fn controllability(a: ModelArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
     let reports = tsfc::controllability_reports(&spec, a.subsystem.as_deref())?;
-    if a.json {
-        print!("{}", to_json(&reports)?);
-    } else {
-        print!("{}", render::controllability_reports(&reports));
-    }
+    print_result(&reports, a.json, |r| render::controllability_reports(r))?;
     Ok(exit_if_all(reports.iter().all(|s| s.all_controllable)))
 }
 
@@ -140,11 +138,7 @@ fn validate(a: ValidateArgs) -> Result<u8> {
         seed: a.seed,
     };
     let report = tsfc::validate(&spec, &a.subsystems, &opts)?;
-    if a.json {
-        print!("{}", to_json(&report)?);
-    } else {
-        print!("{}", tsfc::sim::validate::table(&report));
-    }
+    print_result(&report, a.json, tsfc::sim::validate::table)?;
     Ok(exit_if_all(report.subsystems.iter().all(|v| v.passed)))
 }
 
@@ -255,7 +249,7 @@ fn sweep(a: SweepArgs) -> Result<u8> {
             })
         }
     };
-    let shard = parse_shard(a.shard.as_deref())?;
+    let shard = parse_shard(a.grid.shard.as_deref())?;
     let cfg = SweepConfig {
         design: a.design.clone(),
         design_periods,
@@ -271,9 +265,9 @@ fn sweep(a: SweepArgs) -> Result<u8> {
     let bar = progress((0..total).filter(|i| tsfc::grid::in_shard(*i, shard)).count());
     let tick = || bar.inc(1);
     let solver = ClarabelSolver::default();
-    let result = thread_pool(a.threads)?.install(|| tsfc::sweep(&spec, &cfg, shard, &solver, &tick))?;
+    let result = thread_pool(a.grid.threads)?.install(|| tsfc::sweep(&spec, &cfg, shard, &solver, &tick))?;
     bar.finish_and_clear();
-    write_grid(&GridPart::Sweep(result.clone()), a.output.as_deref(), a.json)?;
+    write_grid(&GridPart::Sweep(result.clone()), a.grid.output.as_deref(), a.json)?;
     Ok(sweep_exit(&result, a.fail_on_unstable))
 }
 
@@ -297,15 +291,15 @@ fn map(a: MapArgs) -> Result<u8> {
     } else {
         a.designs.clone()
     };
-    let shard = parse_shard(a.shard.as_deref())?;
+    let shard = parse_shard(a.grid.shard.as_deref())?;
     let cfg = tsfc::map::MapConfig { axes, designs };
     let total: usize = cfg.axes.iter().map(|x| x.values.len()).product();
     let bar = progress((0..total).filter(|i| tsfc::grid::in_shard(*i, shard)).count());
     let tick = || bar.inc(1);
     let solver = ClarabelSolver::default();
-    let result = thread_pool(a.threads)?.install(|| tsfc::map(&a.spec, &src, &cfg, shard, &solver, &tick))?;
+    let result = thread_pool(a.grid.threads)?.install(|| tsfc::map(&a.spec, &src, &cfg, shard, &solver, &tick))?;
     bar.finish_and_clear();
-    write_grid(&GridPart::Map(result), a.output.as_deref(), a.json)?;
+    write_grid(&GridPart::Map(result), a.grid.output.as_deref(), a.json)?;
     Ok(exit::OK)
 }
 
