@@ -66,7 +66,6 @@ pub mod sim;
 pub mod spec;
 pub mod sweep;
 pub mod synth;
-#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod theorems;
 pub mod verify;
 

@@ -11,42 +11,62 @@ use crate::expr::tree::{self as expr, Node};
 use crate::results::{DesignResult, Verdict};
 use indexmap::IndexMap;
 
+/// A premise as the generated code evaluates it.
 #[derive(Debug, Clone)]
 pub struct Premise {
+    /// Its name.
     pub name: String,
+    /// Its expression as written.
     pub text: String,
+    /// Its parsed tree.
     pub node: Node,
+    /// Lower bound of its box.
     pub lo: f64,
+    /// Upper bound of its box.
     pub hi: f64,
 }
 
+/// The law of one verified design, read from a results file: what generated code implements
+/// and what the tests evaluate it against.
 #[derive(Debug, Clone)]
 pub struct PdcLaw {
+    /// The design's name.
     pub design: String,
+    /// Its theorem.
     pub theorem: crate::spec::Theorem,
+    /// Its subsystem.
     pub subsystem: String,
     /// Sampling period (discrete designs, or the host period given for a continuous one).
     pub period: Option<f64>,
+    /// Whether the design is continuous-time.
     pub continuous: bool,
     /// Plant states of the design model (the controller's `x`).
     pub states: Vec<String>,
     /// Positions in `states` of the outputs with integral action.
     pub integral: Vec<usize>,
+    /// Input names.
     pub inputs: Vec<String>,
     /// Measured external inputs (`w`), compensated by Γ.
     pub external: Vec<String>,
     /// Other signals the premises read (`s`), e.g. the attitude angles for the altitude.
     pub signals: Vec<String>,
+    /// The premises.
     pub premises: Vec<Premise>,
     /// `K_i`: rules × inputs × (states + integral states).
     pub gains: Vec<Vec<Vec<f64>>>,
     /// `Γ_i`: rules × inputs × external.
     pub gammas: Option<Vec<Vec<Vec<f64>>>>,
+    /// Feedforward per input.
     pub feedforward: Vec<f64>,
+    /// Bounds `[lo, hi]` on each input, if the design has them.
     pub input_bounds: Option<Vec<[f64; 2]>>,
+    /// The verification's worst relative margin (for the provenance header).
     pub worst_relative_margin: f64,
+    /// Its strict tolerance.
     pub relative_tolerance: f64,
+    /// Its non-strict tolerance.
     pub psd_tolerance: f64,
+    /// Each rule's corner, as text for the header.
     pub corners: Vec<String>,
 }
 
@@ -177,6 +197,7 @@ impl PdcLaw {
         })
     }
 
+    /// Number of rules.
     pub fn n_rules(&self) -> usize {
         self.gains.len()
     }

@@ -2,7 +2,6 @@
 //! a `no_std`, allocation-free Rust module (plus a consts-only gain file) or C99 header +
 //! source, with the rotor allocation of theory.md §2 when the spec has a rotor chain.
 mod emit;
-#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod law;
 
 use crate::error::{Result, TsfcError};

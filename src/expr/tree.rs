@@ -177,7 +177,7 @@ impl Parser<'_> {
     }
 }
 
-/// The Rust function for a C / libm name of [`FUNCTIONS`].
+/// The Rust function for a C / libm function name of the expression language.
 pub fn function(c_name: &str) -> fn(f64) -> f64 {
     match c_name {
         "sin" => f64::sin,

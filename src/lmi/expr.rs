@@ -3,6 +3,7 @@ use crate::linalg::{asymmetry, max_abs};
 use faer::Mat;
 use std::collections::BTreeMap;
 
+/// A matrix affine in the problem's scalars: `F0 + Σ_k x_k F_k`, with the nonzero `F_k` only.
 #[derive(Debug, Clone)]
 pub struct AffineMat {
     constant: Mat<f64>,
@@ -11,6 +12,7 @@ pub struct AffineMat {
 }
 
 impl AffineMat {
+    /// The zero expression of a size.
     pub fn zeros(rows: usize, cols: usize) -> Self {
         AffineMat {
             constant: Mat::zeros(rows, cols),
@@ -18,6 +20,7 @@ impl AffineMat {
         }
     }
 
+    /// A constant matrix.
     pub fn constant(m: Mat<f64>) -> Self {
         AffineMat {
             constant: m,
@@ -25,9 +28,11 @@ impl AffineMat {
         }
     }
 
+    /// Rows.
     pub fn rows(&self) -> usize {
         self.constant.nrows()
     }
+    /// Columns.
     pub fn cols(&self) -> usize {
         self.constant.ncols()
     }
@@ -41,10 +46,12 @@ impl AffineMat {
         }
     }
 
+    /// `F0`.
     pub fn constant_part(&self) -> &Mat<f64> {
         &self.constant
     }
 
+    /// The nonzero coefficient matrices `(k, F_k)`.
     pub fn terms(&self) -> impl Iterator<Item = (usize, &Mat<f64>)> {
         self.terms.iter().map(|(k, m)| (*k, m))
     }
@@ -68,14 +75,17 @@ impl AffineMat {
         self.map(|m| m * r)
     }
 
+    /// The transpose.
     pub fn t(&self) -> Self {
         self.map(|m| m.transpose().to_owned())
     }
 
+    /// Scaled by `s`.
     pub fn scale_by(&self, s: f64) -> Self {
         self.map(|m| m * faer::Scale(s))
     }
 
+    /// The sum.
     pub fn plus(&self, other: &AffineMat) -> Self {
         assert_eq!(
             (self.rows(), self.cols()),
@@ -90,6 +100,7 @@ impl AffineMat {
         out
     }
 
+    /// The difference.
     pub fn minus(&self, other: &AffineMat) -> Self {
         self.plus(&other.scale_by(-1.0))
     }

@@ -2,7 +2,6 @@
 //! a linear objective. Theorem code builds an [`LmiProblem`]; a [`SdpSolver`] (the Clarabel
 //! adapter in [`clarabel`]) solves it. Nothing here names solver types.
 pub mod clarabel;
-#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 mod expr;
 pub mod ipm;
 pub mod svec;

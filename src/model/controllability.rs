@@ -7,21 +7,30 @@ use faer::Mat;
 use faer::c64;
 use serde::Serialize;
 
+/// The rank and PBH tests of one vertex `(A_i, B_i)`.
 #[derive(Debug, Clone, Serialize)]
 pub struct VertexControllability {
+    /// 1-based rule number.
     pub rule: usize,
+    /// The rule's corner of the premise box.
     pub corner: Vec<Corner>,
+    /// Number of states n.
     pub states: usize,
+    /// Rank of the controllability matrix.
     pub rank: usize,
     /// Singular values below this count as zero: `max(n, n m) · eps · σ_max` (MATLAB's `rank`).
     pub rank_tolerance: f64,
+    /// Its largest singular value.
     pub sigma_max: f64,
+    /// Its smallest singular value.
     pub sigma_min: f64,
     /// Eigenvalues λ of A_i with rank [A_i − λI, B_i] < n, as `[re, im]`.
     pub uncontrollable_eigenvalues: Vec<[f64; 2]>,
     /// Smallest singular value of [A_i − λI, B_i] over the eigenvalues λ (PBH margin).
     pub pbh_min_sigma: f64,
+    /// The PBH test's tolerance.
     pub pbh_tolerance: f64,
+    /// Whether the rank is n and no eigenvalue fails PBH.
     pub controllable: bool,
 }
 
@@ -38,6 +47,7 @@ pub fn controllability_matrix(a: &Mat<f64>, b: &Mat<f64>) -> Mat<f64> {
     out
 }
 
+/// The rank and PBH tests of one vertex.
 pub fn check_vertex(rule: usize, corner: &[Corner], a: &Mat<f64>, b: &Mat<f64>) -> Result<VertexControllability> {
     let n = a.nrows();
     let m = b.ncols();

@@ -11,16 +11,23 @@ use serde::Serialize;
 /// A premise and its box `[lo, hi]`.
 #[derive(Debug, Clone, Serialize)]
 pub struct PremiseBounds {
+    /// The premise's name.
     pub name: String,
+    /// Its expression.
     pub expr: String,
+    /// Lower bound.
     pub lo: f64,
+    /// Upper bound.
     pub hi: f64,
 }
 
+/// Which bound of a premise a rule sits at.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "lowercase")]
 pub enum CornerSide {
+    /// The upper bound.
     Hi,
+    /// The lower bound.
     Lo,
 }
 
@@ -36,8 +43,11 @@ impl std::fmt::Display for CornerSide {
 /// Where a rule sits on one premise axis.
 #[derive(Debug, Clone, Serialize)]
 pub struct Corner {
+    /// The premise.
     pub premise: String,
+    /// Which bound.
     pub side: CornerSide,
+    /// The bound's value.
     pub value: f64,
 }
 
@@ -46,34 +56,47 @@ pub struct Corner {
 pub struct VertexModel {
     /// 1-based rule number in the thesis ordering (first premise varies slowest, hi first).
     pub index: usize,
+    /// The rule's corner, one entry per premise.
     pub corner: Vec<Corner>,
+    /// `A_i`.
     pub a: Mat<f64>,
+    /// `B_i`.
     pub b: Mat<f64>,
+    /// `G_i`, when the subsystem has G.
     pub g: Option<Mat<f64>>,
+    /// The constant term `c_i`, when the subsystem has c.
     pub c: Option<Vec<f64>>,
 }
 
 /// The result of the exactness check (thesis Annex B).
 #[derive(Debug, Clone, Serialize)]
 pub struct Exactness {
+    /// Random points checked.
     pub points: usize,
     /// max |M(z) − Σ h_i(z) M_i| / (1 + max_i |M_i|) over entries and sample points.
     pub max_rel_error: f64,
+    /// The largest error accepted.
     pub tolerance: f64,
 }
 
 /// The TS model of one subsystem (plus integral augmentation, if the spec asks for it).
 #[derive(Debug, Clone)]
 pub struct TsModel {
+    /// The subsystem's name.
     pub subsystem: String,
     /// States of the design model (augmented states `int_<y>` last).
     pub states: Vec<String>,
+    /// Input names.
     pub inputs: Vec<String>,
+    /// External signals G multiplies.
     pub external: Vec<String>,
+    /// Premises and their boxes.
     pub premises: Vec<PremiseBounds>,
+    /// The rules, in thesis order.
     pub rules: Vec<VertexModel>,
     /// Outputs with integral action (state names of the plant).
     pub integral_outputs: Vec<String>,
+    /// The exactness check.
     pub exactness: Exactness,
     /// Premises the vertex matrices do not depend on (theory.md §1).
     pub redundant_premises: Vec<String>,
@@ -94,6 +117,7 @@ pub struct Compensation {
     pub gammas: Option<Vec<Mat<f64>>>,
     /// max_i ‖B_i Γ_i + G_i‖ / (1 + ‖G_i‖) (least-squares residual).
     pub max_residual: f64,
+    /// The largest residual accepted as matched.
     pub tolerance: f64,
     /// First unmatched rule (1-based), if any.
     pub unmatched_rule: Option<usize>,
@@ -463,8 +487,11 @@ fn compensation(rules: &[VertexModel]) -> Compensation {
 /// differ in one premise only).
 #[derive(Debug, Clone, Serialize)]
 pub struct EntryDependence {
+    /// The entry's key path.
     pub key: String,
+    /// Its expression.
     pub expr: String,
+    /// The premises it depends on.
     pub premises: Vec<String>,
 }
 

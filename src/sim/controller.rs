@@ -25,17 +25,25 @@ type VertexAbc = (Mat<f64>, Mat<f64>, Option<Vec<f64>>);
 /// Online MPC statistics of one run.
 #[derive(Debug, Clone, Default)]
 pub struct OnlineStats {
+    /// Online MPC solves.
     pub solves: usize,
+    /// Online steps that fell back to the last verified gains.
     pub fallbacks: usize,
     /// Steps where the interior-point answer failed verification and Clarabel re-solved.
     pub retries: usize,
+    /// Wall time of each online solve (s).
     pub solve_times_s: Vec<f64>,
+    /// Interior-point iterations of each online solve.
     pub iterations: Vec<u32>,
 }
 
+/// A design as the simulator runs it: the PDC law (or online MPC) bound to the plant's signals.
 pub struct Controller {
+    /// The design's name.
     pub design: String,
+    /// Its theorem.
     pub theorem: crate::spec::Theorem,
+    /// Its sampling period (null: continuous).
     pub period: Option<f64>,
     /// Environment indices of the design model's plant states.
     states: Vec<usize>,
@@ -43,6 +51,7 @@ pub struct Controller {
     refs: Vec<Option<usize>>,
     /// Positions (in `states`) of the outputs with integral action.
     integral: Vec<usize>,
+    /// Premise names, for the time series.
     pub premise_names: Vec<String>,
     premises: Vec<BoundExpr>,
     bounds: Vec<PremiseBounds>,
@@ -63,23 +72,31 @@ pub struct Controller {
     online_solver: Option<WarmStarted>,
     /// Discrete integral states (continuous ones live in the integrator state).
     pub xi: Vec<f64>,
+    /// Online MPC statistics.
     pub stats: OnlineStats,
 }
 
 /// What one evaluation produced (for the time series).
 #[derive(Debug, Clone, Default)]
 pub struct Evaluation {
+    /// The commanded inputs.
     pub u: Vec<f64>,
+    /// The premise values.
     pub premises: Vec<f64>,
+    /// The rule weights.
     pub h: Vec<f64>,
+    /// Whether a premise was outside its box.
     pub outside: bool,
+    /// Whether an input bound clamped the command.
     pub clamped: bool,
+    /// Whether an online step fell back to the last verified gains.
     pub fallback: bool,
 }
 
 impl Controller {
     // Length: the controller binds a design to the plant's signal layout (states, references,
     // premises, feedforward, online MPC) in one pass over the same index maps.
+    /// Binds a synthesized design to the plant's signal layout.
     #[allow(clippy::too_many_arguments)]
     pub fn new(
         spec: &Spec,
@@ -190,10 +207,12 @@ impl Controller {
         })
     }
 
+    /// Number of integral states.
     pub fn n_integral(&self) -> usize {
         self.integral.len()
     }
 
+    /// Number of rules.
     pub fn n_rules(&self) -> usize {
         self.gains.len()
     }
@@ -269,6 +288,7 @@ impl Controller {
         out
     }
 
+    /// Whether the design solves MPC online.
     pub fn is_online(&self) -> bool {
         self.online.is_some()
     }
@@ -279,6 +299,7 @@ impl Controller {
         self.evaluate_with(env, refs, &xi, None)
     }
 
+    /// The command at the current environment, references and integral states.
     pub fn evaluate(&mut self, env: &[f64], refs: &[f64], xi: &[f64], solver: &dyn SdpSolver) -> Evaluation {
         self.evaluate_with(env, refs, xi, Some(solver))
     }

@@ -3,11 +3,9 @@
 //! continuously, discrete controllers sampling at their own periods with zero-order hold,
 //! the optional rotor chain, and online MPC with fallback (theory.md §2, §3, §7).
 pub mod actuator;
-#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod controller;
 pub mod metrics;
 pub mod output;
-#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 pub mod plant;
 pub mod validate;
 

@@ -11,20 +11,28 @@ use crate::spec::{Entry, PlantChoice, Spec};
 /// Names and offsets of the environment vector.
 #[derive(Debug, Clone)]
 pub struct Layout {
+    /// Every signal name, in environment order: states, derived signals, inputs, external.
     pub names: Vec<String>,
+    /// Plant states.
     pub n_states: usize,
+    /// Derived signals (e.g. the rotors' Ω_r).
     pub n_derived: usize,
+    /// Inputs.
     pub inputs: usize,
+    /// External signals.
     pub external: usize,
 }
 
 impl Layout {
+    /// The environment index of a name.
     pub fn index(&self, name: &str) -> Option<usize> {
         self.names.iter().position(|n| n == name)
     }
+    /// Length of the environment.
     pub fn len(&self) -> usize {
         self.names.len()
     }
+    /// Whether the environment is empty.
     pub fn is_empty(&self) -> bool {
         self.names.is_empty()
     }
@@ -62,7 +70,9 @@ enum Kind {
 
 /// A plant ready to integrate.
 pub struct Plant {
+    /// The plant's name.
     pub name: String,
+    /// Its signal layout.
     pub layout: Layout,
     kind: Kind,
 }
@@ -81,6 +91,7 @@ fn entries(rows: &[Vec<Entry>]) -> Vec<Vec<Option<BoundExpr>>> {
 }
 
 impl Plant {
+    /// The plant a scenario chooses.
     pub fn new(spec: &Spec, choice: &PlantChoice) -> Result<Self> {
         let tail = |names: &mut Vec<String>| {
             names.extend(spec.inputs.iter().cloned());
@@ -176,6 +187,7 @@ impl Plant {
         }
     }
 
+    /// Number of integrated plant states.
     pub fn n_states(&self) -> usize {
         self.layout.n_states
     }

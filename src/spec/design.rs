@@ -7,6 +7,7 @@ use crate::error::Result;
 use indexmap::IndexMap;
 use toml::Spanned;
 
+/// The double-sum relaxation of the pair conditions (theory.md §4).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema)]
 #[serde(rename_all = "kebab-case")]
 pub enum Relaxation {
@@ -17,6 +18,7 @@ pub enum Relaxation {
 }
 
 impl Relaxation {
+    /// The spec string.
     pub fn as_str(&self) -> &'static str {
         match self {
             Relaxation::TanakaWang => "tanaka-wang",
@@ -36,11 +38,14 @@ pub enum Decay {
     Search,
 }
 
+/// The settings of a Theorem 5 design.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MpcSpec {
     /// Design state (design-model coordinates, integral states included).
     pub x0: Vec<f64>,
+    /// State weight Q.
     pub q: Vec<Vec<f64>>,
+    /// Input weight R.
     pub r: Vec<Vec<f64>>,
     /// Per input `[lo, hi]` for the total input (feedforward + feedback), if bounded.
     pub input_bounds: Option<Vec<(f64, f64)>>,
@@ -50,16 +55,28 @@ pub struct MpcSpec {
     pub output_bounds: Vec<(usize, String, f64)>,
 }
 
+/// A design condition with its settings.
 #[derive(Debug, Clone, PartialEq)]
 pub enum TheoremSpec {
     /// Theorem 1 (theory.md §4).
-    TanakaWang { relaxation: Relaxation },
+    TanakaWang {
+        /// The double-sum relaxation.
+        relaxation: Relaxation,
+    },
     /// Theorem 3 (theory.md §5): disk with `center` (= −q < 0) and `radius` (> 0).
-    DRegion { center: f64, radius: f64 },
+    DRegion {
+        /// The disk's center on the real axis.
+        center: f64,
+        /// The disk's radius.
+        radius: f64,
+    },
     /// Theorem 4 (theory.md §6).
     KlugPdlf {
+        /// The decay.
         decay: Decay,
+        /// One common Q (a quadratic Lyapunov function).
         common_q: bool,
+        /// The double-sum relaxation.
         relaxation: Relaxation,
     },
     /// Theorem 5 offline (theory.md §7).
@@ -67,6 +84,7 @@ pub enum TheoremSpec {
 }
 
 impl TheoremSpec {
+    /// Which theorem.
     pub fn id(&self) -> Theorem {
         match self {
             TheoremSpec::TanakaWang { .. } => Theorem::TanakaWang,
@@ -92,6 +110,7 @@ pub enum Theorem {
 }
 
 impl Theorem {
+    /// Every theorem, in spec-name order.
     pub const ALL: [Theorem; 4] = [
         Theorem::TanakaWang,
         Theorem::DRegion,
@@ -99,6 +118,7 @@ impl Theorem {
         Theorem::FengMpc,
     ];
 
+    /// The spec name.
     pub fn as_str(&self) -> &'static str {
         match self {
             Theorem::TanakaWang => "tanaka-wang",
@@ -108,6 +128,7 @@ impl Theorem {
         }
     }
 
+    /// The theorem of a spec name.
     pub fn from_name(name: &str) -> Option<Self> {
         Self::ALL.into_iter().find(|t| t.as_str() == name)
     }

@@ -2,10 +2,8 @@
 //!
 //! Every problem is a [`TsfcError::Spec`] naming the file, the key path (and line:column) and
 //! what was expected; TOML syntax and shape errors come from toml with their own positions.
-#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 mod design;
 mod raw;
-#[allow(missing_docs)] // not yet documented item by item; the lint is allowed here until it is
 mod scenario;
 mod subsystem;
 

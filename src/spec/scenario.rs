@@ -76,10 +76,15 @@ pub struct RawRun {
 /// An explicit nonlinear plant `xdot = f(x, u, w)` written as expressions.
 #[derive(Debug, Clone)]
 pub struct PlantModel {
+    /// The plant's name.
     pub name: String,
+    /// Its description.
     pub description: Option<String>,
+    /// Its states.
     pub states: Vec<String>,
+    /// Derived signals and their expressions.
     pub signals: Vec<(String, Expr)>,
+    /// `ẋ_k` per state.
     pub dynamics: Vec<Expr>,
 }
 
@@ -88,12 +93,17 @@ pub struct PlantModel {
 /// the inputs and external signals the plant sees.
 #[derive(Debug, Clone)]
 pub struct RotorChain {
+    /// The chain's name.
     pub name: String,
+    /// Rotor speed signal names.
     pub speeds: Vec<String>,
     /// Indices into `Spec::inputs`, one per row of `mix`.
     pub inputs: Vec<usize>,
+    /// `U = mix · Ω²`, inputs × speeds.
     pub mix: Vec<Vec<f64>>,
+    /// Motor time constant (s).
     pub lag: f64,
+    /// Motor gain.
     pub gain: f64,
     /// Divide the commanded speeds by `gain` so that the steady state is the command.
     pub precompensate: bool,
@@ -103,6 +113,7 @@ pub struct RotorChain {
     pub signals: Vec<(usize, Expr)>,
 }
 
+/// Which plant a scenario integrates.
 #[derive(Debug, Clone, PartialEq)]
 pub enum PlantChoice {
     /// The state-dependent models of these subsystems (indices into `Spec::subsystems`).
@@ -111,14 +122,17 @@ pub enum PlantChoice {
     Model(usize),
 }
 
+/// Reference steps of one signal.
 #[derive(Debug, Clone)]
 pub struct Reference {
+    /// The signal.
     pub signal: String,
     /// `(time, value)` steps in increasing time; the reference is 0 before the first.
     pub steps: Vec<(f64, f64)>,
 }
 
 impl Reference {
+    /// The reference at time `t` (0 before the first step).
     pub fn value(&self, t: f64) -> f64 {
         self.steps
             .iter()
@@ -140,8 +154,10 @@ pub enum OnlineSolver {
     Clarabel,
 }
 
+/// One run of a scenario.
 #[derive(Debug, Clone)]
 pub struct Run {
+    /// Its label.
     pub label: String,
     /// Indices into `Spec::designs`.
     pub designs: Vec<usize>,
@@ -154,13 +170,20 @@ pub struct Run {
     pub periods: Vec<(usize, f64)>,
 }
 
+/// A `[scenarios.NAME]` table.
 #[derive(Debug, Clone)]
 pub struct Scenario {
+    /// Its name.
     pub name: String,
+    /// Its description.
     pub description: Option<String>,
+    /// Simulated time (s).
     pub duration: f64,
+    /// The plant.
     pub plant: PlantChoice,
+    /// Initial values of plant states.
     pub initial: Vec<(String, f64)>,
+    /// Reference steps.
     pub references: Vec<Reference>,
     /// Index into `Spec::actuators`.
     pub actuator: Option<usize>,
@@ -179,6 +202,7 @@ pub struct Scenario {
     /// Conditional integration: integral states hold while their controller's inputs are
     /// saturated (input limits, rotor clamps, MPC input bounds).
     pub anti_windup: bool,
+    /// The runs.
     pub runs: Vec<Run>,
 }
 

@@ -16,6 +16,7 @@ use crate::lmi::{AffineMat, LmiProblem, SdpSolver, SolverStatus};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 
+/// The outcome of a stability analysis.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum AnalysisVerdict {
@@ -28,6 +29,7 @@ pub enum AnalysisVerdict {
 }
 
 impl AnalysisVerdict {
+    /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {
             AnalysisVerdict::Certified => "certified",
@@ -37,9 +39,12 @@ impl AnalysisVerdict {
     }
 }
 
+/// A stability analysis of a closed loop.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AnalysisOutcome {
+    /// Its verdict.
     pub verdict: AnalysisVerdict,
+    /// The solver's status.
     pub solver_status: String,
     /// Worst relative margin of the rebuilt conditions (when a candidate existed).
     pub worst_relative_margin: Option<f64>,

@@ -10,9 +10,11 @@ use crate::model::TsModel;
 use crate::spec::Relaxation;
 use faer::Mat;
 
+/// Theorem 3 (theory.md §5): local poles in a disk, with Theorem 1's conditions.
 pub struct DRegion {
     /// The disk center is `−q` (q > 0).
     pub q: f64,
+    /// The disk's radius.
     pub rho: f64,
 }
 

@@ -16,11 +16,17 @@ use crate::model::TsModel;
 use crate::spec::MpcSpec;
 use faer::Mat;
 
+/// Theorem 5 (theory.md §7): the fuzzy MPC of Feng, offline and online.
 pub struct FengMpc {
+    /// The design state.
     pub x0: Vec<f64>,
+    /// State weight Q.
     pub q: Mat<f64>,
+    /// Input weight R.
     pub r: Mat<f64>,
+    /// `Q^{1/2}`.
     pub q_half: Mat<f64>,
+    /// `R^{1/2}`.
     pub r_half: Mat<f64>,
     /// Symmetric bound on the feedback part per input: `min(hi − u_ff, u_ff − lo)` (theory.md §7).
     pub u_max: Option<Vec<f64>>,
@@ -29,6 +35,7 @@ pub struct FengMpc {
 }
 
 impl FengMpc {
+    /// The condition of a spec's MPC settings.
     pub fn new(spec: &MpcSpec) -> Self {
         let q = from_rows(&spec.q, spec.q.len());
         let r = from_rows(&spec.r, spec.r.len());
@@ -388,11 +395,17 @@ fn ellipsoid_bounds(mpc: &FengMpc, model: &TsModel, gains: &[Mat<f64>], x: &Mat<
 pub struct OnlineStep {
     /// Input `u(k|k)` to apply (feedback part; add the feedforward).
     pub u: Vec<f64>,
+    /// The cost bound γ.
     pub gamma: f64,
+    /// The gains `K_j`.
     pub gains: Vec<Mat<f64>>,
+    /// The solver's status.
     pub status: SolverStatus,
+    /// Whether the answer verified.
     pub verified: bool,
+    /// Interior-point iterations.
     pub iterations: u32,
+    /// Wall time (s).
     pub solve_time_s: f64,
 }
 

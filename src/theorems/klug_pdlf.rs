@@ -18,9 +18,13 @@ use crate::spec::Relaxation;
 use faer::Mat;
 use faer::linalg::solvers::Solve;
 
+/// Theorem 4 (theory.md §6): parameter-dependent Lyapunov function with decay.
 pub struct KlugPdlf {
+    /// The decay λ.
     pub lambda: f64,
+    /// One common Q.
     pub common_q: bool,
+    /// The double-sum relaxation.
     pub relaxation: Relaxation,
 }
 

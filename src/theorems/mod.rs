@@ -17,14 +17,18 @@ use faer::Mat;
 /// A disk in the s-plane (continuous) or z-plane (discrete) that the local poles must lie in.
 #[derive(Debug, Clone, Copy)]
 pub struct Disk {
+    /// Center on the real axis.
     pub center: f64,
+    /// Radius.
     pub radius: f64,
 }
 
 /// The SDP for one design and the handles needed to read the certificate back.
 #[derive(Debug, Clone)]
 pub struct BuiltProblem {
+    /// The SDP.
     pub problem: LmiProblem,
+    /// Handles of its variables, by name.
     pub vars: Vec<(String, VarId)>,
     /// LMIs in the SDP (normalization included).
     pub lmis: usize,
@@ -33,6 +37,7 @@ pub struct BuiltProblem {
 }
 
 impl BuiltProblem {
+    /// A variable by name (the theorem's own names).
     pub fn var(&self, name: &str) -> VarId {
         self.vars
             .iter()
@@ -40,6 +45,7 @@ impl BuiltProblem {
             .unwrap_or_else(|| panic!("problem has no variable '{name}'"))
             .1
     }
+    /// A variable's value in a solution vector.
     pub fn value(&self, name: &str, x: &[f64]) -> Mat<f64> {
         self.problem.value(self.var(name), x)
     }
@@ -47,11 +53,14 @@ impl BuiltProblem {
 
 /// A design condition: Theorem 1, 3, 4, 5.
 pub trait Condition {
+    /// Which theorem.
     fn id(&self) -> crate::spec::Theorem;
+    /// Assembles the SDP.
     fn build(&self, model: &TsModel) -> BuiltProblem;
     /// Reads the certificate and gains from a solution vector; `None` if they do not exist
     /// (e.g. the returned X is not positive definite).
     fn certificate(&self, built: &BuiltProblem, x: &[f64]) -> Option<Certificate>;
+    /// Every matrix the theorem requires definite, rebuilt from the model and the certificate.
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi>;
     /// Scalar bounds to check (input and output bounds); none by default.
     fn bounds(&self, _model: &TsModel, _cert: &Certificate) -> Vec<BoundCheck> {
@@ -61,6 +70,7 @@ pub trait Condition {
     fn disk(&self) -> Option<Disk> {
         None
     }
+    /// The relaxation, for theorems with double sums.
     fn relaxation(&self) -> Option<Relaxation> {
         None
     }

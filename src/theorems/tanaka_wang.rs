@@ -14,7 +14,9 @@ use crate::model::TsModel;
 use crate::spec::Relaxation;
 use faer::Mat;
 
+/// Theorem 1 (theory.md §4): quadratic stabilization by PDC.
 pub struct TanakaWang {
+    /// The double-sum relaxation.
     pub relaxation: Relaxation,
 }
 
