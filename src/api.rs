@@ -88,7 +88,8 @@ pub fn generate_code(
     crate::codegen::generate(results, designs, options)
 }
 
-/// A results file written by `tsfc synth`, with its schema version checked.
+/// A results file written by `tsfc synth`, with its schema version, every matrix's shape
+/// and every number checked ([`crate::results::check`]).
 pub fn read_results(path: &Path) -> Result<ResultsFile> {
     let results: ResultsFile = read_json(path, "results file")?;
     if results.schema_version != SCHEMA_VERSION {
@@ -100,6 +101,10 @@ pub fn read_results(path: &Path) -> Result<ResultsFile> {
             ),
         });
     }
+    crate::results::check(&results).map_err(|message| TsfcError::Results {
+        file: path.to_path_buf(),
+        message: format!("results file: {message}"),
+    })?;
     Ok(results)
 }
 

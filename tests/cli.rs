@@ -526,3 +526,68 @@ fn a_results_file_with_an_infeasible_design_loads_and_codegen_refuses_it() {
         .stderr(predicate::str::contains("design 'tw': verdict 'infeasible'"));
     assert!(!out.exists(), "no code for an unverified design");
 }
+
+#[test]
+fn corrupted_results_files_exit_2_naming_the_matrix_and_write_no_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    tsfc()
+        .args(["synth", "examples/minimal_discrete.toml", "-o"])
+        .arg(&good)
+        .assert()
+        .code(0);
+    let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, Edit, &str); 5] = [
+        (
+            "short K",
+            |r| {
+                r["designs"][0]["rules"][0]["K"][0].as_array_mut().unwrap().pop();
+            },
+            "design pdlf, rule 1: K is 1×1, expected 1×2",
+        ),
+        (
+            "missing rule",
+            |r| {
+                r["designs"][0]["rules"].as_array_mut().unwrap().pop();
+            },
+            "design pdlf, 1 rules listed, model.rules says 2",
+        ),
+        (
+            "rules not 2^p",
+            |r| {
+                r["designs"][0]["rules"].as_array_mut().unwrap().pop();
+                r["designs"][0]["model"]["rules"] = 1.into();
+            },
+            "design pdlf, 1 rules for 1 premises, expected 2^1",
+        ),
+        (
+            "extra integral state",
+            |r| {
+                r["designs"][0]["states"].as_array_mut().unwrap().push("int_x1".into());
+            },
+            "design pdlf, rule 1: A is 2×2, expected 3×3",
+        ),
+        (
+            "feasible without gains",
+            |r| {
+                r["designs"][0]["rules"][1]["K"] = serde_json::Value::Null;
+            },
+            "design pdlf, rule 2: K is missing from a feasible design",
+        ),
+    ];
+    for (what, edit, message) in cases {
+        let mut bad = results.clone();
+        edit(&mut bad);
+        let file = write(dir.path(), "bad.json", &serde_json::to_string(&bad).unwrap());
+        let out = dir.path().join(format!("gen-{}", what.replace(' ', "-")));
+        tsfc()
+            .args(["codegen", "--lang", "c", "-o"])
+            .arg(&out)
+            .arg(&file)
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(message));
+        assert!(!out.exists(), "{what}: no code from a corrupted file");
+    }
+}

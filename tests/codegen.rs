@@ -489,8 +489,13 @@ fn provenance_header_and_refusal_of_unverified_designs() {
     // No malloc, only <math.h> when a premise needs it.
     let c = std::fs::read_to_string(out.join("attitude_pdlf.c")).unwrap();
     assert!(!c.contains("malloc") && !c.contains("<math.h>"));
-    // A design whose verdict is not feasible is refused with exit 1, nothing written.
+    // A design whose verdict is not feasible is refused with exit 1, nothing written (the
+    // file written as synth writes an unverified design: no gains, feasible = false).
     res.designs[0].verdict = tsfc::results::Verdict::NotVerified;
+    res.designs[0].feasible = false;
+    for rule in &mut res.designs[0].rules {
+        rule.k = None;
+    }
     let bad = dir.path().join("bad.json");
     std::fs::write(&bad, serde_json::to_string(&res).unwrap()).unwrap();
     let out2 = dir.path().join("none");

@@ -1,5 +1,8 @@
 //! The results JSON written by `tsfc synth` (docs/results.md; JSON Schema in docs/results.schema.json).
 //! Later stages (codegen, sweeps) read it back, so it derives both directions.
+mod check;
+pub use check::check;
+
 use crate::linalg::to_rows;
 use crate::lmi::SolverStatus;
 use crate::model::{CornerSide, VertexModel};
