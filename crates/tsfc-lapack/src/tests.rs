@@ -866,105 +866,45 @@ fn lapack_routines_reject_illegal_arguments_with_negative_info() {
             &mut info,
         );
         assert_eq!(info, -11);
+    }
+    // dsyevr with one illegal argument per case: (jobz, range, il, iu, ldz, expected info).
+    let mut a = vec![4.0, 1.0, 1.0, 3.0];
+    let cases = [
+        (b'V', b'V', 1, 1, 2, -8, "vu <= vl"),
+        (b'V', b'I', 2, 1, 2, -10, "iu < il"),
+        (b'V', b'A', 1, 1, 1, -15, "ldz < n"),
+        (b'Q', b'X', 1, 1, 2, -1, "the first bad argument is named"),
+    ];
+    for (jobz, range, il, iu, ldz, want, what) in cases {
         let (mut w, mut z, mut isuppz, mut m) = ([0.0; 2], [0.0; 4], [0 as c_int; 4], 0 as c_int);
-        let liwork = 16 as c_int;
-        let (vl, vu) = (1.0, 0.0);
-        dsyevr_(
-            &c(b'V'),
-            &c(b'V'),
-            &c(b'L'),
-            &two,
-            a.as_mut_ptr(),
-            &two,
-            &vl,
-            &vu,
-            &one,
-            &one,
-            &0.0,
-            &mut m,
-            w.as_mut_ptr(),
-            z.as_mut_ptr(),
-            &two,
-            isuppz.as_mut_ptr(),
-            work.as_mut_ptr(),
-            &lwork,
-            iwork.as_mut_ptr(),
-            &liwork,
-            &mut info,
-        );
-        assert_eq!(info, -8, "dsyevr with vu <= vl");
-        dsyevr_(
-            &c(b'V'),
-            &c(b'I'),
-            &c(b'L'),
-            &two,
-            a.as_mut_ptr(),
-            &two,
-            &vl,
-            &vu,
-            &two,
-            &one,
-            &0.0,
-            &mut m,
-            w.as_mut_ptr(),
-            z.as_mut_ptr(),
-            &two,
-            isuppz.as_mut_ptr(),
-            work.as_mut_ptr(),
-            &lwork,
-            iwork.as_mut_ptr(),
-            &liwork,
-            &mut info,
-        );
-        assert_eq!(info, -10, "dsyevr with iu < il");
-        dsyevr_(
-            &c(b'V'),
-            &c(b'A'),
-            &c(b'L'),
-            &two,
-            a.as_mut_ptr(),
-            &two,
-            &vl,
-            &vu,
-            &one,
-            &one,
-            &0.0,
-            &mut m,
-            w.as_mut_ptr(),
-            z.as_mut_ptr(),
-            &one,
-            isuppz.as_mut_ptr(),
-            work.as_mut_ptr(),
-            &lwork,
-            iwork.as_mut_ptr(),
-            &liwork,
-            &mut info,
-        );
-        assert_eq!(info, -15, "dsyevr with ldz < n");
-        dsyevr_(
-            &c(b'Q'),
-            &c(b'X'),
-            &c(b'L'),
-            &two,
-            a.as_mut_ptr(),
-            &two,
-            &vl,
-            &vu,
-            &one,
-            &one,
-            &0.0,
-            &mut m,
-            w.as_mut_ptr(),
-            z.as_mut_ptr(),
-            &two,
-            isuppz.as_mut_ptr(),
-            work.as_mut_ptr(),
-            &lwork,
-            iwork.as_mut_ptr(),
-            &liwork,
-            &mut info,
-        );
-        assert_eq!(info, -1, "the first bad argument is named");
+        let (mut work, mut iwork, mut info) = ([0.0; 64], [0 as c_int; 16], 0 as c_int);
+        let (two, lwork, liwork, vl, vu) = (2 as c_int, 64 as c_int, 16 as c_int, 1.0, 0.0);
+        unsafe {
+            dsyevr_(
+                &c(jobz),
+                &c(range),
+                &c(b'L'),
+                &two,
+                a.as_mut_ptr(),
+                &two,
+                &vl,
+                &vu,
+                &(il as c_int),
+                &(iu as c_int),
+                &0.0,
+                &mut m,
+                w.as_mut_ptr(),
+                z.as_mut_ptr(),
+                &(ldz as c_int),
+                isuppz.as_mut_ptr(),
+                work.as_mut_ptr(),
+                &lwork,
+                iwork.as_mut_ptr(),
+                &liwork,
+                &mut info,
+            );
+        }
+        assert_eq!(info, want, "dsyevr: {what}");
     }
 }
 
