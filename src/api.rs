@@ -9,6 +9,7 @@ use crate::results::{ResultsFile, SCHEMA_VERSION};
 use crate::sim::SimReport;
 use crate::spec::Spec;
 use crate::sweep::{SweepConfig, SweepResult};
+use serde::Deserialize;
 use serde::de::DeserializeOwned;
 use std::path::Path;
 
@@ -120,16 +121,17 @@ pub enum GridPart {
 /// Reads partial results and tells sweep from map parts by their configuration type.
 pub fn read_grid_part(path: &Path) -> Result<GridPart> {
     let value: serde_json::Value = read_json(path, "partial result")?;
-    let as_sweep = serde_json::from_value::<SweepResult>(value.clone());
-    let as_map = serde_json::from_value::<MapResult>(value);
-    match (as_sweep, as_map) {
-        (Ok(s), _) => Ok(GridPart::Sweep(s)),
-        (_, Ok(m)) => Ok(GridPart::Map(m)),
-        (Err(es), Err(em)) => Err(TsfcError::Results {
+    // Deserialized from the parsed value by reference: each kind is tried without a copy.
+    let es = match SweepResult::deserialize(&value) {
+        Ok(s) => return Ok(GridPart::Sweep(s)),
+        Err(e) => e,
+    };
+    MapResult::deserialize(&value)
+        .map(GridPart::Map)
+        .map_err(|em| TsfcError::Results {
             file: path.to_path_buf(),
             message: format!("not a tsfc sweep or map result (as a sweep result: {es}; as a map result: {em})"),
-        }),
-    }
+        })
 }
 
 /// Merges the partial results of one sharded run; all parts must be of one kind.
@@ -155,11 +157,7 @@ pub fn merge_parts(parts: Vec<GridPart>) -> Result<GridPart> {
 
 /// A JSON file parsed as `T`; `what` names the kind of file in every error.
 fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|source| TsfcError::Read {
-        file: path.to_path_buf(),
-        what,
-        source,
-    })?;
+    let text = crate::io::read_text(path, what)?;
     serde_json::from_str(&text).map_err(|e| TsfcError::Results {
         file: path.to_path_buf(),
         message: format!("not a tsfc {what}: {e}"),

@@ -31,6 +31,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
+/// The text of an input file; `what` names its kind ("spec", "results file") in the error.
+pub fn read_text(path: &Path, what: &'static str) -> Result<String> {
+    std::fs::read_to_string(path).map_err(|source| TsfcError::Read {
+        file: path.to_path_buf(),
+        what,
+        source,
+    })
+}
+
 /// Writes each `(name, bytes)` into `dir` (created if missing), each file atomically.
 pub fn write_files_atomic(dir: &Path, files: &[(&str, &[u8])]) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|source| TsfcError::Write {

@@ -16,11 +16,24 @@ pub(super) enum Dim {
     /// States plus integral states (the length of `e`).
     Augmented,
     External,
+    /// Other signals the premises read (`s`).
+    Signals,
     Premises,
 }
 
 impl Dim {
-    fn name(self) -> &'static str {
+    /// The sizes the generated files declare, in order.
+    pub(super) const DECLARED: [Dim; 7] = [
+        Dim::States,
+        Dim::Integral,
+        Dim::Inputs,
+        Dim::External,
+        Dim::Signals,
+        Dim::Rules,
+        Dim::Premises,
+    ];
+
+    pub(super) fn name(self) -> &'static str {
         match self {
             Dim::States => "NX",
             Dim::Integral => "NI",
@@ -28,11 +41,12 @@ impl Dim {
             Dim::Inputs => "NU",
             Dim::Augmented => "NA",
             Dim::External => "NW",
+            Dim::Signals => "NS",
             Dim::Premises => "NP",
         }
     }
 
-    fn value(self, law: &PdcLaw) -> usize {
+    pub(super) fn value(self, law: &PdcLaw) -> usize {
         match self {
             Dim::States => law.states.len(),
             Dim::Integral => law.integral.len(),
@@ -40,6 +54,7 @@ impl Dim {
             Dim::Inputs => law.inputs.len(),
             Dim::Augmented => law.states.len() + law.integral.len(),
             Dim::External => law.external.len(),
+            Dim::Signals => law.signals.len(),
             Dim::Premises => law.premises.len(),
         }
     }
@@ -52,6 +67,8 @@ impl Dim {
 pub(super) enum Stmt {
     /// A local array of reals of length `len`, every entry `init`.
     Array { name: &'static str, len: Dim, init: String },
+    /// A local array of reals with one expression per entry.
+    ArrayOf { name: &'static str, items: Vec<String> },
     /// `for var in 0..bound { body }`.
     For {
         var: &'static str,
@@ -176,12 +193,10 @@ pub(super) fn control_step(law: &PdcLaw, t: &Target) -> Vec<Stmt> {
         init: one.clone(),
     });
     if np > 0 {
-        out.push(Stmt::Array {
+        out.push(Stmt::ArrayOf {
             name: "z",
-            len: Dim::Premises,
-            init: zero.clone(),
+            items: (0..np).map(|j| premise_code(law, t, j)).collect(),
         });
-        out.extend((0..np).map(|j| set(&format!("z[{j}]"), "=", premise_code(law, t, j))));
         out.push(Stmt::Array {
             name: "wh",
             len: Dim::Premises,
@@ -340,6 +355,10 @@ impl Target {
                     "{pad}{real} {name}[{n}];\n{pad}for (k = 0; k < {n}; ++k) {name}[k] = {init};\n",
                     n = self.dim(*len, law)
                 ),
+            },
+            Stmt::ArrayOf { name, items } => match rust {
+                true => format!("{pad}let {name} = [{}];\n", items.join(", ")),
+                false => format!("{pad}{real} {name}[{}] = {{{}}};\n", items.len(), items.join(", ")),
             },
             Stmt::For { var, bound, body } => {
                 let inner = self.statements(body, law, real, depth + 1);

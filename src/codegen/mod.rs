@@ -239,19 +239,6 @@ fn math_functions(law: &PdcLaw) -> Vec<&'static str> {
     mathf
 }
 
-/// The law's sizes: states, integral states, inputs, external, other signals, rules, premises.
-fn sizes(law: &PdcLaw) -> [(&'static str, usize); 7] {
-    [
-        ("NX", law.states.len()),
-        ("NI", law.integral.len()),
-        ("NU", law.inputs.len()),
-        ("NW", law.external.len()),
-        ("NS", law.signals.len()),
-        ("NR", law.n_rules()),
-        ("NP", law.premises.len()),
-    ]
-}
-
 fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile, GeneratedFile) {
     let t = Target { lang: Lang::C, prec };
     let id = ident(&law.design);
@@ -264,8 +251,8 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
     }
     h.push_str(" */\n");
     let _ = writeln!(h, "#ifndef TSFC_{up}_H\n#define TSFC_{up}_H\n");
-    for (k, v) in sizes(law) {
-        let _ = writeln!(h, "#define {up}_{k} {v}");
+    for d in emit::Dim::DECLARED {
+        let _ = writeln!(h, "#define {up}_{} {}", d.name(), d.value(law));
     }
     let _ = writeln!(h, "\ntypedef {} {real};\n", t.real());
     let _ = writeln!(
@@ -338,14 +325,9 @@ fn gen_rust(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedF
     );
     let mut consts = String::new();
     let _ = writeln!(consts, "pub type Real = {};", t.real());
-    for (k, v) in sizes(law) {
-        let _ = writeln!(consts, "pub const {k}: usize = {v};");
+    for d in emit::Dim::DECLARED.into_iter().chain([emit::Dim::Augmented]) {
+        let _ = writeln!(consts, "pub const {}: usize = {};", d.name(), d.value(law));
     }
-    let _ = writeln!(
-        consts,
-        "pub const NA: usize = {};",
-        law.states.len() + law.integral.len()
-    );
     for k in emit::constants(law, &t) {
         consts += &t.constant(&k, law, "Real");
     }

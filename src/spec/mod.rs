@@ -185,12 +185,7 @@ const RESERVED: &[&str] = &["PI", "E", "e", "TAU", "π", "τ"];
 
 /// Reads, parses and validates a spec file.
 pub fn load(path: &Path) -> Result<Spec> {
-    let src = std::fs::read_to_string(path).map_err(|source| TsfcError::Read {
-        what: "spec",
-        file: path.to_path_buf(),
-        source,
-    })?;
-    parse(path, &src)
+    parse(path, &crate::io::read_text(path, "spec")?)
 }
 
 /// Parses and validates spec text (`path` is used in messages only).

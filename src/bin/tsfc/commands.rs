@@ -267,16 +267,13 @@ fn sweep(a: SweepArgs) -> Result<u8> {
     let solver = ClarabelSolver::default();
     let result = thread_pool(a.grid.threads)?.install(|| tsfc::sweep(&spec, &cfg, shard, &solver, &tick))?;
     bar.finish_and_clear();
-    write_grid(&GridPart::Sweep(result.clone()), a.grid.output.as_deref(), a.json)?;
-    Ok(sweep_exit(&result, a.fail_on_unstable))
+    let exit = sweep_exit(&result, a.fail_on_unstable);
+    write_grid(&GridPart::Sweep(result), a.grid.output.as_deref(), a.json)?;
+    Ok(exit)
 }
 
 fn map(a: MapArgs) -> Result<u8> {
-    let src = std::fs::read_to_string(&a.spec).map_err(|source| TsfcError::Read {
-        file: a.spec.clone(),
-        what: "spec",
-        source,
-    })?;
+    let src = io::read_text(&a.spec, "spec")?;
     let axes = a
         .params
         .iter()
