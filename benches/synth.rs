@@ -48,10 +48,11 @@ fn online_mpc_step(c: &mut Criterion) {
     let h = memberships(&model.premises, &[1.5, -2.0]);
     let x = [0.8, 0.1, 0.8, -0.2, -0.3, 0.05];
     let st = online.step(&x, &h, &solver).unwrap();
+    let checker = tsfc::verify::online::OnlineVerifier::of(&online);
     eprintln!(
         "online step: status {}, verified {}, {} iterations, u = {:?}",
         st.status.as_str(),
-        st.verified,
+        checker.check_step(&h, &st).passed,
         st.iterations,
         st.u
     );
@@ -80,7 +81,7 @@ fn online_mpc_step(c: &mut Criterion) {
         eprintln!(
             "online step, ipm {name}: status {}, verified {}, {} iterations, gamma {}",
             st.status.as_str(),
-            st.verified,
+            checker.check_step(&h, &st).passed,
             st.iterations,
             st.gamma
         );

@@ -121,7 +121,10 @@ pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) ->
             );
         }
     }
-    let verification = cert.as_ref().map(|c| verify(model, cond, c)).transpose()?;
+    let verification = cert
+        .as_ref()
+        .map(|c| verify(&crate::theorems::claim(model, cond, c), Some(&cond.required(model, c))))
+        .transpose()?;
     Ok(Attempt {
         status: sol.status,
         iterations: sol.iterations,

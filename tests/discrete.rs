@@ -10,6 +10,7 @@ use tsfc::synth::{self, attempt};
 use tsfc::theorems::feng_mpc::OnlineMpc;
 use tsfc::theorems::klug_pdlf::KlugPdlf;
 use tsfc::theorems::tanaka_wang::TanakaWang;
+use tsfc::verify::online::OnlineVerifier;
 
 fn synth_src(src: &str) -> Vec<DesignResult> {
     let s = spec::parse(Path::new("inline.toml"), src).unwrap();
@@ -207,7 +208,9 @@ fn mpc_input_bound_holds_on_the_ellipsoid_and_binds() {
     let d = &synth_src(&src)[0];
     assert!(d.feasible);
     let v = d.verification.as_ref().unwrap();
-    assert_eq!(v.bounds.len(), 1);
+    // the input peak and the stated cost bound
+    assert_eq!(v.bounds.len(), 2);
+    assert!(v.bounds[1].label.contains("stated cost bound") && v.bounds[1].passed);
     let b = &v.bounds[0];
     assert!(b.passed && b.peak <= b.bound * (1.0 + 1e-6), "{b:?}");
     // the LQR gain needs more than 1.5 on this ellipsoid, so the bound is active
@@ -247,7 +250,8 @@ fn online_step_equals_lqr_without_bounds_and_scales() {
     let (p, k) = dlqr(a, b, &q, &Mat::from_fn(1, 1, |_, _| 0.5));
     for x in [[1.0, -0.5], [0.3, 0.2], [1e-6, 2e-6], [40.0, -10.0]] {
         let st = online.step(&x, &[1.0], &solver).unwrap();
-        assert!(st.verified, "x = {x:?}: {:?}", st.status);
+        let check = OnlineVerifier::of(&online).check_step(&[1.0], &st);
+        assert!(check.passed, "x = {x:?}: {:?} {:?}", st.status, check.failures);
         let u_lqr = -(k[(0, 0)] * x[0] + k[(0, 1)] * x[1]);
         let scale = (x[0] * x[0] + x[1] * x[1]).sqrt();
         assert!(
@@ -288,7 +292,12 @@ fn online_step_respects_the_input_bound() {
     let online = OnlineMpc::new(model, m).unwrap();
     let solver = ClarabelSolver::default();
     let st = online.step(&[1.0, -0.5], &[1.0], &solver).unwrap();
-    assert!(st.verified, "{:?} u = {:?} gamma = {}", st.status, st.u, st.gamma);
+    let check = OnlineVerifier::of(&online).check_step(&[1.0], &st);
+    assert!(
+        check.passed,
+        "{:?} u = {:?} gamma = {}: {:?}",
+        st.status, st.u, st.gamma, check.failures
+    );
     assert!(st.u[0].abs() <= 1.5 * (1.0 + 1e-6), "u = {}", st.u[0]);
     // the offline cost bound is an upper bound of the online optimum
     let offline = &synth_src(&src)[0];
@@ -401,7 +410,8 @@ fn mpc_output_bound_is_imposed_and_reported() {
     let d = &synth_src(&src)[0];
     assert!(d.feasible, "{:?}", d.verdict);
     let b = &d.verification.as_ref().unwrap().bounds;
-    assert_eq!(b.len(), 1);
+    assert_eq!(b.len(), 2);
+    assert!(b[0].label.contains("max |x2(k+1)|"), "{:?}", b[0]);
     assert!(b[0].passed && b[0].peak <= 0.9 * (1.0 + 1e-6), "{:?}", b[0]);
     assert_eq!(d.mpc.as_ref().unwrap().output_bounds["x2"], 0.9);
     assert!(d.mpc.as_ref().unwrap().gamma >= free.mpc.as_ref().unwrap().gamma * (1.0 - 1e-6));
@@ -479,7 +489,14 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
         };
         let a = online.step(&x, &h, &clarabel).unwrap();
         let b = online.step(&x, &h, &warm).unwrap();
-        assert!(a.verified && b.verified, "step {k}: {:?} / {:?}", a.status, b.status);
+        let checker = OnlineVerifier::of(&online);
+        let (ca, cb) = (checker.check_step(&h, &a), checker.check_step(&h, &b));
+        assert!(
+            ca.passed && cb.passed,
+            "step {k}: {:?} / {:?}",
+            ca.failures,
+            cb.failures
+        );
         // The interior-point answer (S ≻ 0 at every iterate, F(y) − S at round-off once a
         // full primal step was taken) is never below Clarabel's γ; it agrees to 1e-4 (measured up to 6e-5: it often ends "almost
         // solved", when the dual residual stalls near the optimum, see lmi::ipm).

@@ -15,6 +15,7 @@ use crate::results::{DesignResult, Rows, Verdict};
 use crate::spec::OnlineSolver;
 use crate::spec::{DesignSpec, Spec, TheoremSpec};
 use crate::theorems::feng_mpc::{OnlineMpc, OnlineStep};
+use crate::verify::online::OnlineVerifier;
 use faer::Mat;
 use faer::linalg::solvers::Solve;
 use std::time::Instant;
@@ -66,7 +67,8 @@ pub struct Controller {
     ff_override: Vec<Option<f64>>,
     /// Bounds on the total input (MPC `input_bounds`), enforced by clamping.
     input_bounds: Option<Vec<(f64, f64)>>,
-    online: Option<OnlineMpc>,
+    /// The online MPC and the independent check of its steps.
+    online: Option<(OnlineMpc, OnlineVerifier)>,
     /// The warm-started interior-point solver of the online steps (`online_solver = "ipm"`);
     /// `None`: every step goes to the simulation's solver (Clarabel).
     online_solver: Option<WarmStarted>,
@@ -175,7 +177,9 @@ impl Controller {
             }
             input_bounds = mpc.input_bounds.clone();
             if online.is_some() {
-                online_mpc = Some(OnlineMpc::new(model, mpc)?);
+                let problem = OnlineMpc::new(model, mpc)?;
+                let checker = OnlineVerifier::of(&problem);
+                online_mpc = Some((problem, checker));
             }
         }
         for &(i, v) in ff_override {
@@ -315,14 +319,14 @@ impl Controller {
         let mut u = vec![0.0; m];
         let mut fallback = false;
         let mut fixed = true;
-        if let (Some(mpc), Some(solver)) = (&self.online, solver) {
+        if let (Some((mpc, checker)), Some(solver)) = (&self.online, solver) {
             let start = Instant::now();
             // The warm-started interior-point solver first; if a warm-started answer fails
             // verification, once more from a cold start, then the simulation's solver.
             let step = match &self.online_solver {
                 None => mpc.step(&x, &h, solver),
                 Some(fast) => {
-                    let ok = |s: &Result<OnlineStep>| s.as_ref().is_ok_and(|s| s.verified);
+                    let ok = |s: &Result<OnlineStep>| s.as_ref().is_ok_and(|s| checker.check_step(&h, s).passed);
                     let mut step = mpc.step(&x, &h, fast);
                     if !ok(&step) && fast.answered_warm() {
                         fast.forget();
@@ -339,7 +343,7 @@ impl Controller {
             self.stats.solves += 1;
             self.stats.solve_times_s.push(start.elapsed().as_secs_f64());
             match step {
-                Ok(s) if s.verified => {
+                Ok(s) if checker.check_step(&h, &s).passed => {
                     self.stats.iterations.push(s.iterations);
                     u.copy_from_slice(&s.u);
                     if !s.gains.is_empty() {

@@ -76,4 +76,11 @@ impl Condition for DRegion {
             radius: self.rho,
         })
     }
+
+    fn claimed(&self) -> super::Claimed {
+        super::Claimed::DRegion {
+            center: -self.q,
+            radius: self.rho,
+        }
+    }
 }

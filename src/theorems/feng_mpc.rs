@@ -8,7 +8,7 @@
 //! Online ([`OnlineMpc`]): the same (b)–(d) with (a) replaced by the one-step cost block in
 //! the current state and memberships, `u(k|k)` a decision variable. Everything that does not
 //! depend on the state is built once; a step only adds the state-dependent constraints.
-use super::{BlockRows, BoundCheck, BuiltProblem, Certificate, Condition, Definiteness, Lyapunov, RequiredLmi, fro};
+use super::{BlockRows, BuiltProblem, Certificate, Condition, Definiteness, Lyapunov, RequiredLmi, fro};
 use crate::error::{Result, TsfcError};
 use crate::linalg::{from_rows, inverse_spd, right_solve_spd, sym_sqrt};
 use crate::lmi::{AffineMat, LmiProblem, SdpSolver, SolverStatus, VarId};
@@ -263,6 +263,16 @@ impl Condition for FengMpc {
         })
     }
 
+    fn claimed(&self) -> super::Claimed {
+        super::Claimed::Mpc(super::MpcClaim {
+            q: self.q.clone(),
+            r: self.r.clone(),
+            x0: self.x0.clone(),
+            u_max: self.u_max.clone(),
+            output_bounds: self.output_bounds.clone(),
+        })
+    }
+
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
         let Lyapunov::Mpc { x, gamma, .. } = &cert.lyapunov else {
             return vec![RequiredLmi::unusable("Theorem 5", cert)];
@@ -287,13 +297,6 @@ impl Condition for FengMpc {
         });
         out.extend(cost_and_decrease(self, model, &cert.gains, x, gamma));
         out
-    }
-
-    fn bounds(&self, model: &TsModel, cert: &Certificate) -> Vec<BoundCheck> {
-        match cert.x() {
-            Some(x) => ellipsoid_bounds(self, model, &cert.gains, x),
-            None => Vec::new(),
-        }
     }
 }
 
@@ -351,46 +354,8 @@ fn cost_and_decrease(mpc: &FengMpc, model: &TsModel, gains: &[Mat<f64>], x: &Mat
     out
 }
 
-/// Peaks over the invariant ellipsoid `{x : x' X^{-1} x ≤ 1}`: `|K_j,r x| ≤ sqrt(K_r X K_r')`
-/// for inputs, `|c (A_j − B_j K_j) x|` for output bounds (the Kothare forms). Non-strict:
-/// a peak may exceed its bound by the solver's relative accuracy (1e-6).
-fn ellipsoid_bounds(mpc: &FengMpc, model: &TsModel, gains: &[Mat<f64>], x: &Mat<f64>) -> Vec<BoundCheck> {
-    let mut out = Vec::new();
-    let tol = 1e-6;
-    for (j, k) in gains.iter().enumerate() {
-        if let Some(umax) = &mpc.u_max {
-            for (rr, bound) in umax.iter().enumerate() {
-                let kr = k.as_ref().submatrix(rr, 0, 1, k.ncols()).to_owned();
-                let peak = (&kr * x * kr.transpose())[(0, 0)].max(0.0).sqrt();
-                out.push(BoundCheck {
-                    label: format!(
-                        "rule {}: max |{}| (feedback part) over the ellipsoid",
-                        j + 1,
-                        model.inputs[rr]
-                    ),
-                    peak,
-                    bound: *bound,
-                    passed: peak <= bound * (1.0 + tol),
-                });
-            }
-        }
-        let v = &model.rules[j];
-        let acl = &v.a - &v.b * k;
-        for (idx, name, bound) in &mpc.output_bounds {
-            let c = acl.as_ref().submatrix(*idx, 0, 1, acl.ncols()).to_owned();
-            let peak = (&c * x * c.transpose())[(0, 0)].max(0.0).sqrt();
-            out.push(BoundCheck {
-                label: format!("rule {}: max |{name}(k+1)| over the ellipsoid", j + 1),
-                peak,
-                bound: *bound,
-                passed: peak <= bound * (1.0 + tol),
-            });
-        }
-    }
-    out
-}
-
-/// One online (receding-horizon) MPC step: its result and whether it was verified.
+/// One online (receding-horizon) MPC step: the solver's answer, unverified (the caller checks
+/// it with `verify::online`, which shares no code with this builder).
 #[derive(Debug, Clone)]
 pub struct OnlineStep {
     /// Input `u(k|k)` to apply (feedback part; add the feedforward).
@@ -399,10 +364,18 @@ pub struct OnlineStep {
     pub gamma: f64,
     /// The gains `K_j`.
     pub gains: Vec<Mat<f64>>,
+    /// `x/‖x‖`, the state the problem was solved at.
+    pub x_normalized: Vec<f64>,
+    /// `u(k|k)/‖x‖`.
+    pub u_normalized: Vec<f64>,
+    /// `X` of the normalized problem.
+    pub lyapunov: Mat<f64>,
+    /// `γ` of the normalized problem.
+    pub gamma_normalized: f64,
+    /// `‖x‖` (0 at the origin, where `u = 0` without a solve).
+    pub scale: f64,
     /// The solver's status.
     pub status: SolverStatus,
-    /// Whether the answer verified.
-    pub verified: bool,
     /// Interior-point iterations.
     pub iterations: u32,
     /// Wall time (s).
@@ -447,6 +420,16 @@ impl OnlineMpc {
         })
     }
 
+    /// The weights and bounds (for the step's verification).
+    pub fn weights(&self) -> &FengMpc {
+        &self.mpc
+    }
+
+    /// The vertex models the steps are solved on.
+    pub fn model(&self) -> &TsModel {
+        &self.model
+    }
+
     /// Solves the online problem at state `x` with rule weights `h` (Σ h = 1). The problem
     /// is homogeneous in the state scale, so it is solved for x/‖x‖ with the bounds divided
     /// by ‖x‖, and scaled back (theory.md §7, Numerics). At x = 0 the answer is u = 0.
@@ -467,8 +450,12 @@ impl OnlineMpc {
                 u: vec![0.0; m],
                 gamma: 0.0,
                 gains: Vec::new(),
+                x_normalized: vec![0.0; n],
+                u_normalized: vec![0.0; m],
+                lyapunov: Mat::zeros(n, n),
+                gamma_normalized: 0.0,
+                scale: 0.0,
                 status: SolverStatus::Solved,
-                verified: true,
                 iterations: 0,
                 solve_time_s: 0.0,
             });
@@ -530,47 +517,16 @@ impl OnlineMpc {
             .iter()
             .map(|y| right_solve_spd((p.value(*y, &sol.x) * faer::Scale(-1.0)).as_ref(), xs.as_ref()))
             .collect();
-        // Verification of the step: the online cost block at the returned (u, X, γ), the
-        // cost blocks and strict decrease with the returned gains, and the input bound.
-        let verified = !sol.status.claims_infeasible()
-            && gains.as_ref().is_some_and(|g| {
-                let next = &ah * &xh + &bh * &uh;
-                let mut blk = BlockRows::new(&[1, n, n, m]);
-                blk.set(0, 0, &Mat::identity(1, 1));
-                blk.set(1, 0, &next);
-                blk.set(1, 1, &xs);
-                blk.set(2, 0, &(&self.mpc.q_half * &xh));
-                blk.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(gamma_h)));
-                blk.set(3, 0, &(&self.mpc.r_half * &uh));
-                blk.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(gamma_h)));
-                let scale = 1.0 + fro(&next) + fro(&xs) + gamma_h * ((n + m) as f64).sqrt();
-                let mut reqs = vec![RequiredLmi {
-                    label: "(a')".into(),
-                    matrix: blk.finish(),
-                    kind: Definiteness::PositiveSemidefinite,
-                    scale,
-                }];
-                reqs.push(RequiredLmi {
-                    label: "X > 0".into(),
-                    matrix: xs.clone(),
-                    kind: Definiteness::PositiveDefinite,
-                    scale: fro(&xs),
-                });
-                reqs.extend(cost_and_decrease(&self.mpc, &self.model, g, &xs, gamma_h));
-                let lmis_ok = reqs.iter().all(|r| crate::certificate::check(r).passed);
-                let bound_ok = self
-                    .mpc
-                    .u_max
-                    .as_ref()
-                    .is_none_or(|um| um.iter().zip(&u).all(|(b, v)| v.abs() <= b * (1.0 + 1e-6)));
-                lmis_ok && bound_ok
-            });
         Ok(OnlineStep {
             u,
             gamma: gamma_h * s * s,
             gains: gains.unwrap_or_default(),
+            x_normalized: (0..n).map(|i| xh[(i, 0)]).collect(),
+            u_normalized: (0..m).map(|k| uh[(k, 0)]).collect(),
+            lyapunov: xs,
+            gamma_normalized: gamma_h,
+            scale: s,
             status: sol.status,
-            verified,
             iterations: sol.iterations,
             solve_time_s: sol.solve_time_s,
         })

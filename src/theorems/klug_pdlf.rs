@@ -201,4 +201,10 @@ impl Condition for KlugPdlf {
     fn relaxation(&self) -> Option<Relaxation> {
         Some(self.relaxation)
     }
+
+    fn claimed(&self) -> super::Claimed {
+        super::Claimed::Pdlf {
+            relaxation: self.relaxation,
+        }
+    }
 }

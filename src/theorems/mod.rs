@@ -8,7 +8,7 @@ pub mod feng_mpc;
 pub mod klug_pdlf;
 pub mod tanaka_wang;
 
-pub use crate::certificate::{BoundCheck, Certificate, Definiteness, Lyapunov, RequiredLmi};
+pub use crate::certificate::{Certificate, Claim, Claimed, Definiteness, Lyapunov, MpcClaim, RequiredLmi};
 use crate::lmi::{LmiProblem, VarId};
 use crate::model::TsModel;
 use crate::spec::{Decay, Relaxation, TheoremSpec};
@@ -62,10 +62,8 @@ pub trait Condition {
     fn certificate(&self, built: &BuiltProblem, x: &[f64]) -> Option<Certificate>;
     /// Every matrix the theorem requires definite, rebuilt from the model and the certificate.
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi>;
-    /// Scalar bounds to check (input and output bounds); none by default.
-    fn bounds(&self, _model: &TsModel, _cert: &Certificate) -> Vec<BoundCheck> {
-        Vec::new()
-    }
+    /// What a certificate of this condition claims, for the independent verifier.
+    fn claimed(&self) -> Claimed;
     /// The pole region each local loop `A_i − B_i K_i` must lie in, if the theorem places poles.
     fn disk(&self) -> Option<Disk> {
         None
@@ -73,6 +71,18 @@ pub trait Condition {
     /// The relaxation, for theorems with double sums.
     fn relaxation(&self) -> Option<Relaxation> {
         None
+    }
+}
+
+/// The claim of a certificate of `cond` on `model`: the vertex matrices, gains and
+/// certificate the verifier will check, as plain numbers.
+pub fn claim(model: &TsModel, cond: &dyn Condition, cert: &Certificate) -> Claim {
+    Claim {
+        a: model.rules.iter().map(|v| v.a.clone()).collect(),
+        b: model.rules.iter().map(|v| v.b.clone()).collect(),
+        gains: cert.gains.clone(),
+        lyapunov: cert.lyapunov.clone(),
+        condition: cond.claimed(),
     }
 }
 
@@ -199,5 +209,56 @@ impl BlockRows {
     }
     pub(crate) fn finish(self) -> Mat<f64> {
         self.m
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn terms(r: usize, relaxation: Relaxation, common_b: bool) -> Vec<DoubleSumCondition> {
+        double_sum_conditions(r, relaxation, common_b).0
+    }
+
+    #[test]
+    fn double_sum_conditions_are_pinned_against_hand_written_lists() {
+        let s = |x: &str| x.to_string();
+        assert_eq!(
+            terms(2, Relaxation::TanakaWang, false),
+            [
+                (s("rule 1"), vec![(1.0, 0, 0)]),
+                (s("rule 2"), vec![(1.0, 1, 1)]),
+                (s("pair (1, 2)"), vec![(1.0, 0, 1), (1.0, 1, 0)]),
+            ]
+        );
+        assert_eq!(
+            terms(3, Relaxation::TanakaWang, false),
+            [
+                (s("rule 1"), vec![(1.0, 0, 0)]),
+                (s("rule 2"), vec![(1.0, 1, 1)]),
+                (s("rule 3"), vec![(1.0, 2, 2)]),
+                (s("pair (1, 2)"), vec![(1.0, 0, 1), (1.0, 1, 0)]),
+                (s("pair (1, 3)"), vec![(1.0, 0, 2), (1.0, 2, 0)]),
+                (s("pair (2, 3)"), vec![(1.0, 1, 2), (1.0, 2, 1)]),
+            ]
+        );
+        // Tuan et al. 2001: 2/(r−1) M_ii + M_ij + M_ji for every ordered pair i ≠ j.
+        assert_eq!(
+            terms(2, Relaxation::Tuan, false),
+            [
+                (s("rule 1"), vec![(1.0, 0, 0)]),
+                (s("rule 2"), vec![(1.0, 1, 1)]),
+                (s("tuan (1, 2)"), vec![(2.0, 0, 0), (1.0, 0, 1), (1.0, 1, 0)]),
+                (s("tuan (2, 1)"), vec![(2.0, 1, 1), (1.0, 1, 0), (1.0, 0, 1)]),
+            ]
+        );
+        let t3 = terms(3, Relaxation::Tuan, false);
+        assert_eq!(t3.len(), 3 + 6);
+        assert_eq!(t3[3], (s("tuan (1, 2)"), vec![(1.0, 0, 0), (1.0, 0, 1), (1.0, 1, 0)]));
+        assert_eq!(t3[8], (s("tuan (3, 2)"), vec![(1.0, 2, 2), (1.0, 2, 1), (1.0, 1, 2)]));
+        // A common B: the off-diagonal conditions are implied and dropped (and counted).
+        assert_eq!(double_sum_conditions(3, Relaxation::TanakaWang, true).1, 3);
+        assert_eq!(double_sum_conditions(3, Relaxation::Tuan, true).1, 6);
+        assert_eq!(terms(3, Relaxation::Tuan, true).len(), 3);
     }
 }

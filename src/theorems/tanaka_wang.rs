@@ -135,4 +135,9 @@ impl Condition for TanakaWang {
     fn relaxation(&self) -> Option<Relaxation> {
         Some(self.relaxation)
     }
+    fn claimed(&self) -> super::Claimed {
+        super::Claimed::Quadratic {
+            relaxation: self.relaxation,
+        }
+    }
 }

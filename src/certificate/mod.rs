@@ -2,7 +2,9 @@
 //! matrices), the matrices a theorem requires definite, and the eigenvalue test of one such
 //! matrix. A leaf beneath `theorems` (which produces certificates and required
 //! matrices) and `verify` (which checks them), so neither depends on the other.
+mod claim;
 use crate::linalg::sym_eigenvalues;
+pub use claim::{Claim, Claimed, MpcClaim};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 
@@ -133,10 +135,13 @@ pub struct BoundCheck {
 }
 
 /// A strict condition passes when its margin (−λ_max for "< 0", λ_min for "> 0") exceeds
-/// `RELATIVE_TOLERANCE · scale`, where `scale` is the size of the terms that formed it. Forming
-/// the matrix and computing its eigenvalues err by about `n · 1e-16 · scale`, so this leaves
-/// a safety factor of 10^5 or more for the sizes tsfc handles.
-pub const RELATIVE_TOLERANCE: f64 = 1e-9;
+/// `RELATIVE_TOLERANCE · scale`, where `scale` bounds the entries of the terms that formed it
+/// (the verifier uses `‖(|A| + |B||K|)|X|‖`, which includes the cancellation inside `K X`).
+/// Forming the matrix errs by at most `(k + 2) u · scale` for inner dimension k and unit
+/// round-off `u = 1.1e-16` (Higham, ch. 3), and the symmetric eigensolver by `O(n u)` of the
+/// result; for the sizes tsfc handles (k, n ≤ 50) that is below `1e-13 · scale`, so this
+/// leaves a safety factor of 100 or more.
+pub const RELATIVE_TOLERANCE: f64 = 1e-11;
 /// A non-strict condition (`⪰ 0`, the MPC blocks, active at the optimum) passes when its
 /// smallest eigenvalue is at least `−PSD_TOLERANCE · scale` (the solver's relative accuracy).
 pub const PSD_TOLERANCE: f64 = 1e-7;

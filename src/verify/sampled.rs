@@ -1,0 +1,239 @@
+//! Level 2: the blended closed loop `G(h) = A(h) − B(h) K(h)` at sampled membership vectors —
+//! every corner, every pair midpoint and random points of the simplex — checked against the
+//! Lyapunov decrease itself, not against any split of the double sum. For the PDLF the next
+//! memberships differ from the current ones (`V(k+1) = x' G' Q(h+)⁻¹ G x`).
+use super::vertex::{Blocks, abs, abs_norm, norm};
+use crate::certificate::{Claim, Claimed, MpcClaim};
+use crate::certificate::{Definiteness, Lyapunov, RequiredLmi, check};
+use crate::linalg::{sym_sqrt, symmetrize};
+use faer::Mat;
+use faer::Side;
+use faer::linalg::solvers::Solve;
+use rand::rngs::StdRng;
+use rand::{Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+
+/// Random membership vectors per check, on top of the corners and midpoints.
+pub const RANDOM_POINTS: usize = 64;
+/// Pair midpoints are all listed up to this many; beyond, this many random pairs.
+pub const MAX_MIDPOINTS: usize = 2016;
+
+/// The outcome of the sampled check.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct SampledCheck {
+    /// Whether the decrease held at every sample.
+    pub passed: bool,
+    /// Membership vectors (PDLF: `(h, h+)` transitions) checked.
+    pub samples: usize,
+    /// Samples where a condition failed.
+    pub failed_samples: usize,
+    /// The smallest relative margin over all samples.
+    #[serde(with = "crate::json::nan_as_null")]
+    #[schemars(with = "Option<f64>")]
+    pub worst_relative_margin: f64,
+    /// The condition and memberships of that margin.
+    pub worst_label: String,
+}
+
+/// Corners, pair midpoints and random points of the r-simplex (fixed seed: reproducible).
+pub(crate) fn memberships(r: usize) -> Vec<Vec<f64>> {
+    let unit = |i: usize| (0..r).map(|k| f64::from(u8::from(k == i))).collect::<Vec<f64>>();
+    let mut out: Vec<Vec<f64>> = (0..r).map(unit).collect();
+    let mut rng = StdRng::seed_from_u64(0x75_f0c);
+    let mid = |i: usize, j: usize| (0..r).map(|k| if k == i || k == j { 0.5 } else { 0.0 }).collect();
+    if r * r.saturating_sub(1) / 2 <= MAX_MIDPOINTS {
+        out.extend(
+            (0..r)
+                .flat_map(|i| (i + 1..r).map(move |j| (i, j)))
+                .map(|(i, j)| mid(i, j)),
+        );
+    } else {
+        out.extend((0..MAX_MIDPOINTS).map(|_| {
+            let i = rng.random_range(0..r);
+            mid(i, (i + 1 + rng.random_range(0..r - 1)) % r)
+        }));
+    }
+    for _ in 0..RANDOM_POINTS {
+        // Uniform on the simplex: normalized exponentials.
+        let e: Vec<f64> = (0..r).map(|_| -(1.0 - rng.random::<f64>()).ln()).collect();
+        let s: f64 = e.iter().sum();
+        out.push(e.iter().map(|v| v / s).collect());
+    }
+    out
+}
+
+/// `Σ h_i M_i`.
+fn blend(h: &[f64], ms: &[Mat<f64>]) -> Mat<f64> {
+    let mut out = Mat::<f64>::zeros(ms[0].nrows(), ms[0].ncols());
+    for (w, m) in h.iter().zip(ms) {
+        out += m * faer::Scale(*w);
+    }
+    out
+}
+
+/// The blended closed loop, its gain and the entrywise bound `|A| + |B||K|` of what formed
+/// it (tolerances are relative to products with it; see `vertex::closed_loop`).
+fn blended(c: &Claim, h: &[f64]) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
+    let (a, b, k) = (blend(h, &c.a), blend(h, &c.b), blend(h, &c.gains));
+    let g_abs = abs(&a) + abs(&b) * abs(&k);
+    (&a - &b * &k, k, g_abs)
+}
+
+fn fmt_h(h: &[f64]) -> String {
+    let v: Vec<String> = h.iter().map(|w| format!("{w:.3}")).collect();
+    format!("[{}]", v.join(", "))
+}
+
+/// The decrease conditions at one sample: `(what, matrices)`.
+fn at_sample(c: &Claim, h: &[f64], h_next: &[f64]) -> Vec<RequiredLmi> {
+    let (g, k, g_abs) = blended(c, h);
+    let req = |label: &str, matrix: Mat<f64>, kind, scale| RequiredLmi {
+        label: label.into(),
+        matrix,
+        kind,
+        scale,
+    };
+    match (&c.condition, &c.lyapunov) {
+        (Claimed::Quadratic { .. } | Claimed::DRegion { .. }, Lyapunov::Quadratic { x }) => {
+            let gx = &g * x;
+            let he = &gx + gx.transpose();
+            vec![req(
+                "He(G(h) X) < 0",
+                he,
+                Definiteness::NegativeDefinite,
+                2.0 * abs_norm(&g_abs, x),
+            )]
+        }
+        (Claimed::Pdlf { .. }, Lyapunov::Pdlf { q, lambda, .. }) => {
+            let qb = |w: &[f64]| if q.len() == 1 { q[0].clone() } else { blend(w, q) };
+            vec![pdlf_at(&qb(h), &qb(h_next), &g, *lambda)]
+        }
+        (Claimed::Mpc(mc), Lyapunov::Mpc { x, gamma, .. }) => mpc_at(mc, x, *gamma, &g, &k, &g_abs),
+        _ => Vec::new(),
+    }
+}
+
+/// `V(k+1) < λ V(k)` for `V = x' Q(h)⁻¹ x`, in the metric of `V` so the margin is a ratio:
+/// with `Q(h) = L L'`, the largest eigenvalue of `L' G' Q(h+)⁻¹ G L` is the worst
+/// `V(k+1)/V(k)` over x, and `λ I − L' G' Q(h+)⁻¹ G L > 0` is required (theory.md §6).
+fn pdlf_at(q_now: &Mat<f64>, q_next: &Mat<f64>, g: &Mat<f64>, lambda: f64) -> RequiredLmi {
+    let n = g.nrows();
+    let (Ok(now), Ok(next)) = (
+        symmetrize(q_now.as_ref()).llt(Side::Lower),
+        symmetrize(q_next.as_ref()).llt(Side::Lower),
+    ) else {
+        return RequiredLmi {
+            label: "Q(h) and Q(h+) must be positive definite".into(),
+            matrix: Mat::from_fn(1, 1, |_, _| f64::NAN),
+            kind: Definiteness::PositiveDefinite,
+            scale: 1.0,
+        };
+    };
+    let gl = g * now.L();
+    let ratio = gl.transpose() * next.solve(&gl);
+    let m = Mat::<f64>::identity(n, n) * faer::Scale(lambda) - &ratio;
+    RequiredLmi {
+        label: "V(k+1)/V(k) < lambda: lambda I - L' G(h)' Q(h+)^-1 G(h) L > 0 (Q(h) = L L')".into(),
+        matrix: m,
+        kind: Definiteness::PositiveDefinite,
+        scale: lambda + norm(&ratio),
+    }
+}
+
+/// Theorem 5 at one sample: the cost block `[X, X G', X Q½, X K' R½; G X, X, 0, 0; Q½ X, 0,
+/// γI, 0; R½ K X, 0, 0, γI] ⪰ 0` of the blended loop (the Schur form of `P − G'PG − Q −
+/// K'RK ⪰ 0`, `P = γ X⁻¹`, without the inverse) and the strict decrease `X − G X G' > 0`.
+fn mpc_at(mc: &MpcClaim, x: &Mat<f64>, gamma: f64, g: &Mat<f64>, k: &Mat<f64>, g_abs: &Mat<f64>) -> Vec<RequiredLmi> {
+    let (n, m) = (x.nrows(), k.nrows());
+    let (Some(qh), Some(rh)) = (sym_sqrt(mc.q.as_ref()), sym_sqrt(mc.r.as_ref())) else {
+        return Vec::new();
+    };
+    let (gx, qx, rkx) = (g * x, &qh * x, &rh * k * x);
+    let mut blk = Blocks::new(&[n, n, n, m]);
+    blk.set(0, 0, x);
+    blk.set(1, 0, &gx);
+    blk.set(1, 1, x);
+    blk.set(2, 0, &qx);
+    blk.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(gamma)));
+    blk.set(3, 0, &rkx);
+    blk.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(gamma)));
+    let scale = 2.0 * norm(x)
+        + abs_norm(g_abs, x)
+        + abs_norm(&qh, x)
+        + norm(&(abs(&rh) * abs(k) * abs(x)))
+        + gamma * ((n + m) as f64).sqrt();
+    vec![
+        RequiredLmi {
+            label: "cost decrease of G(h), K(h): Kothare block >= 0".into(),
+            matrix: blk.finish(),
+            kind: Definiteness::PositiveSemidefinite,
+            scale,
+        },
+        RequiredLmi {
+            label: "X - G(h) X G(h)' > 0".into(),
+            matrix: x - &gx * g.transpose(),
+            kind: Definiteness::PositiveDefinite,
+            scale: norm(x) + norm(&(g_abs * abs(x) * g_abs.transpose())),
+        },
+    ]
+}
+
+/// Checks the blended decrease at every sample.
+pub(crate) fn check_samples(c: &Claim) -> SampledCheck {
+    let r = c.a.len();
+    let points = memberships(r);
+    // (h, h+): the same h for a common Lyapunov function; for the PDLF every corner to
+    // every corner, and each sample to the next one.
+    let mut pairs: Vec<(&[f64], &[f64])> = points.iter().map(|h| (h.as_slice(), h.as_slice())).collect();
+    if matches!(c.lyapunov, Lyapunov::Pdlf { ref q, .. } if q.len() > 1) {
+        pairs = (0..r)
+            .flat_map(|i| (0..r).map(move |j| (i, j)))
+            .map(|(i, j)| (points[i].as_slice(), points[j].as_slice()))
+            .chain((0..points.len()).map(|k| (points[k].as_slice(), points[(k + 1) % points.len()].as_slice())))
+            .collect();
+    }
+    let mut out = SampledCheck {
+        passed: true,
+        samples: pairs.len(),
+        failed_samples: 0,
+        worst_relative_margin: f64::INFINITY,
+        worst_label: String::new(),
+    };
+    for (h, h_next) in pairs {
+        let checks: Vec<_> = at_sample(c, h, h_next).iter().map(check).collect();
+        if checks.is_empty() || checks.iter().any(|k| !k.passed) {
+            out.passed = false;
+            out.failed_samples += 1;
+        }
+        for k in checks {
+            let (m, w) = (k.relative_margin, out.worst_relative_margin);
+            if (m.is_nan() && !w.is_nan()) || m < w {
+                out.worst_relative_margin = k.relative_margin;
+                out.worst_label = if std::ptr::eq(h, h_next) {
+                    format!("{} at h = {}", k.label, fmt_h(h))
+                } else {
+                    format!("{} at h = {}, h+ = {}", k.label, fmt_h(h), fmt_h(h_next))
+                };
+            }
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn samples_cover_corners_midpoints_and_the_simplex() {
+        let pts = memberships(3);
+        assert_eq!(pts.len(), 3 + 3 + RANDOM_POINTS);
+        assert_eq!(pts[0], [1.0, 0.0, 0.0]);
+        assert_eq!(pts[3], [0.5, 0.5, 0.0]);
+        for h in &pts {
+            assert!((h.iter().sum::<f64>() - 1.0).abs() < 1e-12 && h.iter().all(|&w| w >= 0.0));
+        }
+        // Many rules: the midpoints are capped, not r²/2.
+        assert_eq!(memberships(128).len(), 128 + MAX_MIDPOINTS + RANDOM_POINTS);
+    }
+}

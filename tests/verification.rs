@@ -1,0 +1,262 @@
+//! The independent verifier rejects: a verified design of every condition is corrupted (a gain
+//! negated, two rules' gains swapped, the certificate scaled until a block is indefinite, λ
+//! shrunk, the disk moved, an input bound broken) and each corruption must be refused with a
+//! message naming the failed condition. The uncorrupted claims pass, so each rejection is
+//! caused by its corruption.
+use faer::Mat;
+use std::path::Path;
+use tsfc::certificate::{Claim, Claimed, Lyapunov};
+use tsfc::lmi::clarabel::ClarabelSolver;
+use tsfc::model::TsModel;
+use tsfc::spec::{self, Relaxation, TheoremSpec, TimeDomain};
+use tsfc::synth::{self, attempt};
+use tsfc::theorems::d_region::DRegion;
+use tsfc::theorems::feng_mpc::{FengMpc, OnlineMpc};
+use tsfc::theorems::klug_pdlf::KlugPdlf;
+use tsfc::theorems::tanaka_wang::TanakaWang;
+use tsfc::theorems::{Condition, claim};
+use tsfc::verify::online::{OnlineVerifier, StepAnswer};
+use tsfc::verify::verify;
+
+fn mat(rows: &[&[f64]]) -> Mat<f64> {
+    Mat::from_fn(rows.len(), rows[0].len(), |i, j| rows[i][j])
+}
+
+/// Two unstable continuous vertices with different B (so every pair condition is present).
+fn continuous() -> TsModel {
+    TsModel::from_vertices(
+        "c",
+        vec![
+            (mat(&[&[0.0, 1.0], &[1.0, 0.0]]), mat(&[&[0.0], &[1.0]])),
+            (mat(&[&[0.0, 1.0], &[2.0, -1.0]]), mat(&[&[0.0], &[2.0]])),
+        ],
+    )
+}
+
+/// Four continuous vertices, distinct B, for the Tuan split (r > 2 so its coefficient is not 2).
+fn four_rules() -> TsModel {
+    let v = |a: f64, b: f64| (mat(&[&[0.0, 1.0], &[a, -0.5]]), mat(&[&[0.0], &[b]]));
+    TsModel::from_vertices("c4", vec![v(1.0, 1.0), v(-1.0, 1.5), v(2.0, 0.8), v(0.5, 1.2)])
+}
+
+/// Two scaled rotations with different B, sampled.
+fn discrete() -> TsModel {
+    let rot = |th: f64| mat(&[&[th.cos(), -th.sin()], &[th.sin(), th.cos()]]) * faer::Scale(1.05);
+    let mut m = TsModel::from_vertices(
+        "d",
+        vec![(rot(0.3), mat(&[&[0.0], &[1.0]])), (rot(0.6), mat(&[&[0.1], &[0.8]]))],
+    );
+    m.time = TimeDomain::Discrete {
+        period: 0.1,
+        method: None,
+    };
+    m
+}
+
+/// A verified design's claim.
+fn verified(model: &TsModel, cond: &dyn Condition) -> Claim {
+    let a = attempt(model, cond, &ClarabelSolver::default()).unwrap();
+    assert!(a.verified(), "the uncorrupted design must verify: {:?}", a.status);
+    let c = claim(model, cond, a.cert.as_ref().unwrap());
+    let v = verify(&c, None).unwrap();
+    assert!(v.passed, "{:?}", v.failures());
+    assert!(v.sampled.as_ref().is_some_and(|s| s.passed && s.samples > 0));
+    c
+}
+
+/// The corrupted claim fails, and a failure message contains `needle`.
+fn rejected(c: &Claim, needle: &str) {
+    let v = verify(c, None).unwrap();
+    let failures = v.failures();
+    assert!(!v.passed, "corruption ({needle}) was not caught");
+    assert!(
+        failures.iter().any(|f| f.contains(needle)),
+        "no failure names '{needle}': {failures:#?}"
+    );
+}
+
+fn scale_lyapunov(c: &Claim, s: f64) -> Claim {
+    let mut c = c.clone();
+    match &mut c.lyapunov {
+        Lyapunov::Quadratic { x } | Lyapunov::Mpc { x, .. } => *x = &*x * faer::Scale(s),
+        Lyapunov::Pdlf { q, .. } => q.iter_mut().for_each(|m| *m = &*m * faer::Scale(s)),
+    }
+    c
+}
+
+#[test]
+fn tanaka_wang_rejects_a_negated_gain_swapped_gains_and_an_indefinite_x() {
+    let good = verified(
+        &continuous(),
+        &TanakaWang {
+            relaxation: Relaxation::TanakaWang,
+        },
+    );
+    let mut neg = good.clone();
+    neg.gains[0] = &neg.gains[0] * faer::Scale(-1.0);
+    rejected(&neg, "closed loop, rule 1");
+    rejected(&neg, "blended closed loop failed");
+    let mut swapped = good.clone();
+    swapped.gains.swap(0, 1);
+    rejected(&swapped, "closed loop");
+    rejected(&scale_lyapunov(&good, -1.0), "X > 0");
+}
+
+#[test]
+fn tuan_rejects_swapped_gains() {
+    let good = verified(
+        &four_rules(),
+        &TanakaWang {
+            relaxation: Relaxation::Tuan,
+        },
+    );
+    assert!(matches!(
+        good.condition,
+        Claimed::Quadratic {
+            relaxation: Relaxation::Tuan
+        }
+    ));
+    let mut swapped = good.clone();
+    swapped.gains.swap(0, 2);
+    rejected(&swapped, "closed loop");
+    let mut neg = good.clone();
+    neg.gains[3] = &neg.gains[3] * faer::Scale(-1.0);
+    rejected(&neg, "closed loop, rule 4");
+}
+
+#[test]
+fn d_region_rejects_a_moved_disk() {
+    let good = verified(&continuous(), &DRegion { q: 3.0, rho: 2.0 });
+    let mut moved = good.clone();
+    moved.condition = Claimed::DRegion {
+        center: -30.0,
+        radius: 2.0,
+    };
+    rejected(&moved, "poles in the disk");
+    let mut shrunk = good;
+    shrunk.condition = Claimed::DRegion {
+        center: -3.0,
+        radius: 0.01,
+    };
+    rejected(&shrunk, "poles in the disk");
+}
+
+#[test]
+fn klug_pdlf_rejects_a_shrunk_decay_and_a_negated_gain() {
+    let cond = KlugPdlf {
+        lambda: 0.9,
+        common_q: false,
+        relaxation: Relaxation::TanakaWang,
+    };
+    let good = verified(&discrete(), &cond);
+    let mut faster = good.clone();
+    if let Lyapunov::Pdlf { lambda, .. } = &mut faster.lyapunov {
+        *lambda = 0.2;
+    }
+    rejected(&faster, "closed loop, next Q");
+    rejected(&faster, "V(k+1)/V(k) < lambda");
+    let mut neg = good;
+    neg.gains[1] = &neg.gains[1] * faer::Scale(-1.0);
+    rejected(&neg, "rule 2");
+}
+
+#[test]
+fn common_q_rejects_a_certificate_scaled_until_a_block_is_indefinite() {
+    let cond = KlugPdlf {
+        lambda: 0.9,
+        common_q: true,
+        relaxation: Relaxation::TanakaWang,
+    };
+    let good = verified(&discrete(), &cond);
+    // Q is homogeneous with U and the gains' Y = K U, but not alone: scaled up, the
+    // λ(Q − U − U') corner turns positive.
+    rejected(&scale_lyapunov(&good, 1e3), "closed loop, next Q1");
+    rejected(&scale_lyapunov(&good, -1.0), "Q1 > 0");
+}
+
+fn kothare() -> (TsModel, tsfc::spec::MpcSpec) {
+    let s = spec::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/examples/kothare_mpc.toml"
+    )))
+    .unwrap();
+    let model = synth::models(&s).unwrap().remove(0);
+    let TheoremSpec::FengMpc(m) = &s.designs[0].theorem else {
+        panic!("the example is an MPC design")
+    };
+    (model, (**m).clone())
+}
+
+#[test]
+fn feng_mpc_offline_rejects_a_broken_input_bound_and_scaled_gains() {
+    let (model, m) = kothare();
+    let good = verified(&model, &FengMpc::new(&m));
+    let mut tight = good.clone();
+    if let Claimed::Mpc(mc) = &mut tight.condition {
+        mc.u_max = Some(vec![0.01]);
+    }
+    rejected(&tight, "max |u1|");
+    let mut loud = good.clone();
+    loud.gains = loud.gains.iter().map(|k| k * faer::Scale(10.0)).collect();
+    rejected(&loud, "max |u1|");
+    rejected(&loud, "cost block");
+    let mut cheap = good;
+    if let Lyapunov::Mpc { cost_bound, .. } = &mut cheap.lyapunov {
+        *cost_bound *= 0.5;
+    }
+    rejected(&cheap, "stated cost bound");
+}
+
+#[test]
+fn the_online_step_check_rejects_an_input_beyond_its_bound_and_wrong_gains() {
+    let (model, m) = kothare();
+    let online = OnlineMpc::new(&model, &m).unwrap();
+    let checker = OnlineVerifier::of(&online);
+    let h = [0.3, 0.7];
+    let step = online.step(&[0.05, 0.0], &h, &ClarabelSolver::default()).unwrap();
+    let answer = |u: &[f64], gains: &[Mat<f64>]| {
+        checker.check(
+            &h,
+            &StepAnswer {
+                x_normalized: &step.x_normalized,
+                u_normalized: u,
+                lyapunov: &step.lyapunov,
+                gamma: step.gamma_normalized,
+                gains,
+                scale: step.scale,
+            },
+        )
+    };
+    let ok = answer(&step.u_normalized, &step.gains);
+    assert!(ok.passed, "{:?}", ok.failures);
+    assert!(checker.check_step(&h, &step).passed);
+    let too_big = [3.0 / step.scale];
+    let bad = answer(&too_big, &step.gains);
+    assert!(
+        bad.failures.iter().any(|f| f.contains("|u1(k|k)|")),
+        "{:?}",
+        bad.failures
+    );
+    let flipped: Vec<Mat<f64>> = step.gains.iter().map(|k| k * faer::Scale(-1.0)).collect();
+    let bad = answer(&step.u_normalized, &flipped);
+    assert!(
+        bad.failures.iter().any(|f| f.contains("cost block")),
+        "{:?}",
+        bad.failures
+    );
+}
+
+#[test]
+fn a_claim_with_wrong_shapes_is_an_error_naming_the_matrix() {
+    let mut c = verified(
+        &continuous(),
+        &TanakaWang {
+            relaxation: Relaxation::TanakaWang,
+        },
+    );
+    c.gains[1] = Mat::zeros(1, 3);
+    let e = verify(&c, None).unwrap_err().to_string();
+    assert!(e.contains("rule 2: K is 1×3, expected 1×2"), "{e}");
+    c.gains.pop();
+    assert!(verify(&c, None).unwrap_err().to_string().contains("gains"));
+}
