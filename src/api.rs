@@ -109,6 +109,12 @@ pub fn read_results(path: &Path) -> Result<ResultsFile> {
     Ok(results)
 }
 
+/// Re-verifies, from its own matrices and independently of how it was produced, every design
+/// of a results file that claims to be verified; the others are listed as not claimed.
+pub fn verify_results(results: &ResultsFile) -> Result<Vec<crate::results::DesignCheck>> {
+    results.designs.iter().map(crate::results::reverify).collect()
+}
+
 /// A partial result of `sweep-ts --shard` or `map --shard`.
 #[derive(Debug, Clone)]
 pub enum GridPart {
@@ -123,15 +129,45 @@ pub fn read_grid_part(path: &Path) -> Result<GridPart> {
     let value: serde_json::Value = read_json(path, "partial result")?;
     // Deserialized from the parsed value by reference: each kind is tried without a copy.
     let es = match SweepResult::deserialize(&value) {
-        Ok(s) => return Ok(GridPart::Sweep(s)),
+        Ok(s) => return checked_part(path, GridPart::Sweep(s)),
         Err(e) => e,
     };
-    MapResult::deserialize(&value)
-        .map(GridPart::Map)
-        .map_err(|em| TsfcError::Results {
+    match MapResult::deserialize(&value) {
+        Ok(m) => checked_part(path, GridPart::Map(m)),
+        Err(em) => Err(TsfcError::Results {
             file: path.to_path_buf(),
             message: format!("not a tsfc sweep or map result (as a sweep result: {es}; as a map result: {em})"),
-        })
+        }),
+    }
+}
+
+/// A grid part whose size, shard and points agree with its configuration (the grid is the
+/// product of the axes; a map point has one value per axis and one cell per design).
+fn checked_part(path: &Path, part: GridPart) -> Result<GridPart> {
+    let checked = match &part {
+        GridPart::Sweep(s) => {
+            let size = s.config.design_periods.len() * s.config.actual_periods.len();
+            s.check(size, |_| Ok(()))
+        }
+        GridPart::Map(m) => {
+            let size = m.config.axes.iter().map(|a| a.values.len()).product();
+            let (axes, designs) = (m.config.axes.len(), m.config.designs.len());
+            m.check(size, |p| {
+                if p.values.len() != axes {
+                    Err(format!("{} values, expected one per axis ({axes})", p.values.len()))
+                } else if p.cells.len() != designs {
+                    Err(format!("{} cells, expected one per design ({designs})", p.cells.len()))
+                } else {
+                    Ok(())
+                }
+            })
+        }
+    };
+    checked.map_err(|m| TsfcError::Results {
+        file: path.to_path_buf(),
+        message: format!("partial result: {m}"),
+    })?;
+    Ok(part)
 }
 
 /// Merges the partial results of one sharded run; all parts must be of one kind.
@@ -158,8 +194,10 @@ pub fn merge_parts(parts: Vec<GridPart>) -> Result<GridPart> {
 /// A JSON file parsed as `T`; `what` names the kind of file in every error.
 fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
     let text = crate::io::read_text(path, what)?;
-    serde_json::from_str(&text).map_err(|e| TsfcError::Results {
+    // The path of the offending value ("designs[0].rules[0].K[0][0]") names the matrix.
+    let de = &mut serde_json::Deserializer::from_str(&text);
+    serde_path_to_error::deserialize(de).map_err(|e| TsfcError::Results {
         file: path.to_path_buf(),
-        message: format!("not a tsfc {what}: {e}"),
+        message: format!("not a tsfc {what}: at {}: {}", e.path(), e.inner()),
     })
 }

@@ -102,6 +102,55 @@ impl<C: Clone + PartialEq, P: GridPoint> GridRun<C, P> {
         }
     }
 
+    /// A result read back is consistent: its schema version, `grid_points` equal to the
+    /// configuration's grid size `size`, a valid shard, every point's index inside the grid,
+    /// in its shard and listed once, a complete result holding every point, and each point
+    /// accepted by `point_ok`. `Err` names what is wrong.
+    pub fn check(
+        &self,
+        size: usize,
+        point_ok: impl Fn(&P) -> std::result::Result<(), String>,
+    ) -> std::result::Result<(), String> {
+        if self.schema_version != SCHEMA_VERSION {
+            return Err(format!(
+                "schema version {} (this tsfc reads {SCHEMA_VERSION})",
+                self.schema_version
+            ));
+        }
+        if self.grid_points != size {
+            return Err(format!(
+                "grid_points is {}, but the configuration's grid has {size} points",
+                self.grid_points
+            ));
+        }
+        let shard = match self.shard {
+            Some([k, n]) if k == 0 || k > n => return Err(format!("shard [{k}, {n}]: expected 1 <= k <= N")),
+            Some([k, n]) => Some((k, n)),
+            None => None,
+        };
+        let mut seen = vec![false; size];
+        for p in &self.points {
+            let i = p.index();
+            if i >= size {
+                return Err(format!("point {i} is outside the grid of {size} points"));
+            }
+            if !in_shard(i, shard) {
+                return Err(format!(
+                    "point {i} does not belong to shard {:?}",
+                    self.shard.unwrap_or_default()
+                ));
+            }
+            if std::mem::replace(&mut seen[i], true) {
+                return Err(format!("point {i} appears twice"));
+            }
+            point_ok(p).map_err(|m| format!("point {i}: {m}"))?;
+        }
+        if shard.is_none() && self.points.len() != size {
+            return Err(format!("a complete result with {} of {size} points", self.points.len()));
+        }
+        Ok(())
+    }
+
     /// Combines partial results of one run (same spec, configuration and grid) into the full
     /// result; every grid point must appear exactly once.
     pub fn merge(parts: Vec<Self>) -> Result<Self> {
@@ -163,6 +212,44 @@ mod tests {
         assert_eq!(parse_shard("2/3").unwrap(), (2, 3));
         assert!(parse_shard("0/3").is_err() && parse_shard("4/3").is_err() && parse_shard("3").is_err());
         assert!(in_shard(4, Some((2, 3))) && !in_shard(4, Some((1, 3))) && in_shard(4, None));
+    }
+
+    #[derive(Clone)]
+    struct Pt(usize);
+    impl GridPoint for Pt {
+        fn index(&self) -> usize {
+            self.0
+        }
+    }
+
+    #[test]
+    fn a_read_back_grid_is_checked_against_its_configuration() {
+        let run = |shard, grid_points, points: Vec<usize>| {
+            GridRun::new("s".into(), (), shard, grid_points, points.into_iter().map(Pt).collect())
+        };
+        let ok = |_: &Pt| Ok(());
+        assert!(run(None, 3, vec![0, 1, 2]).check(3, ok).is_ok());
+        assert!(run(Some((2, 2)), 3, vec![1]).check(3, ok).is_ok());
+        let err = |r: GridRun<(), Pt>, size| r.check(size, ok).unwrap_err();
+        assert!(err(run(None, 4, vec![0, 1, 2]), 3).contains("grid_points is 4"));
+        assert!(err(run(None, 3, vec![0, 1]), 3).contains("2 of 3 points"));
+        assert!(err(run(None, 3, vec![0, 1, 1]), 3).contains("point 1 appears twice"));
+        assert!(err(run(None, 3, vec![0, 1, 7]), 3).contains("outside the grid"));
+        assert!(err(run(Some((1, 2)), 3, vec![1]), 3).contains("does not belong to shard"));
+        let mut bad_shard = run(Some((1, 2)), 3, vec![0]);
+        bad_shard.shard = Some([3, 2]);
+        assert!(bad_shard.check(3, ok).unwrap_err().contains("1 <= k <= N"));
+        let picky = |p: &Pt| {
+            if p.0 == 2 {
+                Err("two cells, expected one".to_string())
+            } else {
+                Ok(())
+            }
+        };
+        assert_eq!(
+            run(None, 3, vec![0, 1, 2]).check(3, picky).unwrap_err(),
+            "point 2: two cells, expected one"
+        );
     }
 
     #[test]

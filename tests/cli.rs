@@ -591,3 +591,132 @@ fn corrupted_results_files_exit_2_naming_the_matrix_and_write_no_code() {
         assert!(!out.exists(), "{what}: no code from a corrupted file");
     }
 }
+
+#[test]
+fn verify_rechecks_a_results_file_from_its_own_matrices() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    tsfc()
+        .args(["synth", "examples/minimal_continuous.toml", "-o"])
+        .arg(&good)
+        .assert()
+        .code(0);
+    tsfc()
+        .arg("verify")
+        .arg(&good)
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("tw: verified"))
+        .stdout(predicate::str::contains("1/1 claimed designs verify"));
+    // A hand-edited gain (rule 2's K negated): verify names the design and condition, and
+    // codegen refuses to turn it into code.
+    let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    for k in r["designs"][0]["rules"][1]["K"][0].as_array_mut().unwrap() {
+        *k = (-k.as_f64().unwrap()).into();
+    }
+    let bad = write(dir.path(), "bad.json", &serde_json::to_string(&r).unwrap());
+    tsfc()
+        .arg("verify")
+        .arg(&bad)
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("tw: FAILED"))
+        .stdout(predicate::str::contains("closed loop, rule 2"));
+    let out = dir.path().join("gen");
+    tsfc()
+        .args(["codegen", "--lang", "c", "-o"])
+        .arg(&out)
+        .arg(&bad)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains(
+            "design tw: the results file's matrices do not verify",
+        ));
+    assert!(!out.exists(), "no code from a design that does not verify");
+    let json = tsfc().args(["verify", "--json"]).arg(&bad).output().unwrap();
+    let checks: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(checks[0]["passed"], false);
+    // A file that claims nothing verified compared nothing: a failure, said so.
+    let none = dir.path().join("none.json");
+    tsfc()
+        .args(["synth", "examples/input_flip_infeasible.toml", "-o"])
+        .arg(&none)
+        .assert()
+        .code(1);
+    tsfc()
+        .arg("verify")
+        .arg(&none)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains("nothing was checked"));
+    // Truncated and NaN-carrying files are bad input.
+    let text = std::fs::read_to_string(&good).unwrap();
+    let cut = write(dir.path(), "cut.json", &text[..text.len() / 2]);
+    tsfc()
+        .arg("verify")
+        .arg(&cut)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("not a tsfc results file"));
+    let mut r: serde_json::Value = serde_json::from_str(&text).unwrap();
+    r["designs"][0]["rules"][0]["K"][0][0] = serde_json::Value::Null;
+    let nan = write(dir.path(), "nan.json", &serde_json::to_string(&r).unwrap());
+    tsfc()
+        .arg("verify")
+        .arg(&nan)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("results file: at designs[0].rules[0].K[0][0]"));
+}
+
+#[test]
+fn merge_refuses_parts_whose_grid_disagrees_with_their_configuration() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("parts");
+    tsfc()
+        .args([
+            "map",
+            "examples/input_flip_infeasible.toml",
+            "--param",
+            "a=-1:1:1",
+            "--shard",
+            "1/2",
+            "-o",
+        ])
+        .arg(&out)
+        .assert()
+        .code(0);
+    let part: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("map-shard-1-of-2.json")).unwrap()).unwrap();
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(Edit, &str); 3] = [
+        (
+            |p| p["grid_points"] = 5.into(),
+            "grid_points is 5, but the configuration's grid has 3 points",
+        ),
+        (
+            |p| {
+                p["points"][0]["cells"].as_array_mut().unwrap().push("feasible".into());
+            },
+            "point 0: 2 cells, expected one per design (1)",
+        ),
+        (
+            |p| p["points"][1]["index"] = 1.into(),
+            "point 1 does not belong to shard",
+        ),
+    ];
+    for (edit, message) in cases {
+        let mut bad = part.clone();
+        edit(&mut bad);
+        let file = write(dir.path(), "bad-part.json", &serde_json::to_string(&bad).unwrap());
+        tsfc()
+            .arg("merge")
+            .arg(&file)
+            .arg("-o")
+            .arg(dir.path().join("merged"))
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains(message));
+        assert!(!dir.path().join("merged").exists());
+    }
+}

@@ -559,6 +559,18 @@ pub fn generate(
             )));
         }
     }
+    // Every selected design is re-verified from the file's own matrices before anything is
+    // generated: a hand-edited gain or a stale file never becomes embedded code.
+    for d in &selected {
+        let check = crate::results::reverify(d)?;
+        if check.claims_verified && !check.passed {
+            return Err(TsfcError::Refused(format!(
+                "design {}: the results file's matrices do not verify, refusing to generate code: {}",
+                d.name,
+                check.failures.join("; ")
+            )));
+        }
+    }
     let mut out = Vec::new();
     for d in selected {
         let law = PdcLaw::from_result(d, &results.spec.parameters, &o.feedforward, o.period)?;

@@ -1,7 +1,9 @@
 //! The results JSON written by `tsfc synth` (docs/results.md; JSON Schema in docs/results.schema.json).
 //! Later stages (codegen, sweeps) read it back, so it derives both directions.
 mod check;
+mod claim;
 pub use check::check;
+pub use claim::{DesignCheck, claim_of, reverify};
 
 use crate::linalg::to_rows;
 use crate::lmi::SolverStatus;

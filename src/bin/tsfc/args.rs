@@ -4,12 +4,13 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 const AFTER_HELP: &str = "Exit codes:
-  0  every requested design is feasible and independently verified (synth, codegen),
+  0  every requested design is feasible and independently verified (synth, codegen; verify:
+     every design the results file claims verified still verifies from its own matrices),
      every vertex is controllable (check-controllability), every simulated run stayed
      bounded (simulate), the TS models match inside their boxes (validate); sweep-ts,
      map, merge, model, rules, completions, man done
   1  some design is infeasible, inconclusive or failed verification (also when simulate or
-     codegen is asked to use it); or some vertex is uncontrollable; or a simulated run
+     codegen is asked to use it; verify: a claimed design fails, or none is claimed); or some vertex is uncontrollable; or a simulated run
      diverged; or validate found a mismatch; or (sweep-ts/merge --fail-on-unstable) some
      point is unstable or its simulation diverged
   2  bad input (malformed spec or results file, unknown key or name, wrong dimensions, ...)
@@ -44,6 +45,8 @@ pub enum Command {
     Validate(ValidateArgs),
     /// Generate embeddable controller code (Rust no_std or C99) from verified results.
     Codegen(CodegenArgs),
+    /// Re-verify a results file independently, from its own matrices.
+    Verify(VerifyArgs),
     /// Print a shell completion script on stdout.
     Completions(CompletionsArgs),
     /// Print the man page (roff) on stdout.
@@ -79,6 +82,15 @@ pub struct CodegenArgs {
     #[arg(long)]
     pub period: Option<f64>,
     /// Print what was generated (files, flops, constant bytes) as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct VerifyArgs {
+    /// Results JSON written by `tsfc synth -o` (on this machine or another, or edited by hand).
+    pub results: PathBuf,
+    /// Print every design's re-check as JSON on stdout.
     #[arg(long)]
     pub json: bool,
 }

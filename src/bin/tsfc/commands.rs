@@ -23,6 +23,7 @@ pub fn run(cli: Cli) -> Result<u8> {
         Command::Simulate(a) => simulate(a),
         Command::Validate(a) => validate(a),
         Command::Codegen(a) => codegen(a),
+        Command::Verify(a) => verify(a),
         Command::Completions(a) => completions(a),
         Command::Man => man(),
     }
@@ -140,6 +141,19 @@ fn validate(a: ValidateArgs) -> Result<u8> {
     let report = tsfc::validate(&spec, &a.subsystems, &opts)?;
     print_result(&report, a.json, tsfc::sim::validate::table)?;
     Ok(exit_if_all(report.subsystems.iter().all(|v| v.passed)))
+}
+
+fn verify(a: VerifyArgs) -> Result<u8> {
+    let results = tsfc::read_results(&a.results)?;
+    let checks = tsfc::verify_results(&results)?;
+    print_result(&checks, a.json, |c| render::verify(&a.results, c))?;
+    let claimed = checks.iter().filter(|c| c.claims_verified).count();
+    if claimed == 0 {
+        eprintln!("error: no design of the results file claims to be verified: nothing was checked");
+    }
+    Ok(exit_if_all(
+        claimed > 0 && checks.iter().all(|c| !c.claims_verified || c.passed),
+    ))
 }
 
 fn codegen(a: CodegenArgs) -> Result<u8> {

@@ -162,13 +162,35 @@ fn decay_and_mpc(d: &DesignResult) -> String {
 
 fn verification(v: &Verification, discrete: bool) -> String {
     let mut s = format!(
-        "  verification: {} — {} matrices rebuilt with faer; worst margin {:.3e} (relative {:.2e}) at \"{}\"\n",
+        "  verification: {} — {} closed-loop vertex conditions formed by the verifier; worst margin {:.3e} (relative {:.2e}) at \"{}\"\n",
         if v.passed { "passed" } else { "FAILED" },
         v.lmis_checked,
         v.worst_margin,
         v.worst_relative_margin,
         v.worst_label
     );
+    if let Some(sm) = &v.sampled {
+        let _ = writeln!(
+            s,
+            "  blended loop: {} at {} sampled memberships (worst relative margin {:.2e}: {})",
+            if sm.passed { "decreases" } else { "FAILED" },
+            sm.samples,
+            sm.worst_relative_margin,
+            sm.worst_label
+        );
+    }
+    if let Some(t) = &v.theorem_rebuild {
+        let failed = t.iter().filter(|c| !c.passed).count();
+        let _ = writeln!(
+            s,
+            "  theorem's own rebuild (cross-check): {} of {} conditions pass",
+            t.len() - failed,
+            t.len()
+        );
+    }
+    for f in v.failures() {
+        let _ = writeln!(s, "  FAILED: {f}");
+    }
     if discrete {
         let _ = writeln!(
             s,
@@ -198,12 +220,11 @@ fn verification(v: &Verification, discrete: bool) -> String {
             }
         );
     }
-    for b in v.bounds.iter().filter(|b| !b.passed) {
-        let _ = writeln!(s, "  bound FAILED: {} = {:.4} > {:.4}", b.label, b.peak, b.bound);
-    }
+    // The tightest input or output peak (the stated-cost check is an equality by design).
     if let Some(worst) = v
         .bounds
         .iter()
+        .filter(|b| b.label.contains("max |"))
         .max_by(|a, b| (a.peak / a.bound).total_cmp(&(b.peak / b.bound)))
     {
         let _ = writeln!(
@@ -477,5 +498,45 @@ pub fn map(r: &MapResult) -> String {
             r.points.iter().find_map(|p| p.error.as_deref()).unwrap_or("")
         );
     }
+    s
+}
+
+/// `tsfc verify`: one line per design, the failures of those that no longer verify.
+pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> String {
+    let mut s = format!("results file {}\n", file.display());
+    for c in checks {
+        if !c.claims_verified {
+            let _ = writeln!(
+                s,
+                "  {}: not claimed verified (verdict {}), not checked",
+                c.design,
+                c.stated_verdict.as_str()
+            );
+            continue;
+        }
+        let v = c.verification.as_ref();
+        let _ = writeln!(
+            s,
+            "  {}: {}{}",
+            c.design,
+            if c.passed { "verified" } else { "FAILED" },
+            v.map(|v| format!(
+                " ({} vertex conditions, {} sampled memberships; worst relative margin {:.2e})",
+                v.lmis_checked,
+                v.sampled.as_ref().map_or(0, |s| s.samples),
+                v.worst_relative_margin
+            ))
+            .unwrap_or_default()
+        );
+        for f in &c.failures {
+            let _ = writeln!(s, "    {f}");
+        }
+    }
+    let claimed = checks.iter().filter(|c| c.claims_verified).count();
+    let passed = checks.iter().filter(|c| c.claims_verified && c.passed).count();
+    let _ = writeln!(
+        s,
+        "{passed}/{claimed} claimed designs verify from the file's own matrices"
+    );
     s
 }

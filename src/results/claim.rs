@@ -1,0 +1,165 @@
+//! A results file's design as a [`Claim`] for the independent verifier: its own `A_i`, `B_i`,
+//! `K_i`, certificate matrices and condition parameters, nothing recomputed from a spec. This
+//! is what `tsfc verify` and `codegen` re-check, so a hand-edited gain or a stale file is
+//! caught before it becomes code.
+use super::{DesignResult, Rows, Verdict};
+use crate::certificate::{Claim, Claimed, Lyapunov, MpcClaim};
+use crate::error::{Result, TsfcError};
+use crate::linalg::from_rows;
+use crate::spec::Theorem;
+use crate::verify::{Verification, verify};
+use faer::Mat;
+use serde::Serialize;
+
+fn mat(rows: &Rows) -> Mat<f64> {
+    from_rows(rows, rows.first().map_or(0, Vec::len))
+}
+
+/// The claim a design of a results file makes (its shapes already checked by
+/// [`super::check`]); `Err` names what is missing.
+pub fn claim_of(d: &DesignResult) -> std::result::Result<Claim, String> {
+    let gains = d
+        .rules
+        .iter()
+        .map(|r| {
+            r.k.as_ref()
+                .map(mat)
+                .ok_or_else(|| format!("rule {}: K is missing", r.index))
+        })
+        .collect::<std::result::Result<Vec<_>, _>>()?;
+    let cert = d.lyapunov.as_ref().ok_or("the certificate (lyapunov) is missing")?;
+    let get = |name: &str| {
+        cert.get(name)
+            .map(mat)
+            .ok_or_else(|| format!("certificate matrix {name} is missing"))
+    };
+    let relaxation = || d.relaxation.ok_or_else(|| "the relaxation is missing".to_string());
+    let (lyapunov, condition) = match d.theorem {
+        Theorem::TanakaWang => (
+            Lyapunov::Quadratic { x: get("X")? },
+            Claimed::Quadratic {
+                relaxation: relaxation()?,
+            },
+        ),
+        Theorem::DRegion => {
+            let setting = |k: &str| {
+                d.settings
+                    .get(k)
+                    .copied()
+                    .ok_or_else(|| format!("settings.{k} is missing"))
+            };
+            let (center, radius) = (setting("center")?, setting("radius")?);
+            (
+                Lyapunov::Quadratic { x: get("X")? },
+                Claimed::DRegion { center, radius },
+            )
+        }
+        Theorem::KlugPdlf => {
+            let q = if cert.contains_key("Q") {
+                vec![get("Q")?]
+            } else {
+                (1..=d.rules.len())
+                    .map(|i| get(&format!("Q{i}")))
+                    .collect::<std::result::Result<_, _>>()?
+            };
+            let lambda = d.decay.as_ref().ok_or("decay (lambda) is missing")?.lambda;
+            (
+                Lyapunov::Pdlf {
+                    q,
+                    u: get("U")?,
+                    lambda,
+                },
+                Claimed::Pdlf {
+                    relaxation: relaxation()?,
+                },
+            )
+        }
+        Theorem::FengMpc => mpc_claim(d, get("X")?, get("P")?)?,
+    };
+    Ok(Claim {
+        a: d.rules.iter().map(|r| mat(&r.a)).collect(),
+        b: d.rules.iter().map(|r| mat(&r.b)).collect(),
+        gains,
+        lyapunov,
+        condition,
+    })
+}
+
+fn mpc_claim(d: &DesignResult, x: Mat<f64>, p: Mat<f64>) -> std::result::Result<(Lyapunov, Claimed), String> {
+    let m = d.mpc.as_ref().ok_or("the mpc section is missing")?;
+    let output_bounds = m
+        .output_bounds
+        .iter()
+        .map(|(name, b)| {
+            let i = d.states.iter().position(|s| s == name);
+            i.map(|i| (i, name.clone(), *b))
+                .ok_or_else(|| format!("mpc.output_bounds names '{name}', which is not a state"))
+        })
+        .collect::<std::result::Result<_, _>>()?;
+    let (q, r) = (mat(&m.q), mat(&m.r));
+    Ok((
+        Lyapunov::Mpc {
+            x,
+            p,
+            gamma: m.gamma,
+            cost_bound: m.cost_bound,
+        },
+        Claimed::Mpc(MpcClaim {
+            q,
+            r,
+            x0: m.x0.clone(),
+            u_max: m.input_bound_imposed.clone(),
+            output_bounds,
+        }),
+    ))
+}
+
+/// The re-check of one design of a results file.
+#[derive(Debug, Clone, Serialize)]
+pub struct DesignCheck {
+    /// The design.
+    pub design: String,
+    /// The verdict the file states.
+    pub stated_verdict: Verdict,
+    /// Whether the file claims the design verified (only those are re-checked).
+    pub claims_verified: bool,
+    /// Whether the re-check passed (false when the claim could not even be formed).
+    pub passed: bool,
+    /// What failed, naming the condition.
+    pub failures: Vec<String>,
+    /// The verifier's full report (null when the claim could not be formed or was not made).
+    pub verification: Option<Verification>,
+}
+
+/// Re-verifies every design a results file claims verified, from the file's own matrices.
+pub fn reverify(d: &DesignResult) -> Result<DesignCheck> {
+    let claims_verified = d.verdict == Verdict::Feasible;
+    let mut check = DesignCheck {
+        design: d.name.clone(),
+        stated_verdict: d.verdict,
+        claims_verified,
+        passed: false,
+        failures: Vec::new(),
+        verification: None,
+    };
+    if !claims_verified {
+        return Ok(check);
+    }
+    let claim = match claim_of(d) {
+        Ok(c) => c,
+        Err(m) => {
+            check.failures.push(m);
+            return Ok(check);
+        }
+    };
+    match verify(&claim, None) {
+        Ok(v) => {
+            check.passed = v.passed;
+            check.failures = v.failures();
+            check.verification = Some(v);
+        }
+        Err(TsfcError::Usage(m)) => check.failures.push(m),
+        Err(e) => return Err(e),
+    }
+    Ok(check)
+}
