@@ -60,6 +60,7 @@ pub mod linalg;
 pub mod lmi;
 pub mod map;
 pub mod model;
+pub mod region;
 pub mod report;
 pub mod results;
 pub mod sim;

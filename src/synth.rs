@@ -44,34 +44,41 @@ pub fn run(spec: &Spec, names: &[String], solver: &dyn SdpSolver) -> Result<Resu
         .iter()
         .map(|d| synthesize(spec, d, &models[d.subsystem], solver))
         .collect::<Result<Vec<_>>>()?;
-    Ok(ResultsFile {
+    let mut results = ResultsFile {
         schema_version: SCHEMA_VERSION,
         tsfc_version: env!("CARGO_PKG_VERSION").to_string(),
-        spec: SpecInfo {
-            file: spec.file.display().to_string(),
-            name: spec.name.clone(),
-            parameters: spec.parameters.clone(),
-            actuators: spec
-                .actuators
-                .iter()
-                .map(|a| ActuatorInfo {
-                    name: a.name.clone(),
-                    speeds: a.speeds.clone(),
-                    inputs: a.inputs.iter().map(|&i| spec.inputs[i].clone()).collect(),
-                    mix: a.mix.clone(),
-                    lag: a.lag,
-                    gain: a.gain,
-                    precompensate: a.precompensate,
-                    limits: a
-                        .limits
-                        .iter()
-                        .map(|&(i, lo, hi)| (spec.inputs[i].clone(), [lo, hi]))
-                        .collect(),
-                })
-                .collect(),
-        },
+        spec: spec_info(spec),
         designs,
-    })
+    };
+    add_regions(&mut results);
+    Ok(results)
+}
+
+/// The spec as a results file records it: name, parameters, rotor chains.
+pub fn spec_info(spec: &Spec) -> SpecInfo {
+    SpecInfo {
+        file: spec.file.display().to_string(),
+        name: spec.name.clone(),
+        parameters: spec.parameters.clone(),
+        actuators: spec
+            .actuators
+            .iter()
+            .map(|a| ActuatorInfo {
+                name: a.name.clone(),
+                speeds: a.speeds.clone(),
+                inputs: a.inputs.iter().map(|&i| spec.inputs[i].clone()).collect(),
+                mix: a.mix.clone(),
+                lag: a.lag,
+                gain: a.gain,
+                precompensate: a.precompensate,
+                limits: a
+                    .limits
+                    .iter()
+                    .map(|&(i, lo, hi)| (spec.inputs[i].clone(), [lo, hi]))
+                    .collect(),
+            })
+            .collect(),
+    }
 }
 
 /// One solve + verification of a condition.
@@ -223,6 +230,11 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
                 name: p.name.clone(),
                 expr: p.expr.clone(),
                 bounds: [p.lo, p.hi],
+                state_box: spec.subsystems[design.subsystem]
+                    .premises
+                    .iter()
+                    .find(|sp| sp.name == p.name)
+                    .and_then(|sp| sp.state_box.clone()),
             })
             .collect(),
         rules: model
@@ -256,6 +268,7 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
         feasible: verified,
         verdict: verdict(&att),
         verification: att.verification,
+        certified_region: None,
         solver: SolverInfo {
             name: solver.name().to_string(),
             status: att.status,

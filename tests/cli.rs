@@ -29,8 +29,47 @@ fn synth_quad_writes_results_and_exits_0() {
         .assert()
         .code(0)
         .stdout(predicate::str::contains("18/18 designs feasible and verified"))
-        .stdout(predicate::str::contains("verdict: FEASIBLE"));
+        .stdout(predicate::str::contains("verdict: FEASIBLE"))
+        .stdout(predicate::str::contains("certified for steps of phi up to"))
+        .stdout(predicate::str::contains(
+            "assumes: holds while premise Omega_r = Omega_r stays in [-4, 4]",
+        ));
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
+    // Every verified design states what it proves on the nonlinear plant, at both levels of
+    // verification.
+    for d in json["designs"].as_array().unwrap() {
+        let v = &d["verification"];
+        assert_eq!(v["sampled"]["passed"], true, "{}", d["name"]);
+        assert!(
+            v["theorem_rebuild"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|c| c["passed"] == true)
+        );
+        let r = &d["certified_region"];
+        assert!(
+            r["scope"].as_str().unwrap().contains("stays in it and converges"),
+            "{}",
+            d["name"]
+        );
+    }
+    // The altitude premise reads the attitude's phi, theta: a stated assumption, checked
+    // against every attitude design's certified set (the TW attitude keeps it in its box).
+    let alt = &json["designs"][1]["certified_region"];
+    assert!(
+        alt["assumptions"][0]
+            .as_str()
+            .unwrap()
+            .contains("phi, theta are not states")
+    );
+    let tw = alt["cascade"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["design"] == "attitude_tw")
+        .unwrap();
+    assert_eq!(tw["keeps_inside"], true);
     assert_eq!(json["schema_version"], 1);
     assert_eq!(json["spec"]["name"], "quadrotor");
     let designs = json["designs"].as_array().unwrap();

@@ -68,6 +68,8 @@ pub struct PdcLaw {
     pub psd_tolerance: f64,
     /// Each rule's corner, as text for the header.
     pub corners: Vec<String>,
+    /// The certified region (theory.md §9) as header lines, recomputed from the file.
+    pub region: Vec<String>,
 }
 
 impl PdcLaw {
@@ -194,6 +196,7 @@ impl PdcLaw {
             relative_tolerance: v.relative_tolerance,
             psd_tolerance: v.psd_tolerance,
             corners,
+            region: Vec::new(),
         })
     }
 

@@ -174,11 +174,14 @@ fn header_lines(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> Vec<Str
             "     more than {:.0e}; non-strict PSD blocks accept down to -{:.0e} x scale).",
             law.relative_tolerance, law.psd_tolerance
         ),
+    ];
+    v.extend(law.region.iter().map(|l| format!("Region (theory.md §9): {l}")));
+    v.extend([
         "Law: u = -sum_i h_i K_i [x - x_ref; xi] + sum_i h_i Gamma_i w + u_ff, clamped to the input bounds;".into(),
         "     then xi += T (y - r) for the integral outputs (theory.md §3). Premises are clamped to their".into(),
         "     bounds before the memberships (outside the box the TS model is not a convex blend).".into(),
         format!("x = [{}]", law.states.join(", ")),
-        format!("x_ref = the reference for each entry of x (an equilibrium)"),
+        "x_ref = the reference for each entry of x (an equilibrium)".to_string(),
         format!("w = [{}] (measured external inputs)", law.external.join(", ")),
         format!("s = [{}] (other signals the premises read)", law.signals.join(", ")),
         format!("u = [{}]", law.inputs.join(", ")),
@@ -190,7 +193,7 @@ fn header_lines(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> Vec<Str
                 .collect::<Vec<_>>()
                 .join(", ")
         ),
-    ];
+    ]);
     for p in &law.premises {
         v.push(format!("premise {} = {} in [{}, {}]", p.name, p.text, p.lo, p.hi));
     }
@@ -561,6 +564,7 @@ pub fn generate(
     }
     // Every selected design is re-verified from the file's own matrices before anything is
     // generated: a hand-edited gain or a stale file never becomes embedded code.
+    let mut margins = Vec::new();
     for d in &selected {
         let check = crate::results::reverify(d)?;
         if check.claims_verified && !check.passed {
@@ -570,10 +574,17 @@ pub fn generate(
                 check.failures.join("; ")
             )));
         }
+        margins.push(check.verification.map(|v| v.worst_relative_margin));
     }
     let mut out = Vec::new();
-    for d in selected {
-        let law = PdcLaw::from_result(d, &results.spec.parameters, &o.feedforward, o.period)?;
+    for (d, margin) in selected.into_iter().zip(margins) {
+        let mut law = PdcLaw::from_result(d, &results.spec.parameters, &o.feedforward, o.period)?;
+        if let Some(m) = margin {
+            law.worst_relative_margin = m;
+        }
+        if let Ok(Some(r)) = crate::results::region_of(d, &results.spec) {
+            law.region = std::iter::once(r.summary()).chain(r.conditions()).collect();
+        }
         let (a, b) = match o.lang {
             Lang::C => gen_c(results, &law, o.precision),
             Lang::Rust => gen_rust(results, &law, o.precision),

@@ -9,6 +9,7 @@
 //! premises) needs the expression tree with explicit precedence, which exmex, used before,
 //! does not expose; with two parsers the evaluation and the generated code could disagree
 //! (they did on `-cos(x)^2`).
+pub mod interval;
 pub mod tree;
 
 use tree::Node;

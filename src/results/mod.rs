@@ -2,8 +2,10 @@
 //! Later stages (codegen, sweeps) read it back, so it derives both directions.
 mod check;
 mod claim;
+mod region;
 pub use check::check;
 pub use claim::{DesignCheck, claim_of, reverify};
+pub use region::{add_regions, region_of};
 
 use crate::linalg::to_rows;
 use crate::lmi::SolverStatus;
@@ -86,6 +88,9 @@ pub struct PremiseInfo {
     pub expr: String,
     /// `[lo, hi]`: the TS model is exact for premise values in this interval.
     pub bounds: [f64; 2],
+    /// A box of the signals it reads, proved (interval arithmetic) to keep it in `bounds`.
+    #[serde(default, rename = "box", skip_serializing_if = "Option::is_none")]
+    pub state_box: Option<IndexMap<String, [f64; 2]>>,
 }
 
 /// One rule of the TS model: its corner of the premise box, its vertex matrices and gain.
@@ -384,6 +389,9 @@ pub struct DesignResult {
     pub verdict: Verdict,
     /// The independent re-check (null when there was no candidate to check).
     pub verification: Option<Verification>,
+    /// What the certificate proves on the nonlinear plant (theory.md §9); null unless verified.
+    #[serde(default)]
+    pub certified_region: Option<crate::region::CertifiedRegion>,
     /// The solver's own report.
     pub solver: SolverInfo,
     /// Everything the user should know about this design that is not a failure.

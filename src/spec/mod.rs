@@ -155,6 +155,9 @@ pub struct Premise {
     pub lo: f64,
     /// Upper bound of its box.
     pub hi: f64,
+    /// A declared box of the signals it reads whose image lies in `[lo, hi]`, proved by
+    /// interval arithmetic when the spec is loaded (theory.md §9).
+    pub state_box: Option<IndexMap<String, [f64; 2]>>,
 }
 
 /// One matrix entry: an expression over the subsystem's premises (`Slot::Var(j)` is premise

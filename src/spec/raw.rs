@@ -124,6 +124,9 @@ pub struct RawPremise {
     pub name: Spanned<String>,
     pub expr: Option<Spanned<String>>,
     pub bounds: Spanned<Vec<SValue>>,
+    /// A state box whose image keeps the premise inside its bounds (proved on load).
+    #[serde(rename = "box")]
+    pub state_box: Option<Spanned<IndexMap<String, Vec<SValue>>>>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -205,14 +205,63 @@ impl Ctx<'_> {
                     format!("expected lo < hi, got [{lo}, {hi}]"),
                 ));
             }
+            let state_box = self.state_box(&pk, rp, &expr, (lo, hi), params)?;
             premises.push(Premise {
                 name: pname.clone(),
                 expr,
                 lo,
                 hi,
+                state_box,
             });
         }
         Ok(premises)
+    }
+
+    /// A premise's declared box (`box = { phi = [-0.6, 0.6], ... }`), proved: every signal
+    /// the expression reads has an interval, and the interval enclosure of the expression
+    /// over the box lies inside the premise's bounds. A box that does not is refused.
+    fn state_box(
+        &self,
+        pk: &str,
+        rp: &super::raw::RawPremise,
+        expr: &Expr,
+        (lo, hi): (f64, f64),
+        params: &IndexMap<String, f64>,
+    ) -> Result<Option<IndexMap<String, [f64; 2]>>> {
+        let Some(raw) = &rp.state_box else { return Ok(None) };
+        let key = format!("{pk}.box");
+        let mut b = IndexMap::new();
+        for (name, v) in raw.get_ref() {
+            if v.len() != 2 {
+                return Err(self.err(format!("{key}.{name}"), Some(raw.span()), "expected [lo, hi]"));
+            }
+            let l = self.number(&format!("{key}.{name}[0]"), &v[0], params)?;
+            let h = self.number(&format!("{key}.{name}[1]"), &v[1], params)?;
+            if l >= h {
+                return Err(self.err(
+                    format!("{key}.{name}"),
+                    Some(raw.span()),
+                    format!("expected lo < hi, got [{l}, {h}]"),
+                ));
+            }
+            b.insert(name.clone(), [l, h]);
+        }
+        let node = expr.tree().clone().substitute(&|n| params.get(n).copied());
+        let range = node.enclose(&|n| b.get(n).map(|&[l, h]| crate::expr::interval::Interval::new(l, h)));
+        match range {
+            Ok(r) if r.inside(lo, hi) => Ok(Some(b)),
+            Ok(r) => Err(self.err(
+                key,
+                Some(raw.span()),
+                format!(
+                    "the declared box does not keep the premise in [{lo}, {hi}]: over the box, {} ranges over [{}, {}] (interval enclosure)",
+                    expr.text(),
+                    r.lo,
+                    r.hi
+                ),
+            )),
+            Err(m) => Err(self.err(key, Some(raw.span()), format!("cannot enclose {} over the declared box: {m}", expr.text()))),
+        }
     }
 
     /// The integral outputs, as positions in the subsystem's states.

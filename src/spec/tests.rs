@@ -495,3 +495,40 @@ fn plant_and_actuator_errors_name_the_key() {
     let e = parse_str(&lag).unwrap_err().to_string();
     assert!(e.contains("actuators.motor.lag"), "{e}");
 }
+
+#[test]
+fn a_declared_premise_box_is_proved_or_refused() {
+    let src = |b: &str| {
+        format!(
+            r#"
+[signals]
+states = ["x", "v"]
+inputs = ["u"]
+[subsystems.p]
+states = ["x", "v"]
+inputs = ["u"]
+premises = [{{ name = "c", expr = "cos(x)", bounds = [0.5, 1], box = {b} }}]
+A = [[0, 1], ["c", 0]]
+B = [[0], [1]]
+"#
+        )
+    };
+    let ok = parse_str(&src("{ x = [-1.0, 1.0] }")).unwrap();
+    assert_eq!(
+        ok.subsystems[0].premises[0].state_box.as_ref().unwrap()["x"],
+        [-1.0, 1.0]
+    );
+    // cos(1.2) = 0.36 < 0.5: the box does not keep the premise in its bounds.
+    let e = parse_str(&src("{ x = [-1.2, 1.0] }")).unwrap_err().to_string();
+    assert!(
+        e.contains("subsystems.p.premises[0].box: the declared box does not keep the premise in [0.5, 1]"),
+        "{e}"
+    );
+    let e = parse_str(&src("{ v = [-1.0, 1.0] }")).unwrap_err().to_string();
+    assert!(
+        e.contains("cannot enclose cos(x) over the declared box: no range for 'x'"),
+        "{e}"
+    );
+    let e = parse_str(&src("{ x = [1.0, -1.0] }")).unwrap_err().to_string();
+    assert!(e.contains("expected lo < hi"), "{e}");
+}

@@ -55,6 +55,12 @@ fn design(d: &DesignResult) -> String {
     if let Some(l) = &d.lyapunov {
         let _ = writeln!(s, "  certificate: {}", l.keys().cloned().collect::<Vec<_>>().join(", "));
     }
+    if let Some(r) = &d.certified_region {
+        let _ = writeln!(s, "  {}", r.summary());
+        for c in r.conditions() {
+            let _ = writeln!(s, "    {c}");
+        }
+    }
     for w in &d.warnings {
         let _ = writeln!(s, "  warning: {w}");
     }
@@ -405,6 +411,45 @@ pub fn simulation(report: &SimReport) -> String {
         if i.max_local_error > 1e-6 {
             s += "  warning: the integration error estimate is large even at the smallest step: the closed loop is too stiff or not smooth for this step; results are unreliable (reduce the scenario's step)\n";
         }
+        for c in &run.certificate {
+            s += &certificate_line(c);
+        }
+    }
+    s
+}
+
+/// Which entries (start, reference steps) a controller made inside its certified set.
+fn certificate_line(c: &tsfc::sim::certificate::CertificateTrace) -> String {
+    let entries: Vec<String> = c
+        .entries
+        .iter()
+        .map(|e| {
+            let ratio = c
+                .level
+                .map_or("level unbounded".to_string(), |l| format!("V/level {:.3}", e.v / l));
+            format!(
+                "t = {} s {} ({ratio})",
+                e.t,
+                if e.inside { "inside" } else { "outside" }
+            )
+        })
+        .collect();
+    let mut s = format!(
+        "  certificate {}{}: {}\n",
+        c.design,
+        if c.conditional { " (conditional)" } else { "" },
+        entries.join(", ")
+    );
+    if let Some(f) = &c.flag {
+        let _ = writeln!(
+            s,
+            "  {}",
+            if f.starts_with("BUG") {
+                f.clone()
+            } else {
+                format!("warning: {f}")
+            }
+        );
     }
     s
 }

@@ -1,0 +1,139 @@
+//! The certified region (theory.md §9) of a results file's verified designs, from the file's
+//! own claim, premises and the input limits the design knows; and the cascade check between
+//! designs whose premises read each other's states.
+use super::{DesignResult, ResultsFile, SpecInfo, Verdict, claim_of};
+use crate::expr::Expr;
+use crate::expr::interval::Interval;
+use crate::region::{CertifiedRegion, InputLimit, PremiseInput, RegionInput, cascade_check, certified_region};
+
+fn premises(d: &DesignResult, spec: &SpecInfo) -> Result<Vec<PremiseInput>, String> {
+    d.premises
+        .iter()
+        .map(|p| {
+            let e = Expr::parse(&p.expr).map_err(|m| format!("premise {}: {m}", p.name))?;
+            let node = e.tree().clone().substitute(&|name| spec.parameters.get(name).copied());
+            // A box read from a file is proved again, not trusted.
+            if let Some(b) = &p.state_box {
+                let r = node.enclose(&|n| b.get(n).map(|&[l, h]| Interval::new(l, h)))?;
+                if !r.inside(p.bounds[0], p.bounds[1]) {
+                    return Err(format!(
+                        "premise {}: its box does not keep it in [{}, {}] (enclosure [{}, {}])",
+                        p.name, p.bounds[0], p.bounds[1], r.lo, r.hi
+                    ));
+                }
+            }
+            Ok(PremiseInput {
+                name: p.name.clone(),
+                node,
+                text: p.expr.clone(),
+                lo: p.bounds[0],
+                hi: p.bounds[1],
+                state_box: p
+                    .state_box
+                    .as_ref()
+                    .map(|b| b.iter().map(|(v, &[l, h])| (v.clone(), l, h)).collect()),
+            })
+        })
+        .collect()
+}
+
+/// The limits the design knows (its MPC input bounds around its feedforward), and, as stated
+/// assumptions, the rotor-chain limits it cannot include (no feedforward stated).
+fn limits(d: &DesignResult, spec: &SpecInfo) -> (Vec<InputLimit>, Vec<String>) {
+    let mut out = Vec::new();
+    let mut notes = Vec::new();
+    if let Some(m) = &d.mpc
+        && let Some(b) = &m.input_bounds
+    {
+        for (j, [lo, hi]) in b.iter().enumerate() {
+            let feedforward = m.feedforward.get(j).copied().unwrap_or(0.0);
+            out.push(InputLimit {
+                input: j,
+                lo: *lo,
+                hi: *hi,
+                feedforward,
+                source: "the design's input_bounds".into(),
+            });
+        }
+    }
+    for a in &spec.actuators {
+        for (name, [lo, hi]) in &a.limits {
+            let Some(j) = d.inputs.iter().position(|i| i == name) else {
+                continue;
+            };
+            if out.iter().any(|l| l.input == j) {
+                continue;
+            }
+            match &d.mpc {
+                Some(m) => out.push(InputLimit {
+                    input: j,
+                    lo: *lo,
+                    hi: *hi,
+                    feedforward: m.feedforward.get(j).copied().unwrap_or(0.0),
+                    source: format!("actuators.{}", a.name),
+                }),
+                None => notes.push(format!(
+                    "input {name} is limited to [{lo}, {hi}] by actuators.{}, which is not part of the level (the design states no feedforward): the computed input is assumed applied",
+                    a.name
+                )),
+            }
+        }
+    }
+    (out, notes)
+}
+
+/// The certified region of one design (`None` unless it is verified).
+pub fn region_of(d: &DesignResult, spec: &SpecInfo) -> Result<Option<CertifiedRegion>, String> {
+    if d.verdict != Verdict::Feasible {
+        return Ok(None);
+    }
+    let claim = claim_of(d)?;
+    let (limits, assumptions) = limits(d, spec);
+    let input = RegionInput {
+        claim: &claim,
+        states: &d.states,
+        integral_states: d.model.integral_outputs.len(),
+        inputs: &d.inputs,
+        premises: premises(d, spec)?,
+        redundant: d.model.redundant_premises.clone(),
+        limits,
+        assumptions,
+    };
+    certified_region(&input).map(Some)
+}
+
+/// Sets every verified design's certified region, then the cascade checks: a premise on
+/// states of another design is checked against that design's certified set.
+pub fn add_regions(results: &mut ResultsFile) {
+    let regions: Vec<Option<CertifiedRegion>> = results
+        .designs
+        .iter()
+        .map(|d| region_of(d, &results.spec).unwrap_or(None))
+        .collect();
+    for (i, d) in results.designs.iter_mut().enumerate() {
+        d.certified_region = regions[i].clone();
+    }
+    for i in 0..results.designs.len() {
+        let Ok(ps) = premises(&results.designs[i], &results.spec) else {
+            continue;
+        };
+        let mut checks = Vec::new();
+        for p in &ps {
+            let mut vars = Vec::new();
+            p.node.vars(&mut vars);
+            if vars.iter().all(|v| results.designs[i].states.contains(v)) {
+                continue;
+            }
+            for (j, other) in results.designs.iter().enumerate() {
+                if j != i
+                    && let Some(r) = &regions[j]
+                {
+                    checks.extend(cascade_check(p, &other.name, r));
+                }
+            }
+        }
+        if let Some(r) = results.designs[i].certified_region.as_mut() {
+            r.cascade = checks;
+        }
+    }
+}
