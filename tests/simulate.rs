@@ -499,3 +499,60 @@ fn online_solver_key_is_checked() {
         .to_string();
     assert!(err.contains("online_solver") && err.contains("online = true"), "{err}");
 }
+
+/// Van der Pol (examples/minimal_continuous.toml) with the subsystem as the plant: the TS
+/// model is exact while x1² ≤ 4.
+const VDP: &str = r#"
+[parameters]
+mu = 1.0
+[signals]
+states = ["x1", "x2"]
+inputs = ["u"]
+[subsystems.oscillator]
+states = ["x1", "x2"]
+inputs = ["u"]
+premises = [{ name = "x1sq", expr = "x1^2", bounds = [0, 4] }]
+A = [[0, 1], [-1, "mu*(1 - x1sq)"]]
+B = [[0], [1]]
+[designs.tw]
+subsystem = "oscillator"
+theorem = "tanaka-wang"
+[scenarios.start]
+duration = 6
+plant = ["oscillator"]
+initial = { x1 = X1, x2 = 0 }
+output_step = 0.01
+[[scenarios.start.runs]]
+label = "tw"
+designs = ["tw"]
+"#;
+
+#[test]
+fn a_run_started_inside_the_certified_set_stays_in_the_box_and_one_far_outside_is_not_a_bug() {
+    let solver = ClarabelSolver::default();
+    let results = tsfc::synthesize(&load(&VDP.replace("X1", "0")), &[], &solver).unwrap();
+    let region = results.designs[0].certified_region.as_ref().unwrap();
+    let (level, x_extent) = (region.level.unwrap(), region.extents[0].max_abs.unwrap());
+    assert!(x_extent <= 2.0 && x_extent > 1.0, "the box |x1| <= 2 binds: {region:?}");
+    let claim = tsfc::results::claim_of(&results.designs[0]).unwrap();
+    let set = tsfc::region::CertifiedSet::new(&claim, region).unwrap();
+    // Just inside, along x1: V = x1² P11 = 0.99 level.
+    let p11 = set.value(&[1.0, 0.0]);
+    let inside = (0.99 * level / p11).sqrt();
+    let spec = load(&VDP.replace("X1", &format!("{inside}")));
+    let report = sim::simulate(&spec, &spec.scenarios[0], &solver).unwrap();
+    let run = &report.runs[0];
+    let trace = &run.certificate[0];
+    assert!(trace.entries[0].inside && !trace.conditional, "{trace:?}");
+    assert!(
+        col(run, "tw.outside").iter().all(|&o| o == 0.0),
+        "left the box from inside"
+    );
+    assert!(trace.flag.is_none());
+    // Far outside (x1 = 3: the premise starts outside its box): not certified, no flag.
+    let spec = load(&VDP.replace("X1", "3"));
+    let report = sim::simulate(&spec, &spec.scenarios[0], &solver).unwrap();
+    let trace = &report.runs[0].certificate[0];
+    assert!(!trace.entries[0].inside, "{trace:?}");
+    assert!(trace.left_box_after_certified_entry.is_none() && trace.flag.is_none());
+}

@@ -76,6 +76,9 @@ pub struct Controller {
     pub xi: Vec<f64>,
     /// Online MPC statistics.
     pub stats: OnlineStats,
+    /// The design's certified set (theory.md §9), when it has one; the run checks its
+    /// initial state and every reference step against it.
+    pub certified: Option<super::certificate::Certified>,
 }
 
 /// What one evaluation produced (for the time series).
@@ -188,6 +191,7 @@ impl Controller {
             }
         }
         Ok(Controller {
+            certified: None,
             design: design.name.clone(),
             theorem: design.theorem.id(),
             period: model.time.period(),
@@ -214,6 +218,18 @@ impl Controller {
     /// Number of integral states.
     pub fn n_integral(&self) -> usize {
         self.integral.len()
+    }
+
+    /// The design model's state: `[x − x_ref; ξ]` (the error the certificate is about).
+    pub fn error_state(&self, env: &[f64], refs: &[f64], xi: &[f64]) -> Vec<f64> {
+        let mut x: Vec<f64> = self
+            .states
+            .iter()
+            .zip(&self.refs)
+            .map(|(&i, r)| env[i] - r.map_or(0.0, |k| refs[k]))
+            .collect();
+        x.extend_from_slice(xi);
+        x
     }
 
     /// Number of rules.
@@ -313,8 +329,7 @@ impl Controller {
         let outside = z.iter().zip(&self.bounds).any(|(v, b)| !(b.lo..=b.hi).contains(v));
         let h = memberships(&self.bounds, &z);
         let xref: Vec<f64> = self.refs.iter().map(|r| r.map_or(0.0, |k| refs[k])).collect();
-        let mut x: Vec<f64> = self.states.iter().zip(&xref).map(|(&i, r)| env[i] - r).collect();
-        x.extend_from_slice(xi);
+        let x = self.error_state(env, refs, xi);
         let m = self.inputs.len();
         let mut u = vec![0.0; m];
         let mut fallback = false;

@@ -3,6 +3,7 @@
 //! continuously, discrete controllers sampling at their own periods with zero-order hold,
 //! the optional rotor chain, and online MPC with fallback (theory.md §2, §3, §7).
 pub mod actuator;
+pub mod certificate;
 pub mod controller;
 pub mod metrics;
 pub mod output;
@@ -51,6 +52,8 @@ pub struct RunOutput {
     pub controllers: Vec<ControllerSummary>,
     /// Step responses, IAE, peaks, saturation and flags.
     pub metrics: metrics::RunMetrics,
+    /// Per controller with a certified region: its entries and any box exit after one.
+    pub certificate: Vec<certificate::CertificateTrace>,
     /// Wall time of the run (s).
     pub wall_time_s: f64,
 }
@@ -305,6 +308,7 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
     let plant = Plant::new(spec, &scenario.plant)?;
     let models = crate::synth::models(spec)?;
     let ref_names: Vec<String> = scenario.references.iter().map(|r| r.signal.clone()).collect();
+    let info = crate::synth::spec_info(spec);
     let runs = scenario
         .runs
         .par_iter()
@@ -314,6 +318,7 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
                 let design = &spec.designs[d];
                 let model = &models[design.subsystem];
                 let result = crate::synth::synthesize(spec, design, model, solver)?;
+                let certified = certified_set(&result, &info);
                 ctrls.push(Controller::new(
                     spec,
                     design,
@@ -324,6 +329,7 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
                     &scenario.feedforward,
                     run.online.then_some(run.online_solver),
                 )?);
+                ctrls.last_mut().expect("just pushed").certified = certified;
                 if let Some(&(_, p)) = run.periods.iter().find(|(k, _)| *k == pos) {
                     ctrls.last_mut().expect("just pushed").period = Some(p);
                 }
@@ -339,6 +345,20 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
         duration: scenario.duration,
         references: ref_names,
         runs,
+    })
+}
+
+/// A verified design's certified set and whether it is conditional on assumptions.
+fn certified_set(
+    result: &crate::results::DesignResult,
+    info: &crate::results::SpecInfo,
+) -> Option<certificate::Certified> {
+    let region = crate::results::region_of(result, info).ok()??;
+    let claim = crate::results::claim_of(result).ok()?;
+    let set = crate::region::CertifiedSet::new(&claim, &region).ok()?;
+    Some(certificate::Certified {
+        set,
+        conditional: !region.assumptions.is_empty(),
     })
 }
 
@@ -410,6 +430,29 @@ struct Integration {
     y_full: Vec<f64>,
 }
 
+impl Integration {
+    fn info(&self, max_step: f64) -> IntegrationInfo {
+        IntegrationInfo {
+            method: "rk4, step halved per interval until the step-doubling estimate is below 1e-9".into(),
+            max_step,
+            min_step: self.min_step,
+            steps: self.steps,
+            max_local_error: self.max_local_error,
+        }
+    }
+
+    fn new(step: f64, n: usize) -> Self {
+        Integration {
+            steps: 0,
+            min_step: step,
+            max_local_error: 0.0,
+            k: std::array::from_fn(|_| vec![0.0; n]),
+            y_half: vec![0.0; n],
+            y_full: vec![0.0; n],
+        }
+    }
+}
+
 impl<'a> Loop<'a> {
     /// The loop and its initial integrator state: plant states, rotor speeds, then the
     /// integral states of the continuous controllers.
@@ -459,6 +502,25 @@ impl<'a> Loop<'a> {
             anti_windup: scenario.anti_windup,
         };
         Ok((lp, y))
+    }
+
+    /// V of every certified controller's design-model error at time t (the start or a
+    /// reference step, with the new references already set).
+    fn log_entries(&mut self, t: f64, y: &[f64], log: &mut certificate::EntryLog) {
+        self.fill_env(y);
+        for (k, (c, off)) in self.ctrls.iter().zip(&self.cont_xi).enumerate() {
+            let Some(cert) = &c.certified else { continue };
+            let xi: Vec<f64> = match off {
+                Some(o) => y[*o..*o + c.n_integral()].to_vec(),
+                None => c.xi.clone(),
+            };
+            let e = c.error_state(&self.env, &self.refs, &xi);
+            log.entries[k].push(certificate::CertifiedEntry {
+                t,
+                v: cert.set.value(&e),
+                inside: cert.set.contains(&e),
+            });
+        }
     }
 
     /// Rotors start at the steady state of the command that holds the zero reference (hover
@@ -651,19 +713,18 @@ pub fn run_loop(
         .flat_map(|r| r.steps.iter().map(|s| s.0))
         .filter(|&t| t > 0.0 && t < duration)
         .collect();
-    let mut ig = Integration {
-        steps: 0,
-        min_step: scenario.step,
-        max_local_error: 0.0,
-        k: std::array::from_fn(|_| vec![0.0; y.len()]),
-        y_half: vec![0.0; y.len()],
-        y_full: vec![0.0; y.len()],
-    };
+    let mut ig = Integration::new(scenario.step, y.len());
     let mut series = Series::new();
     let (mut k_out, mut t, mut diverged_at) = (0usize, 0.0, None);
+    let mut log = certificate::EntryLog {
+        entries: vec![Vec::new(); n_ctrls],
+    };
     loop {
         for (r, v) in scenario.references.iter().zip(lp.refs.iter_mut()) {
             *v = r.value(t + TIME_EPS);
+        }
+        if t == 0.0 || ref_times.iter().any(|&s| (s - t).abs() < TIME_EPS) {
+            lp.log_entries(t, &y, &mut log);
         }
         let fallback_now = lp.sample_due(t, &y, &mut sampling);
         if (k_out as f64 * scenario.output_step - t).abs() < TIME_EPS || t >= duration - TIME_EPS {
@@ -697,6 +758,7 @@ pub fn run_loop(
         .zip(&sampling.count)
         .map(|(c, &s)| summary(c, s))
         .collect();
+    let certificate = certificate::traces(log, &lp.ctrls, &series.columns, &series.rows);
     let metrics = metrics::compute(
         &series.columns,
         &series.rows,
@@ -712,15 +774,10 @@ pub fn run_loop(
         columns: series.columns,
         rows: series.rows,
         diverged_at,
-        integration: IntegrationInfo {
-            method: "rk4, step halved per interval until the step-doubling estimate is below 1e-9".into(),
-            max_step: scenario.step,
-            min_step: ig.min_step,
-            steps: ig.steps,
-            max_local_error: ig.max_local_error,
-        },
+        integration: ig.info(scenario.step),
         controllers,
         metrics,
+        certificate,
         wall_time_s: wall.elapsed().as_secs_f64(),
     })
 }
