@@ -83,6 +83,17 @@ pub fn right_solve_spd(m: MatRef<'_, f64>, x: MatRef<'_, f64>) -> Option<Mat<f64
     Some(kt.transpose().to_owned())
 }
 
+/// Runs faer's kernels sequentially (once per process). tsfc's matrices are small (at most a
+/// few dozen rows), where faer's default rayon dispatch costs more than the arithmetic:
+/// measured on the 2-core machine, building the `altitude_mpc` SDP took 1.6 ms with the
+/// default and 0.17 ms sequential, and its verification 14 ms and 2.0 ms. The parallelism
+/// tsfc has is across designs and grid points (rayon in sweep-ts and map), where nested
+/// kernel parallelism only competes with it.
+pub fn sequential_kernels() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| faer::set_global_parallelism(faer::Par::Seq));
+}
+
 /// Inverse of a symmetric positive definite matrix; `None` if not SPD.
 pub fn inverse_spd(x: MatRef<'_, f64>) -> Option<Mat<f64>> {
     let n = x.nrows();

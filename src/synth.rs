@@ -114,6 +114,7 @@ impl Attempt {
 
 /// One solve of a condition and the independent verification of its answer.
 pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) -> Result<Attempt> {
+    crate::linalg::sequential_kernels();
     let built = cond.build(model);
     let sol = solver.solve(&built.problem)?;
     let mut notes = Vec::new();

@@ -192,6 +192,7 @@ pub fn run(
     solver: &(dyn SdpSolver + Sync),
     tick: &(dyn Fn() + Sync),
 ) -> Result<MapResult> {
+    crate::linalg::sequential_kernels();
     if cfg.axes.is_empty() || cfg.axes.len() > 2 {
         return Err(TsfcError::Usage(format!(
             "map takes one or two --param axes, got {}",

@@ -304,6 +304,7 @@ pub fn rk4_step(f: &mut dyn FnMut(&[f64], &mut [f64]), y: &mut [f64], h: f64, k:
 /// parallel on the current rayon pool (output in the scenario's order). `solver` solves the
 /// offline designs and the online MPC steps.
 pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync)) -> Result<SimReport> {
+    crate::linalg::sequential_kernels();
     use rayon::prelude::*;
     let plant = Plant::new(spec, &scenario.plant)?;
     let models = crate::synth::models(spec)?;

@@ -439,6 +439,7 @@ pub fn run(
     solver: &(dyn SdpSolver + Sync),
     tick: &(dyn Fn() + Sync),
 ) -> Result<SweepResult> {
+    crate::linalg::sequential_kernels();
     let design = synth::select(spec, std::slice::from_ref(&cfg.design))?[0];
     let sub = &spec.subsystems[design.subsystem];
     match sub.time {

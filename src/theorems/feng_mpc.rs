@@ -395,6 +395,7 @@ impl OnlineMpc {
     /// Builds the state-independent part once; the weights must be valid (Q ⪰ 0, R ≻ 0) and
     /// match the model's dimensions.
     pub fn new(model: &TsModel, spec: &MpcSpec) -> Result<Self> {
+        crate::linalg::sequential_kernels();
         let mpc = FengMpc::new(spec);
         mpc.weights_ok()
             .map_err(|m| TsfcError::Usage(format!("online MPC: {m}")))?;

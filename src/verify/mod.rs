@@ -150,6 +150,7 @@ fn region_check(c: &Claim, local: &[LoopPoles], cross: &[LoopPoles]) -> Option<R
 /// the theorem's own rebuild of its conditions, when given. An inconsistent claim (wrong
 /// shapes, a certificate of another kind) is an error naming the matrix.
 pub fn verify(claim: &Claim, rebuild: Option<&[RequiredLmi]>) -> Result<Verification> {
+    crate::linalg::sequential_kernels();
     claim
         .check_consistent()
         .map_err(|m| TsfcError::Usage(format!("cannot verify the design: {m}")))?;

@@ -3,7 +3,7 @@
 //! Lyapunov decrease itself, not against any split of the double sum. For the PDLF the next
 //! memberships differ from the current ones (`V(k+1) = x' G' Q(h+)⁻¹ G x`).
 use super::vertex::{Blocks, abs, abs_norm, norm};
-use crate::certificate::{Claim, Claimed, MpcClaim};
+use crate::certificate::{Claim, Claimed};
 use crate::certificate::{Definiteness, Lyapunov, RequiredLmi, check};
 use crate::linalg::{sym_sqrt, symmetrize};
 use faer::Mat;
@@ -85,7 +85,10 @@ fn fmt_h(h: &[f64]) -> String {
 }
 
 /// The decrease conditions at one sample: `(what, matrices)`.
-fn at_sample(c: &Claim, h: &[f64], h_next: &[f64]) -> Vec<RequiredLmi> {
+/// `Q½`, `R½` of an MPC claim (computed once per check).
+type Roots = (Mat<f64>, Mat<f64>);
+
+fn at_sample(c: &Claim, h: &[f64], h_next: &[f64], roots: Option<&Roots>) -> Vec<RequiredLmi> {
     let (g, k, g_abs) = blended(c, h);
     let req = |label: &str, matrix: Mat<f64>, kind, scale| RequiredLmi {
         label: label.into(),
@@ -108,7 +111,10 @@ fn at_sample(c: &Claim, h: &[f64], h_next: &[f64]) -> Vec<RequiredLmi> {
             let qb = |w: &[f64]| if q.len() == 1 { q[0].clone() } else { blend(w, q) };
             vec![pdlf_at(&qb(h), &qb(h_next), &g, *lambda)]
         }
-        (Claimed::Mpc(mc), Lyapunov::Mpc { x, gamma, .. }) => mpc_at(mc, x, *gamma, &g, &k, &g_abs),
+        (Claimed::Mpc(_), Lyapunov::Mpc { x, gamma, .. }) => match roots {
+            Some(r) => mpc_at(r, x, *gamma, &g, &k, &g_abs),
+            None => Vec::new(),
+        },
         _ => Vec::new(),
     }
 }
@@ -143,12 +149,16 @@ fn pdlf_at(q_now: &Mat<f64>, q_next: &Mat<f64>, g: &Mat<f64>, lambda: f64) -> Re
 /// Theorem 5 at one sample: the cost block `[X, X G', X Q½, X K' R½; G X, X, 0, 0; Q½ X, 0,
 /// γI, 0; R½ K X, 0, 0, γI] ⪰ 0` of the blended loop (the Schur form of `P − G'PG − Q −
 /// K'RK ⪰ 0`, `P = γ X⁻¹`, without the inverse) and the strict decrease `X − G X G' > 0`.
-fn mpc_at(mc: &MpcClaim, x: &Mat<f64>, gamma: f64, g: &Mat<f64>, k: &Mat<f64>, g_abs: &Mat<f64>) -> Vec<RequiredLmi> {
+fn mpc_at(
+    (qh, rh): &Roots,
+    x: &Mat<f64>,
+    gamma: f64,
+    g: &Mat<f64>,
+    k: &Mat<f64>,
+    g_abs: &Mat<f64>,
+) -> Vec<RequiredLmi> {
     let (n, m) = (x.nrows(), k.nrows());
-    let (Some(qh), Some(rh)) = (sym_sqrt(mc.q.as_ref()), sym_sqrt(mc.r.as_ref())) else {
-        return Vec::new();
-    };
-    let (gx, qx, rkx) = (g * x, &qh * x, &rh * k * x);
+    let (gx, qx, rkx) = (g * x, qh * x, rh * k * x);
     let mut blk = Blocks::new(&[n, n, n, m]);
     blk.set(0, 0, x);
     blk.set(1, 0, &gx);
@@ -159,8 +169,8 @@ fn mpc_at(mc: &MpcClaim, x: &Mat<f64>, gamma: f64, g: &Mat<f64>, k: &Mat<f64>, g
     blk.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(gamma)));
     let scale = 2.0 * norm(x)
         + abs_norm(g_abs, x)
-        + abs_norm(&qh, x)
-        + norm(&(abs(&rh) * abs(k) * abs(x)))
+        + abs_norm(qh, x)
+        + norm(&(abs(rh) * abs(k) * abs(x)))
         + gamma * ((n + m) as f64).sqrt();
     vec![
         RequiredLmi {
@@ -192,6 +202,11 @@ pub(crate) fn check_samples(c: &Claim) -> SampledCheck {
             .chain((0..points.len()).map(|k| (points[k].as_slice(), points[(k + 1) % points.len()].as_slice())))
             .collect();
     }
+    // An MPC claim whose weights have no square root fails every sample (no check is formed).
+    let roots = match &c.condition {
+        Claimed::Mpc(mc) => sym_sqrt(mc.q.as_ref()).zip(sym_sqrt(mc.r.as_ref())),
+        _ => None,
+    };
     let mut out = SampledCheck {
         passed: true,
         samples: pairs.len(),
@@ -200,7 +215,7 @@ pub(crate) fn check_samples(c: &Claim) -> SampledCheck {
         worst_label: String::new(),
     };
     for (h, h_next) in pairs {
-        let checks: Vec<_> = at_sample(c, h, h_next).iter().map(check).collect();
+        let checks: Vec<_> = at_sample(c, h, h_next, roots.as_ref()).iter().map(check).collect();
         if checks.is_empty() || checks.iter().any(|k| !k.passed) {
             out.passed = false;
             out.failed_samples += 1;
