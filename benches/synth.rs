@@ -114,6 +114,7 @@ fn raw_solves(c: &mut Criterion) {
         let model = random_model(r, 42);
         let built = TanakaWang {
             relaxation: Relaxation::TanakaWang,
+            alpha: 0.0,
         }
         .build(&model);
         for (kkt, name) in [(KktMethod::Faer, "faer"), (KktMethod::Qdldl, "qdldl")] {

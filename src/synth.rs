@@ -466,7 +466,12 @@ fn theorem_info(
 ) -> (IndexMap<String, f64>, Option<Relaxation>, Option<MpcInfo>) {
     let mut settings = IndexMap::new();
     match &design.theorem {
-        TheoremSpec::TanakaWang { relaxation } => (settings, Some(*relaxation), None),
+        TheoremSpec::TanakaWang { relaxation, alpha } => {
+            if *alpha > 0.0 {
+                settings.insert("alpha".to_string(), *alpha);
+            }
+            (settings, Some(*relaxation), None)
+        }
         TheoremSpec::DRegion { center, radius } => {
             settings.insert("center".to_string(), *center);
             settings.insert("radius".to_string(), *radius);

@@ -379,6 +379,7 @@ fn tuan_relaxation_contains_the_tanaka_wang_set() {
             &model,
             &TanakaWang {
                 relaxation: Relaxation::TanakaWang,
+                alpha: 0.0,
             },
             &solver,
         )
@@ -388,6 +389,7 @@ fn tuan_relaxation_contains_the_tanaka_wang_set() {
             &model,
             &TanakaWang {
                 relaxation: Relaxation::Tuan,
+                alpha: 0.0,
             },
             &solver,
         )

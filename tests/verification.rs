@@ -90,6 +90,7 @@ fn tanaka_wang_rejects_a_negated_gain_swapped_gains_and_an_indefinite_x() {
         &continuous(),
         &TanakaWang {
             relaxation: Relaxation::TanakaWang,
+            alpha: 0.0,
         },
     );
     let mut neg = good.clone();
@@ -108,12 +109,14 @@ fn tuan_rejects_swapped_gains() {
         &four_rules(),
         &TanakaWang {
             relaxation: Relaxation::Tuan,
+            alpha: 0.0,
         },
     );
     assert!(matches!(
         good.condition,
         Claimed::Quadratic {
-            relaxation: Relaxation::Tuan
+            relaxation: Relaxation::Tuan,
+            ..
         }
     ));
     let mut swapped = good.clone();
@@ -252,6 +255,7 @@ fn a_claim_with_wrong_shapes_is_an_error_naming_the_matrix() {
         &continuous(),
         &TanakaWang {
             relaxation: Relaxation::TanakaWang,
+            alpha: 0.0,
         },
     );
     c.gains[1] = Mat::zeros(1, 3);
@@ -259,4 +263,42 @@ fn a_claim_with_wrong_shapes_is_an_error_naming_the_matrix() {
     assert!(e.contains("rule 2: K is 1×3, expected 1×2"), "{e}");
     c.gains.pop();
     assert!(verify(&c, None).unwrap_err().to_string().contains("gains"));
+}
+
+/// `ẋ = −x` with no usable input (B = 0): `He(AX) + 2αX = (2α − 2)X < 0` iff α < 1, so the
+/// guaranteed decay rate of Theorem 1 is feasible exactly below 1.
+fn stable_scalar() -> TsModel {
+    TsModel::from_vertices(
+        "s",
+        vec![(mat(&[&[-1.0]]), mat(&[&[0.0]])), (mat(&[&[-1.0]]), mat(&[&[0.0]]))],
+    )
+}
+
+#[test]
+fn theorem1_decay_rate_has_the_known_boundary_and_a_raised_claim_is_rejected() {
+    let solver = ClarabelSolver::default();
+    for (alpha, feasible) in [(0.0, true), (0.9, true), (0.99, true), (1.01, false), (1.5, false)] {
+        let cond = TanakaWang {
+            relaxation: Relaxation::TanakaWang,
+            alpha,
+        };
+        let a = attempt(&stable_scalar(), &cond, &solver).unwrap();
+        assert_eq!(a.verified(), feasible, "alpha {alpha}: {:?}", a.status);
+    }
+    // A design verified at alpha = 0.9 on the unstable 2-rule plant has every local pole left
+    // of -0.9; claiming a faster decay than its certificate proves is rejected.
+    let cond = TanakaWang {
+        relaxation: Relaxation::TanakaWang,
+        alpha: 0.9,
+    };
+    let good = verified(&continuous(), &cond);
+    let v = verify(&good, None).unwrap();
+    assert!(v.max_local_real < -0.9, "{}", v.max_local_real);
+    let mut faster = good;
+    faster.condition = Claimed::Quadratic {
+        relaxation: Relaxation::TanakaWang,
+        alpha: 50.0,
+    };
+    rejected(&faster, "alpha = 50");
+    rejected(&faster, "He(G(h) X) + 2 alpha X < 0");
 }

@@ -14,6 +14,8 @@ pub enum Claimed {
     Quadratic {
         /// How the double sum is split into vertex conditions.
         relaxation: Relaxation,
+        /// The guaranteed decay rate: `V̇ ≤ −2α V` (0: plain stability; theory.md §10).
+        alpha: f64,
     },
     /// Theorem 3 (theory.md §5): Theorem 1 (Tanaka–Wang split) plus the local poles in the
     /// disk of this center and radius in the s-plane.
@@ -99,9 +101,14 @@ impl Claim {
             shape(&self.gains[i], m, n).map_err(|e| at("K", e))?;
         }
         match (&self.condition, &self.lyapunov) {
-            (Claimed::Quadratic { .. } | Claimed::DRegion { .. }, Lyapunov::Quadratic { x }) => {
-                shape(x, n, n).map_err(|e| format!("X {e}"))
+            (Claimed::Quadratic { alpha, .. }, Lyapunov::Quadratic { x }) => {
+                shape(x, n, n).map_err(|e| format!("X {e}"))?;
+                if !(alpha.is_finite() && *alpha >= 0.0) {
+                    return Err(format!("alpha = {alpha}, expected a finite value >= 0"));
+                }
+                Ok(())
             }
+            (Claimed::DRegion { .. }, Lyapunov::Quadratic { x }) => shape(x, n, n).map_err(|e| format!("X {e}")),
             (Claimed::Pdlf { .. }, Lyapunov::Pdlf { q, u, lambda }) => {
                 if q.len() != 1 && q.len() != r {
                     return Err(format!("{} Q matrices, expected 1 (common Q) or {r}", q.len()));

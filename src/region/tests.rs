@@ -16,6 +16,7 @@ fn claim(x: Mat<f64>, k: Mat<f64>, a: Mat<f64>) -> Claim {
         lyapunov: Lyapunov::Quadratic { x },
         condition: Claimed::Quadratic {
             relaxation: Relaxation::TanakaWang,
+            alpha: 0.0,
         },
     }
 }

@@ -39,6 +39,7 @@ pub fn claim_of(d: &DesignResult) -> std::result::Result<Claim, String> {
             Lyapunov::Quadratic { x: get("X")? },
             Claimed::Quadratic {
                 relaxation: relaxation()?,
+                alpha: d.settings.get("alpha").copied().unwrap_or(0.0),
             },
         ),
         Theorem::DRegion => {

@@ -62,6 +62,8 @@ pub enum TheoremSpec {
     TanakaWang {
         /// The double-sum relaxation.
         relaxation: Relaxation,
+        /// Guaranteed decay rate: `V̇ ≤ −2α V` (theory.md §10; 0: plain stability).
+        alpha: f64,
     },
     /// Theorem 3 (theory.md §5): disk with `center` (= −q < 0) and `radius` (> 0).
     DRegion {
@@ -136,7 +138,7 @@ impl Theorem {
     /// The settings a design of this theorem accepts; anything else present is an error.
     fn settings(&self) -> &'static [&'static str] {
         match self {
-            Theorem::TanakaWang => &["relaxation"],
+            Theorem::TanakaWang => &["relaxation", "alpha"],
             Theorem::DRegion => &["center", "radius"],
             Theorem::KlugPdlf => &["lambda", "alpha", "decay_search", "common_q", "relaxation"],
             Theorem::FengMpc => &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"],
@@ -213,6 +215,7 @@ impl Ctx<'_> {
         Ok(match theorem {
             Theorem::TanakaWang => TheoremSpec::TanakaWang {
                 relaxation: relaxation()?,
+                alpha: self.decay_rate(&key, rd, params)?,
             },
             Theorem::DRegion => self.d_region(&key, rd, params)?,
             Theorem::KlugPdlf => {
@@ -257,6 +260,20 @@ impl Ctx<'_> {
             ));
         }
         Ok(TheoremSpec::DRegion { center, radius })
+    }
+
+    /// Theorem 1's decay rate `alpha ≥ 0` (0 when absent).
+    fn decay_rate(&self, key: &str, rd: &RawDesign, params: &IndexMap<String, f64>) -> Result<f64> {
+        let Some(a) = &rd.alpha else { return Ok(0.0) };
+        let v = self.number(&format!("{key}.alpha"), a, params)?;
+        if v < 0.0 {
+            return Err(self.err(
+                format!("{key}.alpha"),
+                Some(a.span()),
+                format!("alpha must be ≥ 0, got {v}"),
+            ));
+        }
+        Ok(v)
     }
 
     /// Theorem 4's decay: one of `lambda` in (0, 1], `alpha ≥ 0` or `decay_search = true`

@@ -45,7 +45,8 @@ fn base_spec_parses_with_resolved_parameters() {
     assert_eq!(
         s.designs[0].theorem,
         TheoremSpec::TanakaWang {
-            relaxation: Relaxation::TanakaWang
+            relaxation: Relaxation::TanakaWang,
+            alpha: 0.0,
         }
     );
     assert_eq!(s.name, "test");
@@ -531,4 +532,25 @@ B = [[0], [1]]
     );
     let e = parse_str(&src("{ x = [1.0, -1.0] }")).unwrap_err().to_string();
     assert!(e.contains("expected lo < hi"), "{e}");
+}
+
+#[test]
+fn theorem1_takes_a_decay_rate_and_refuses_a_negative_one() {
+    let with = |a: &str| {
+        BASE.replacen(
+            "theorem = \"tanaka-wang\"",
+            &format!("theorem = \"tanaka-wang\"\nalpha = {a}"),
+            1,
+        )
+    };
+    let s = parse_str(&with("0.5")).unwrap();
+    assert_eq!(
+        s.designs[0].theorem,
+        TheoremSpec::TanakaWang {
+            relaxation: Relaxation::TanakaWang,
+            alpha: 0.5,
+        }
+    );
+    let e = parse_str(&with("-1")).unwrap_err().to_string();
+    assert!(e.contains("alpha must be ≥ 0, got -1"), "{e}");
 }

@@ -24,7 +24,7 @@ impl Condition for DRegion {
     }
 
     fn build(&self, model: &TsModel) -> BuiltProblem {
-        let mut built = build_base(model, Relaxation::TanakaWang);
+        let mut built = build_base(model, Relaxation::TanakaWang, 0.0);
         let n = model.states.len();
         let eye2 = Mat::<f64>::identity(2 * n, 2 * n);
         for (i, v) in model.rules.iter().enumerate() {
@@ -46,7 +46,7 @@ impl Condition for DRegion {
     }
 
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
-        let mut out = required_base(model, cert, Relaxation::TanakaWang);
+        let mut out = required_base(model, cert, Relaxation::TanakaWang, 0.0);
         let Some(x) = cert.x() else { return out };
         for (i, v) in model.rules.iter().enumerate() {
             let m = &cert.gains[i] * x;

@@ -89,8 +89,9 @@ pub fn claim(model: &TsModel, cond: &dyn Condition, cert: &Certificate) -> Claim
 /// The condition for a theorem spec; `period` is the subsystem's sampling period (discrete).
 pub fn condition(t: &TheoremSpec, period: Option<f64>) -> Box<dyn Condition> {
     match t {
-        TheoremSpec::TanakaWang { relaxation } => Box::new(tanaka_wang::TanakaWang {
+        TheoremSpec::TanakaWang { relaxation, alpha } => Box::new(tanaka_wang::TanakaWang {
             relaxation: *relaxation,
+            alpha: *alpha,
         }),
         TheoremSpec::DRegion { center, radius } => Box::new(d_region::DRegion {
             q: -center,

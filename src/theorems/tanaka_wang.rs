@@ -18,11 +18,14 @@ use faer::Mat;
 pub struct TanakaWang {
     /// The double-sum relaxation.
     pub relaxation: Relaxation,
+    /// Guaranteed decay rate α ≥ 0: every `M_ij` gets `+ 2α X`, so `V̇ ≤ −2α V` for the
+    /// blended loop (Σ h_i h_j = 1; theory.md §10).
+    pub alpha: f64,
 }
 
 /// Variables, normalization and the Theorem 1 conditions; shared by Theorem 3, which adds
 /// its disk conditions to the same problem.
-pub(crate) fn build_base(model: &TsModel, relaxation: Relaxation) -> BuiltProblem {
+pub(crate) fn build_base(model: &TsModel, relaxation: Relaxation, alpha: f64) -> BuiltProblem {
     let n = model.states.len();
     let m = model.inputs.len();
     let r = model.rules.len();
@@ -37,11 +40,12 @@ pub(crate) fn build_base(model: &TsModel, relaxation: Relaxation) -> BuiltProble
     p.minimize_scalar(t, 1.0);
 
     let m_exprs: Vec<AffineMat> = mv.iter().map(|v| p.var(*v)).collect();
-    // M_ij = He(A_i X − B_i M_j)
+    // M_ij = He(A_i X − B_i M_j) + 2α X
     let mij = |i: usize, j: usize| -> AffineMat {
         xe.lmul(&model.rules[i].a)
             .minus(&m_exprs[j].lmul(&model.rules[i].b))
             .he()
+            .plus(&xe.scale_by(2.0 * alpha))
     };
     let (conds, pairs_dropped) = double_sum_conditions(r, relaxation, model.common_b());
     let mut lmis = 2;
@@ -77,7 +81,12 @@ pub(crate) fn certificate_base(built: &BuiltProblem, sol: &[f64], rules: usize) 
 
 /// Every condition of Theorem 1, all pairs included (even when the SDP dropped them), with
 /// `M_i = K_i X` recomputed from the gains.
-pub(crate) fn required_base(model: &TsModel, cert: &Certificate, relaxation: Relaxation) -> Vec<RequiredLmi> {
+pub(crate) fn required_base(
+    model: &TsModel,
+    cert: &Certificate,
+    relaxation: Relaxation,
+    alpha: f64,
+) -> Vec<RequiredLmi> {
     let Lyapunov::Quadratic { x } = &cert.lyapunov else {
         return vec![RequiredLmi::unusable("Theorem 1", cert)];
     };
@@ -92,7 +101,11 @@ pub(crate) fn required_base(model: &TsModel, cert: &Certificate, relaxation: Rel
         let v = &model.rules[i];
         let ax = &v.a * x;
         let bm = &v.b * &ms[j];
-        (&ax + ax.transpose() - &bm - bm.transpose(), 2.0 * (fro(&ax) + fro(&bm)))
+        let decay = x * faer::Scale(2.0 * alpha);
+        (
+            &ax + ax.transpose() - &bm - bm.transpose() + &decay,
+            2.0 * (fro(&ax) + fro(&bm)) + fro(&decay),
+        )
     };
     let (conds, _) = double_sum_conditions(model.rules.len(), relaxation, false);
     for (label, terms) in conds {
@@ -110,7 +123,10 @@ pub(crate) fn required_base(model: &TsModel, cert: &Certificate, relaxation: Rel
             });
         }
         out.push(RequiredLmi {
-            label: format!("{label}: {} < 0 (M_ij = He(A_i X - B_i K_j X))", parts.join(" + ")),
+            label: format!(
+                "{label}: {} < 0 (M_ij = He(A_i X - B_i K_j X) + 2 alpha X)",
+                parts.join(" + ")
+            ),
             matrix: f,
             kind: Definiteness::NegativeDefinite,
             scale,
@@ -124,13 +140,13 @@ impl Condition for TanakaWang {
         crate::spec::Theorem::TanakaWang
     }
     fn build(&self, model: &TsModel) -> BuiltProblem {
-        build_base(model, self.relaxation)
+        build_base(model, self.relaxation, self.alpha)
     }
     fn certificate(&self, built: &BuiltProblem, x: &[f64]) -> Option<Certificate> {
         certificate_base(built, x, built.vars.iter().filter(|(n, _)| n.starts_with('M')).count())
     }
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
-        required_base(model, cert, self.relaxation)
+        required_base(model, cert, self.relaxation, self.alpha)
     }
     fn relaxation(&self) -> Option<Relaxation> {
         Some(self.relaxation)
@@ -138,6 +154,7 @@ impl Condition for TanakaWang {
     fn claimed(&self) -> super::Claimed {
         super::Claimed::Quadratic {
             relaxation: self.relaxation,
+            alpha: self.alpha,
         }
     }
 }

@@ -98,13 +98,18 @@ fn at_sample(c: &Claim, h: &[f64], h_next: &[f64], roots: Option<&Roots>) -> Vec
     };
     match (&c.condition, &c.lyapunov) {
         (Claimed::Quadratic { .. } | Claimed::DRegion { .. }, Lyapunov::Quadratic { x }) => {
+            let alpha = match c.condition {
+                Claimed::Quadratic { alpha, .. } => alpha,
+                _ => 0.0,
+            };
             let gx = &g * x;
-            let he = &gx + gx.transpose();
+            let he = &gx + gx.transpose() + x * faer::Scale(2.0 * alpha);
+            let scale = 2.0 * abs_norm(&g_abs, x) + 2.0 * alpha * norm(x);
             vec![req(
-                "He(G(h) X) < 0",
+                "He(G(h) X) + 2 alpha X < 0",
                 he,
                 Definiteness::NegativeDefinite,
-                2.0 * abs_norm(&g_abs, x),
+                scale,
             )]
         }
         (Claimed::Pdlf { .. }, Lyapunov::Pdlf { q, lambda, .. }) => {

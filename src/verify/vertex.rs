@@ -88,9 +88,11 @@ fn positive(label: &str, m: &Mat<f64>) -> RequiredLmi {
 /// Every level-1 condition of the claim, and its scalar bounds.
 pub(crate) fn conditions(c: &Claim) -> (Vec<RequiredLmi>, Vec<BoundCheck>) {
     match (&c.condition, &c.lyapunov) {
-        (Claimed::Quadratic { relaxation }, Lyapunov::Quadratic { x }) => (quadratic(c, x, *relaxation), Vec::new()),
+        (Claimed::Quadratic { relaxation, alpha }, Lyapunov::Quadratic { x }) => {
+            (quadratic(c, x, *relaxation, *alpha), Vec::new())
+        }
         (Claimed::DRegion { center, radius }, Lyapunov::Quadratic { x }) => {
-            let mut out = quadratic(c, x, Relaxation::TanakaWang);
+            let mut out = quadratic(c, x, Relaxation::TanakaWang, 0.0);
             out.extend(disk(c, x, *center, *radius));
             (out, Vec::new())
         }
@@ -112,8 +114,9 @@ pub(crate) fn conditions(c: &Claim) -> (Vec<RequiredLmi>, Vec<BoundCheck>) {
     }
 }
 
-/// Theorem 1 in closed-loop form: `X > 0` and the split of `Σ h_i h_j He(G_ij X) < 0`.
-fn quadratic(c: &Claim, x: &Mat<f64>, relaxation: Relaxation) -> Vec<RequiredLmi> {
+/// Theorem 1 in closed-loop form: `X ≻ 0` and the split of `Σ h_i h_j (He(G_ij X) + 2αX) < 0`
+/// (with Σ h_i h_j = 1 the decay term is `2αX` for every blend: `V̇ ≤ −2αV`).
+fn quadratic(c: &Claim, x: &Mat<f64>, relaxation: Relaxation, alpha: f64) -> Vec<RequiredLmi> {
     let r = c.a.len();
     let mut out = vec![positive("X > 0", x)];
     for term in split(r, relaxation) {
@@ -121,12 +124,12 @@ fn quadratic(c: &Claim, x: &Mat<f64>, relaxation: Relaxation) -> Vec<RequiredLmi
         for (w, i, j) in term.parts(r) {
             let (g, g_abs) = closed_loop(c, i, j);
             let gx = &g * x;
-            sum += (&gx + gx.transpose()) * faer::Scale(w);
-            scale += 2.0 * w * abs_norm(&g_abs, x);
+            sum += (&gx + gx.transpose() + x * faer::Scale(2.0 * alpha)) * faer::Scale(w);
+            scale += w * (2.0 * abs_norm(&g_abs, x) + 2.0 * alpha * norm(x));
         }
         out.push(RequiredLmi {
             label: format!(
-                "closed loop, {}: He(G_ij X) summed < 0 (G_ij = A_i - B_i K_j)",
+                "closed loop, {}: He(G_ij X) + 2 alpha X summed < 0 (G_ij = A_i - B_i K_j, alpha = {alpha})",
                 term.name()
             ),
             matrix: sum,
