@@ -32,6 +32,35 @@ pub struct CertificateTrace {
     pub left_box_after_certified_entry: Option<f64>,
     /// What that means, when it happened.
     pub flag: Option<String>,
+    /// The kind of that contradiction (`bug` makes `simulate` exit 1).
+    pub flag_kind: Option<FlagKind>,
+}
+
+/// Why a run that entered the certified set could leave the premise box.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum FlagKind {
+    /// Continuous time, exact TS model, no assumptions: impossible unless tsfc is wrong.
+    Bug,
+    /// Continuous time: a stated assumption (a premise on other signals, a limit) was violated.
+    AssumptionViolated,
+    /// Discrete time without assumptions: the sampled-data plant between samples.
+    InterSampleGap,
+    /// Discrete time with assumptions: either of the two.
+    AssumptionOrInterSampleGap,
+}
+
+impl FlagKind {
+    /// The kind for a controller's period (None: continuous) and whether its certificate is
+    /// conditional.
+    pub fn of(period: Option<f64>, conditional: bool) -> Self {
+        match (period, conditional) {
+            (None, false) => FlagKind::Bug,
+            (None, true) => FlagKind::AssumptionViolated,
+            (Some(_), false) => FlagKind::InterSampleGap,
+            (Some(_), true) => FlagKind::AssumptionOrInterSampleGap,
+        }
+    }
 }
 
 /// A controller's certified set and whether the certificate is conditional on assumptions.
@@ -74,18 +103,21 @@ pub(super) fn traces(
                 break;
             }
         }
-        let flag = left.map(|t| match (c.period, cond) {
-            (None, false) => format!(
+        let flag_kind = left.map(|_| FlagKind::of(c.period, cond));
+        let flag = left.zip(flag_kind).map(|(t, kind)| match kind {
+            FlagKind::Bug => format!(
                 "BUG: at t = {t} s the premises left their box although the run entered the certified set of a continuous design with an exact TS model and no assumptions; please report it"
             ),
-            (None, true) => format!(
+            FlagKind::AssumptionViolated => format!(
                 "at t = {t} s the premises left their box after a certified entry: a stated assumption of the certificate (a premise on other signals, an input limit) was violated"
             ),
-            (Some(p), false) => format!(
-                "at t = {t} s the premises left their box after a certified entry: the certificate is for the discrete design model at T = {p} s, and the sampled-data plant between samples is not covered (inter-sample gap)"
+            FlagKind::InterSampleGap => format!(
+                "at t = {t} s the premises left their box after a certified entry: the certificate is for the discrete design model at T = {} s, and the sampled-data plant between samples is not covered (inter-sample gap)",
+                c.period.unwrap_or_default()
             ),
-            (Some(p), true) => format!(
-                "at t = {t} s the premises left their box after a certified entry: a stated assumption was violated, or the sampled-data plant left between samples (the certificate is for the discrete model at T = {p} s)"
+            FlagKind::AssumptionOrInterSampleGap => format!(
+                "at t = {t} s the premises left their box after a certified entry: a stated assumption was violated, or the sampled-data plant left between samples (the certificate is for the discrete model at T = {} s)",
+                c.period.unwrap_or_default()
             ),
         });
         out.push(CertificateTrace {
@@ -95,7 +127,21 @@ pub(super) fn traces(
             entries,
             left_box_after_certified_entry: left,
             flag,
+            flag_kind,
         });
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::FlagKind;
+
+    #[test]
+    fn only_an_unconditional_continuous_certificate_calls_a_box_exit_a_bug() {
+        assert_eq!(FlagKind::of(None, false), FlagKind::Bug);
+        assert_eq!(FlagKind::of(None, true), FlagKind::AssumptionViolated);
+        assert_eq!(FlagKind::of(Some(0.05), false), FlagKind::InterSampleGap);
+        assert_eq!(FlagKind::of(Some(0.05), true), FlagKind::AssumptionOrInterSampleGap);
+    }
 }

@@ -10,9 +10,10 @@ const AFTER_HELP: &str = "Exit codes:
      bounded (simulate), the TS models match inside their boxes (validate); sweep-ts,
      map, merge, model, rules, completions, man done
   1  some design is infeasible, inconclusive or failed verification (also when simulate or
-     codegen is asked to use it; verify: a claimed design fails, or none is claimed); or some vertex is uncontrollable; or a simulated run
-     diverged; or validate found a mismatch; or (sweep-ts/merge --fail-on-unstable) some
-     point is unstable or its simulation diverged
+     codegen is asked to use it; verify: a claimed design fails, or none is claimed); or
+     some vertex is uncontrollable; or a simulated run diverged or contradicted its
+     certificate; or validate found a mismatch; or (sweep-ts/merge --fail-on-unstable)
+     some point is unstable or its simulation diverged
   2  bad input (malformed spec or results file, unknown key or name, wrong dimensions, ...)
      or an internal failure";
 

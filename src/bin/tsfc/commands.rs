@@ -110,7 +110,16 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
     } else {
         print!("{}", render::simulation(&report));
     }
-    Ok(exit_if_all(report.runs.iter().all(|r| r.diverged_at.is_none())))
+    // A run that left the premise box after entering the certified set of an unconditional
+    // continuous certificate contradicts what synth proved: a failure, not a warning.
+    let contradiction = report
+        .runs
+        .iter()
+        .flat_map(|r| &r.certificate)
+        .any(|c| c.flag_kind == Some(tsfc::sim::certificate::FlagKind::Bug));
+    Ok(exit_if_all(
+        report.runs.iter().all(|r| r.diverged_at.is_none()) && !contradiction,
+    ))
 }
 
 fn validate(a: ValidateArgs) -> Result<u8> {

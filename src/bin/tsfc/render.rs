@@ -444,7 +444,7 @@ fn certificate_line(c: &tsfc::sim::certificate::CertificateTrace) -> String {
         let _ = writeln!(
             s,
             "  {}",
-            if f.starts_with("BUG") {
+            if c.flag_kind == Some(tsfc::sim::certificate::FlagKind::Bug) {
                 f.clone()
             } else {
                 format!("warning: {f}")
