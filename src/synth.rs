@@ -418,7 +418,7 @@ fn answer_warnings(design: &DesignSpec, att: &Attempt, period: Option<f64>) -> V
             );
         }
     }
-    if let TheoremSpec::DRegion { center, radius } = design.theorem
+    if let TheoremSpec::DRegion { center, radius, .. } = design.theorem
         && center + radius >= 0.0
     {
         warnings.push(format!(
@@ -472,9 +472,12 @@ fn theorem_info(
             }
             (settings, Some(*relaxation), None)
         }
-        TheoremSpec::DRegion { center, radius } => {
+        TheoremSpec::DRegion { center, radius, alpha } => {
             settings.insert("center".to_string(), *center);
             settings.insert("radius".to_string(), *radius);
+            if *alpha > 0.0 {
+                settings.insert("alpha".to_string(), *alpha);
+            }
             (settings, None, None)
         }
         TheoremSpec::KlugPdlf {

@@ -129,17 +129,26 @@ fn tuan_rejects_swapped_gains() {
 
 #[test]
 fn d_region_rejects_a_moved_disk() {
-    let good = verified(&continuous(), &DRegion { q: 3.0, rho: 2.0 });
+    let good = verified(
+        &continuous(),
+        &DRegion {
+            q: 3.0,
+            rho: 2.0,
+            alpha: 0.0,
+        },
+    );
     let mut moved = good.clone();
     moved.condition = Claimed::DRegion {
         center: -30.0,
         radius: 2.0,
+        alpha: 0.0,
     };
     rejected(&moved, "poles in the disk");
     let mut shrunk = good;
     shrunk.condition = Claimed::DRegion {
         center: -3.0,
         radius: 0.01,
+        alpha: 0.0,
     };
     rejected(&shrunk, "poles in the disk");
 }
@@ -301,4 +310,27 @@ fn theorem1_decay_rate_has_the_known_boundary_and_a_raised_claim_is_rejected() {
     };
     rejected(&faster, "alpha = 50");
     rejected(&faster, "He(G(h) X) + 2 alpha X < 0");
+}
+
+#[test]
+fn d_region_with_a_decay_rate_is_verified_and_a_raised_claim_rejected() {
+    let good = verified(
+        &continuous(),
+        &DRegion {
+            q: 3.0,
+            rho: 2.0,
+            alpha: 0.5,
+        },
+    );
+    assert!(
+        verify(&good, None).unwrap().max_local_real < -1.0,
+        "inside the disk (center -3, radius 2)"
+    );
+    let mut faster = good;
+    faster.condition = Claimed::DRegion {
+        center: -3.0,
+        radius: 2.0,
+        alpha: 40.0,
+    };
+    rejected(&faster, "alpha = 40");
 }

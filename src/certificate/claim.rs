@@ -24,6 +24,8 @@ pub enum Claimed {
         center: f64,
         /// The disk's radius.
         radius: f64,
+        /// The guaranteed decay rate of the Theorem 1 part (0: none).
+        alpha: f64,
     },
     /// Theorem 4 (theory.md §6): discrete time, `V = x' Q(h)⁻¹ x`, decay λ of the certificate.
     Pdlf {
@@ -101,14 +103,13 @@ impl Claim {
             shape(&self.gains[i], m, n).map_err(|e| at("K", e))?;
         }
         match (&self.condition, &self.lyapunov) {
-            (Claimed::Quadratic { alpha, .. }, Lyapunov::Quadratic { x }) => {
+            (Claimed::Quadratic { alpha, .. } | Claimed::DRegion { alpha, .. }, Lyapunov::Quadratic { x }) => {
                 shape(x, n, n).map_err(|e| format!("X {e}"))?;
                 if !(alpha.is_finite() && *alpha >= 0.0) {
                     return Err(format!("alpha = {alpha}, expected a finite value >= 0"));
                 }
                 Ok(())
             }
-            (Claimed::DRegion { .. }, Lyapunov::Quadratic { x }) => shape(x, n, n).map_err(|e| format!("X {e}")),
             (Claimed::Pdlf { .. }, Lyapunov::Pdlf { q, u, lambda }) => {
                 if q.len() != 1 && q.len() != r {
                     return Err(format!("{} Q matrices, expected 1 (common Q) or {r}", q.len()));

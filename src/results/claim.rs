@@ -52,7 +52,11 @@ pub fn claim_of(d: &DesignResult) -> std::result::Result<Claim, String> {
             let (center, radius) = (setting("center")?, setting("radius")?);
             (
                 Lyapunov::Quadratic { x: get("X")? },
-                Claimed::DRegion { center, radius },
+                Claimed::DRegion {
+                    center,
+                    radius,
+                    alpha: d.settings.get("alpha").copied().unwrap_or(0.0),
+                },
             )
         }
         Theorem::KlugPdlf => {

@@ -71,6 +71,8 @@ pub enum TheoremSpec {
         center: f64,
         /// The disk's radius.
         radius: f64,
+        /// Guaranteed decay rate of its Theorem 1 part (theory.md §10; 0: none).
+        alpha: f64,
     },
     /// Theorem 4 (theory.md §6).
     KlugPdlf {
@@ -139,7 +141,7 @@ impl Theorem {
     fn settings(&self) -> &'static [&'static str] {
         match self {
             Theorem::TanakaWang => &["relaxation", "alpha"],
-            Theorem::DRegion => &["center", "radius"],
+            Theorem::DRegion => &["center", "radius", "alpha"],
             Theorem::KlugPdlf => &["lambda", "alpha", "decay_search", "common_q", "relaxation"],
             Theorem::FengMpc => &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"],
         }
@@ -259,7 +261,8 @@ impl Ctx<'_> {
                 format!("the disk radius must be positive, got {radius}"),
             ));
         }
-        Ok(TheoremSpec::DRegion { center, radius })
+        let alpha = self.decay_rate(key, rd, params)?;
+        Ok(TheoremSpec::DRegion { center, radius, alpha })
     }
 
     /// Theorem 1's decay rate `alpha ≥ 0` (0 when absent).

@@ -554,3 +554,21 @@ fn theorem1_takes_a_decay_rate_and_refuses_a_negative_one() {
     let e = parse_str(&with("-1")).unwrap_err().to_string();
     assert!(e.contains("alpha must be ≥ 0, got -1"), "{e}");
 }
+
+#[test]
+fn theorem3_takes_a_decay_rate() {
+    let src = BASE.replacen(
+        "theorem = \"tanaka-wang\"",
+        "theorem = \"d-region\"\ncenter = -3\nradius = 1\nalpha = 0.25",
+        1,
+    );
+    let s = parse_str(&src).unwrap();
+    assert_eq!(
+        s.designs[0].theorem,
+        TheoremSpec::DRegion {
+            center: -3.0,
+            radius: 1.0,
+            alpha: 0.25
+        }
+    );
+}

@@ -16,6 +16,8 @@ pub struct DRegion {
     pub q: f64,
     /// The disk's radius.
     pub rho: f64,
+    /// Guaranteed decay rate of the Theorem 1 part (theory.md §10; 0: none).
+    pub alpha: f64,
 }
 
 impl Condition for DRegion {
@@ -24,7 +26,7 @@ impl Condition for DRegion {
     }
 
     fn build(&self, model: &TsModel) -> BuiltProblem {
-        let mut built = build_base(model, Relaxation::TanakaWang, 0.0);
+        let mut built = build_base(model, Relaxation::TanakaWang, self.alpha);
         let n = model.states.len();
         let eye2 = Mat::<f64>::identity(2 * n, 2 * n);
         for (i, v) in model.rules.iter().enumerate() {
@@ -46,7 +48,7 @@ impl Condition for DRegion {
     }
 
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
-        let mut out = required_base(model, cert, Relaxation::TanakaWang, 0.0);
+        let mut out = required_base(model, cert, Relaxation::TanakaWang, self.alpha);
         let Some(x) = cert.x() else { return out };
         for (i, v) in model.rules.iter().enumerate() {
             let m = &cert.gains[i] * x;
@@ -81,6 +83,7 @@ impl Condition for DRegion {
         super::Claimed::DRegion {
             center: -self.q,
             radius: self.rho,
+            alpha: self.alpha,
         }
     }
 }

@@ -93,9 +93,10 @@ pub fn condition(t: &TheoremSpec, period: Option<f64>) -> Box<dyn Condition> {
             relaxation: *relaxation,
             alpha: *alpha,
         }),
-        TheoremSpec::DRegion { center, radius } => Box::new(d_region::DRegion {
+        TheoremSpec::DRegion { center, radius, alpha } => Box::new(d_region::DRegion {
             q: -center,
             rho: *radius,
+            alpha: *alpha,
         }),
         TheoremSpec::KlugPdlf {
             decay,

@@ -121,7 +121,7 @@ fn loop_poles(c: &Claim, i: usize, j: usize) -> Result<LoopPoles> {
 /// `|z| < √λ` of Theorem 4.
 fn claimed_disk(c: &Claim) -> Option<(f64, f64)> {
     match (&c.condition, &c.lyapunov) {
-        (Claimed::DRegion { center, radius }, _) => Some((*center, *radius)),
+        (Claimed::DRegion { center, radius, .. }, _) => Some((*center, *radius)),
         (Claimed::Pdlf { .. }, crate::certificate::Lyapunov::Pdlf { lambda, .. }) => Some((0.0, lambda.sqrt())),
         _ => None,
     }

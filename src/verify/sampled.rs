@@ -99,7 +99,7 @@ fn at_sample(c: &Claim, h: &[f64], h_next: &[f64], roots: Option<&Roots>) -> Vec
     match (&c.condition, &c.lyapunov) {
         (Claimed::Quadratic { .. } | Claimed::DRegion { .. }, Lyapunov::Quadratic { x }) => {
             let alpha = match c.condition {
-                Claimed::Quadratic { alpha, .. } => alpha,
+                Claimed::Quadratic { alpha, .. } | Claimed::DRegion { alpha, .. } => alpha,
                 _ => 0.0,
             };
             let gx = &g * x;

@@ -91,8 +91,8 @@ pub(crate) fn conditions(c: &Claim) -> (Vec<RequiredLmi>, Vec<BoundCheck>) {
         (Claimed::Quadratic { relaxation, alpha }, Lyapunov::Quadratic { x }) => {
             (quadratic(c, x, *relaxation, *alpha), Vec::new())
         }
-        (Claimed::DRegion { center, radius }, Lyapunov::Quadratic { x }) => {
-            let mut out = quadratic(c, x, Relaxation::TanakaWang, 0.0);
+        (Claimed::DRegion { center, radius, alpha }, Lyapunov::Quadratic { x }) => {
+            let mut out = quadratic(c, x, Relaxation::TanakaWang, *alpha);
             out.extend(disk(c, x, *center, *radius));
             (out, Vec::new())
         }
