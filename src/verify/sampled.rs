@@ -2,7 +2,7 @@
 //! every corner, every pair midpoint and random points of the simplex — checked against the
 //! Lyapunov decrease itself, not against any split of the double sum. For the PDLF the next
 //! memberships differ from the current ones (`V(k+1) = x' G' Q(h+)⁻¹ G x`).
-use super::vertex::{Blocks, abs, abs_norm, norm};
+use super::vertex::{abs, abs_norm, kothare_block, norm};
 use crate::certificate::{Claim, Claimed};
 use crate::certificate::{Definiteness, Lyapunov, RequiredLmi, check};
 use crate::linalg::{sym_sqrt, symmetrize};
@@ -164,14 +164,7 @@ fn mpc_at(
 ) -> Vec<RequiredLmi> {
     let (n, m) = (x.nrows(), k.nrows());
     let (gx, qx, rkx) = (g * x, qh * x, rh * k * x);
-    let mut blk = Blocks::new(&[n, n, n, m]);
-    blk.set(0, 0, x);
-    blk.set(1, 0, &gx);
-    blk.set(1, 1, x);
-    blk.set(2, 0, &qx);
-    blk.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(gamma)));
-    blk.set(3, 0, &rkx);
-    blk.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(gamma)));
+    let blk = kothare_block(x, &gx, &qx, &rkx, gamma);
     let scale = 2.0 * norm(x)
         + abs_norm(g_abs, x)
         + abs_norm(qh, x)
@@ -180,7 +173,7 @@ fn mpc_at(
     vec![
         RequiredLmi {
             label: "cost decrease of G(h), K(h): Kothare block >= 0".into(),
-            matrix: blk.finish(),
+            matrix: blk,
             kind: Definiteness::PositiveSemidefinite,
             scale,
         },

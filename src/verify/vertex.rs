@@ -251,15 +251,7 @@ pub(crate) fn mpc_cost(c: &Claim, m: &MpcClaim, x: &Mat<f64>, gamma: f64) -> Vec
             let s_abs = (a1 + a2) * faer::Scale(0.5);
             let kbar = (&c.gains[j] + &c.gains[l]) * faer::Scale(0.5);
             let (sx, qx, rkx) = (&s * x, &qh * x, &rh * &kbar * x);
-            let sizes = [n, n, n, mm];
-            let mut blk = Blocks::new(&sizes);
-            blk.set(0, 0, x);
-            blk.set(1, 0, &sx);
-            blk.set(1, 1, x);
-            blk.set(2, 0, &qx);
-            blk.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(gamma)));
-            blk.set(3, 0, &rkx);
-            blk.set(3, 3, &(Mat::<f64>::identity(mm, mm) * faer::Scale(gamma)));
+            let blk = kothare_block(x, &sx, &qx, &rkx, gamma);
             let scale = 2.0 * norm(x)
                 + 2.0 * abs_norm(&s_abs, x)
                 + abs_norm(&qh, x)
@@ -272,7 +264,7 @@ pub(crate) fn mpc_cost(c: &Claim, m: &MpcClaim, x: &Mat<f64>, gamma: f64) -> Vec
             };
             out.push(RequiredLmi {
                 label: format!("closed loop, {which}: cost block [X, X S', X Q^1/2, X K' R^1/2; ...] >= 0"),
-                matrix: blk.finish(),
+                matrix: blk,
                 kind: Definiteness::PositiveSemidefinite,
                 scale,
             });
@@ -286,6 +278,21 @@ pub(crate) fn mpc_cost(c: &Claim, m: &MpcClaim, x: &Mat<f64>, gamma: f64) -> Vec
         }
     }
     out
+}
+
+/// The Kothare cost block `[X, (SX)', (Q½X)', (R½KX)'; SX, X, 0, 0; Q½X, 0, γI, 0; R½KX, 0, 0,
+/// γI]` from its products (theory.md §7 (b)): for a vertex pair's averaged loop or a blend.
+pub(crate) fn kothare_block(x: &Mat<f64>, sx: &Mat<f64>, qx: &Mat<f64>, rkx: &Mat<f64>, gamma: f64) -> Mat<f64> {
+    let (n, m) = (x.nrows(), rkx.nrows());
+    let mut blk = Blocks::new(&[n, n, n, m]);
+    blk.set(0, 0, x);
+    blk.set(1, 0, sx);
+    blk.set(1, 1, x);
+    blk.set(2, 0, qx);
+    blk.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(gamma)));
+    blk.set(3, 0, rkx);
+    blk.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(gamma)));
+    blk.finish()
 }
 
 /// Peaks over the invariant ellipsoid `x' X⁻¹ x ≤ 1`: `|k_jr x| ≤ sqrt(k_jr X k_jr')` per
