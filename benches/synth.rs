@@ -115,6 +115,7 @@ fn raw_solves(c: &mut Criterion) {
         let built = TanakaWang {
             relaxation: Relaxation::TanakaWang,
             alpha: 0.0,
+            ellipsoid: None,
         }
         .build(&model);
         for (kkt, name) in [(KktMethod::Faer, "faer"), (KktMethod::Qdldl, "qdldl")] {

@@ -195,8 +195,15 @@ fn rows_of(m: &faer::Mat<f64>) -> Rows {
 pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dyn SdpSolver) -> Result<DesignResult> {
     refuse_unusable(spec, design, model)?;
     let period = model.time.period();
-    let cond = condition(&design.theorem, period);
-    let (att, decay) = solve(design, model, cond.as_ref(), solver)?;
+    let (theorem, alpha_search) = alpha_search(&design.theorem, model, solver)?;
+    let cond = condition(&theorem, model);
+    let (att, decay, search) = match alpha_search {
+        Some((a, s)) => (a, None, Some(s)),
+        None => {
+            let (a, d) = solve(design, model, cond.as_ref(), solver)?;
+            (a, d, None)
+        }
+    };
     let ctrl = controllability::check_model(model)?;
     let uncontrollable_rules: Vec<usize> = ctrl.iter().filter(|c| !c.controllable).map(|c| c.rule).collect();
     let verified = att.verified();
@@ -209,7 +216,8 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
         warnings
             .push("B differs between rules: the blended compensation cancels G exactly only at the vertices".into());
     }
-    let (settings, relaxation, mpc) = theorem_info(design, cert);
+    let (settings, relaxation, mpc) = theorem_info(&theorem, cert);
+    let constraints = constraints_info(&theorem, model, &att, search.as_ref());
     let mut control_law = CONTROL_LAW.to_string();
     if compensation.is_some() {
         control_law.push_str(" + sum_i h_i Gamma_i w");
@@ -224,20 +232,7 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
         states: model.states.clone(),
         inputs: model.inputs.clone(),
         control_law,
-        premises: model
-            .premises
-            .iter()
-            .map(|p| PremiseInfo {
-                name: p.name.clone(),
-                expr: p.expr.clone(),
-                bounds: [p.lo, p.hi],
-                state_box: spec.subsystems[design.subsystem]
-                    .premises
-                    .iter()
-                    .find(|sp| sp.name == p.name)
-                    .and_then(|sp| sp.state_box.clone()),
-            })
-            .collect(),
+        premises: premise_info(spec, design, model),
         rules: model
             .rules
             .iter()
@@ -266,6 +261,7 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             search_solves: solves,
         }),
         mpc,
+        constraints,
         feasible: verified,
         verdict: verdict(&att),
         verification: att.verification,
@@ -283,6 +279,24 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
         },
         warnings,
     })
+}
+
+/// The premises with their bounds and declared boxes, as the results file records them.
+fn premise_info(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Vec<PremiseInfo> {
+    model
+        .premises
+        .iter()
+        .map(|p| PremiseInfo {
+            name: p.name.clone(),
+            expr: p.expr.clone(),
+            bounds: [p.lo, p.hi],
+            state_box: spec.subsystems[design.subsystem]
+                .premises
+                .iter()
+                .find(|sp| sp.name == p.name)
+                .and_then(|sp| sp.state_box.clone()),
+        })
+        .collect()
 }
 
 /// Designs that cannot be posed: a measured external input that B cannot cancel (theory.md
@@ -313,6 +327,116 @@ fn refuse_unusable(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Result<
         });
     }
     Ok(())
+}
+
+/// The theorem spec with another decay rate (Theorems 1 and 3).
+fn with_alpha(t: &TheoremSpec, a: f64) -> TheoremSpec {
+    let mut t = t.clone();
+    if let TheoremSpec::TanakaWang { alpha, .. } | TheoremSpec::DRegion { alpha, .. } = &mut t {
+        *alpha = a;
+    }
+    t
+}
+
+/// For a constrained Theorem 1/3 design with `decay_search = true`: the largest verified
+/// decay rate α by bisection (feasibility is monotone: `2α'X ⪯ 2αX` for α' ≤ α), the theorem
+/// spec at that α and the attempt there. Otherwise the theorem spec unchanged and `None`.
+fn alpha_search(
+    t: &TheoremSpec,
+    model: &TsModel,
+    solver: &dyn SdpSolver,
+) -> Result<(TheoremSpec, Option<(Attempt, AlphaSearch)>)> {
+    let searching = match t {
+        TheoremSpec::TanakaWang { constraints, .. } | TheoremSpec::DRegion { constraints, .. } => {
+            constraints.decay_search
+        }
+        _ => false,
+    };
+    if !searching {
+        return Ok((t.clone(), None));
+    }
+    let run = |a: f64| attempt(model, condition(&with_alpha(t, a), model).as_ref(), solver);
+    let mut best = run(0.0)?;
+    let mut solves = 1;
+    let (mut lo, mut hi) = (0.0, 1.0);
+    if best.verified() {
+        // Grow the bracket, then bisect to 0.1 % of the rate.
+        loop {
+            let a = run(hi)?;
+            solves += 1;
+            if !a.verified() || hi >= 1e6 || solves >= 60 {
+                break;
+            }
+            (lo, best) = (hi, a);
+            hi *= 4.0;
+        }
+        while hi - lo > 1e-3 * hi && solves < 60 {
+            let mid = 0.5 * (lo + hi);
+            let a = run(mid)?;
+            solves += 1;
+            if a.verified() {
+                (lo, best) = (mid, a);
+            } else {
+                hi = mid;
+            }
+        }
+    } else {
+        hi = 0.0;
+    }
+    let search = AlphaSearch {
+        alpha: lo,
+        bracket: [lo, hi],
+        solves,
+    };
+    Ok((with_alpha(t, lo), Some((best, search))))
+}
+
+/// What a constrained Theorem 1/3 design recorded: its limits by name (faces of redundant
+/// premises left out, as the design leaves them out) and the objective's value.
+fn constraints_info(
+    t: &TheoremSpec,
+    model: &TsModel,
+    att: &Attempt,
+    search: Option<&AlphaSearch>,
+) -> Option<ConstraintsInfo> {
+    let (TheoremSpec::TanakaWang { constraints: c, .. } | TheoremSpec::DRegion { constraints: c, .. }) = t else {
+        return None;
+    };
+    if c.is_empty() {
+        return None;
+    }
+    Some(ConstraintsInfo {
+        input_bounds: c
+            .input_bounds
+            .iter()
+            .map(|b| InputBoundInfo {
+                input: model.inputs[b.input].clone(),
+                bounds: [b.lo, b.hi],
+                feedforward: b.feedforward,
+            })
+            .collect(),
+        faces: c
+            .faces
+            .iter()
+            .filter(|f| !model.redundant_premises.contains(&f.premise))
+            .map(|f| FaceInfo {
+                premise: f.premise.clone(),
+                state: model.states[f.state].clone(),
+                bounds: [f.lo, f.hi],
+            })
+            .collect(),
+        steps: c
+            .steps
+            .iter()
+            .map(|(_, name, size)| StepInfo {
+                state: name.clone(),
+                size: *size,
+            })
+            .collect(),
+        maximize_step: c.maximize_step.as_ref().map(|(_, n)| n.clone()),
+        tau: att.verified().then_some(att.objective),
+        decay_search: search.cloned(),
+    })
 }
 
 /// Theorem 4's decay: `(λ, search bracket, solves)`.
@@ -461,18 +585,20 @@ fn compensation_info(model: &TsModel) -> Option<CompensationInfo> {
 
 /// The theorem's settings, relaxation and (for MPC) its quantities.
 fn theorem_info(
-    design: &DesignSpec,
+    theorem: &TheoremSpec,
     cert: Option<&Certificate>,
 ) -> (IndexMap<String, f64>, Option<Relaxation>, Option<MpcInfo>) {
     let mut settings = IndexMap::new();
-    match &design.theorem {
-        TheoremSpec::TanakaWang { relaxation, alpha } => {
+    match theorem {
+        TheoremSpec::TanakaWang { relaxation, alpha, .. } => {
             if *alpha > 0.0 {
                 settings.insert("alpha".to_string(), *alpha);
             }
             (settings, Some(*relaxation), None)
         }
-        TheoremSpec::DRegion { center, radius, alpha } => {
+        TheoremSpec::DRegion {
+            center, radius, alpha, ..
+        } => {
             settings.insert("center".to_string(), *center);
             settings.insert("radius".to_string(), *radius);
             if *alpha > 0.0 {

@@ -483,13 +483,47 @@ fn every_flag_has_help() {
     }
 }
 
+/// The input-bounded pendulum design flies the 60° release with the force clamped at its
+/// bound: it exits 0, starts inside its certified set, and never reaches the clamp.
+#[test]
+fn the_bounded_pendulum_run_stays_within_its_force_bound() {
+    let out = tsfc()
+        .args([
+            "simulate",
+            "examples/pendulum.toml",
+            "--scenario",
+            "from_60deg_bounded",
+            "--json",
+        ])
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    let s: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    let run = &s["runs"][0];
+    assert!(run["diverged_at"].is_null());
+    let peak = run["metrics"]["peak_input"]["u"].as_f64().unwrap();
+    assert!(peak < 2000.0, "peak force {peak}");
+    assert_eq!(run["metrics"]["saturation_time"].as_f64(), Some(0.0));
+    assert_eq!(run["certificate"][0]["entries"][0]["inside"], true);
+}
+
 #[test]
 fn simulate_takes_output_and_the_old_out_spelling() {
     for flag in ["-o", "--output", "--out"] {
         let dir = tempfile::tempdir().unwrap();
         let out = dir.path().join("sim");
         tsfc()
-            .args(["simulate", "examples/pendulum.toml", "--run", "d-region", flag])
+            .args([
+                "simulate",
+                "examples/pendulum.toml",
+                "--scenario",
+                "from_60deg",
+                "--run",
+                "d-region",
+                flag,
+            ])
             .arg(&out)
             .assert()
             .code(0);

@@ -380,6 +380,7 @@ fn tuan_relaxation_contains_the_tanaka_wang_set() {
             &TanakaWang {
                 relaxation: Relaxation::TanakaWang,
                 alpha: 0.0,
+                ellipsoid: None,
             },
             &solver,
         )
@@ -390,6 +391,7 @@ fn tuan_relaxation_contains_the_tanaka_wang_set() {
             &TanakaWang {
                 relaxation: Relaxation::Tuan,
                 alpha: 0.0,
+                ellipsoid: None,
             },
             &solver,
         )

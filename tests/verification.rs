@@ -91,6 +91,7 @@ fn tanaka_wang_rejects_a_negated_gain_swapped_gains_and_an_indefinite_x() {
         &TanakaWang {
             relaxation: Relaxation::TanakaWang,
             alpha: 0.0,
+            ellipsoid: None,
         },
     );
     let mut neg = good.clone();
@@ -110,6 +111,7 @@ fn tuan_rejects_swapped_gains() {
         &TanakaWang {
             relaxation: Relaxation::Tuan,
             alpha: 0.0,
+            ellipsoid: None,
         },
     );
     assert!(matches!(
@@ -135,6 +137,7 @@ fn d_region_rejects_a_moved_disk() {
             q: 3.0,
             rho: 2.0,
             alpha: 0.0,
+            ellipsoid: None,
         },
     );
     let mut moved = good.clone();
@@ -142,6 +145,7 @@ fn d_region_rejects_a_moved_disk() {
         center: -30.0,
         radius: 2.0,
         alpha: 0.0,
+        ellipsoid: None,
     };
     rejected(&moved, "poles in the disk");
     let mut shrunk = good;
@@ -149,6 +153,7 @@ fn d_region_rejects_a_moved_disk() {
         center: -3.0,
         radius: 0.01,
         alpha: 0.0,
+        ellipsoid: None,
     };
     rejected(&shrunk, "poles in the disk");
 }
@@ -265,6 +270,7 @@ fn a_claim_with_wrong_shapes_is_an_error_naming_the_matrix() {
         &TanakaWang {
             relaxation: Relaxation::TanakaWang,
             alpha: 0.0,
+            ellipsoid: None,
         },
     );
     c.gains[1] = Mat::zeros(1, 3);
@@ -290,6 +296,7 @@ fn theorem1_decay_rate_has_the_known_boundary_and_a_raised_claim_is_rejected() {
         let cond = TanakaWang {
             relaxation: Relaxation::TanakaWang,
             alpha,
+            ellipsoid: None,
         };
         let a = attempt(&stable_scalar(), &cond, &solver).unwrap();
         assert_eq!(a.verified(), feasible, "alpha {alpha}: {:?}", a.status);
@@ -299,6 +306,7 @@ fn theorem1_decay_rate_has_the_known_boundary_and_a_raised_claim_is_rejected() {
     let cond = TanakaWang {
         relaxation: Relaxation::TanakaWang,
         alpha: 0.9,
+        ellipsoid: None,
     };
     let good = verified(&continuous(), &cond);
     let v = verify(&good, None).unwrap();
@@ -307,6 +315,7 @@ fn theorem1_decay_rate_has_the_known_boundary_and_a_raised_claim_is_rejected() {
     faster.condition = Claimed::Quadratic {
         relaxation: Relaxation::TanakaWang,
         alpha: 50.0,
+        ellipsoid: None,
     };
     rejected(&faster, "alpha = 50");
     rejected(&faster, "He(G(h) X) + 2 alpha X < 0");
@@ -320,6 +329,7 @@ fn d_region_with_a_decay_rate_is_verified_and_a_raised_claim_rejected() {
             q: 3.0,
             rho: 2.0,
             alpha: 0.5,
+            ellipsoid: None,
         },
     );
     assert!(
@@ -331,6 +341,7 @@ fn d_region_with_a_decay_rate_is_verified_and_a_raised_claim_rejected() {
         center: -3.0,
         radius: 2.0,
         alpha: 40.0,
+        ellipsoid: None,
     };
     rejected(&faster, "alpha = 40");
 }

@@ -16,6 +16,8 @@ pub enum Claimed {
         relaxation: Relaxation,
         /// The guaranteed decay rate: `V̇ ≤ −2α V` (0: plain stability; theory.md §10).
         alpha: f64,
+        /// Limits on the invariant ellipsoid `{e' X⁻¹ e ≤ 1}` (constrained designs).
+        ellipsoid: Option<EllipsoidLimits>,
     },
     /// Theorem 3 (theory.md §5): Theorem 1 (Tanaka–Wang split) plus the local poles in the
     /// disk of this center and radius in the s-plane.
@@ -26,6 +28,8 @@ pub enum Claimed {
         radius: f64,
         /// The guaranteed decay rate of the Theorem 1 part (0: none).
         alpha: f64,
+        /// Limits on the invariant ellipsoid `{e' X⁻¹ e ≤ 1}` (constrained designs).
+        ellipsoid: Option<EllipsoidLimits>,
     },
     /// Theorem 4 (theory.md §6): discrete time, `V = x' Q(h)⁻¹ x`, decay λ of the certificate.
     Pdlf {
@@ -34,6 +38,50 @@ pub enum Claimed {
     },
     /// Theorem 5 (theory.md §7): discrete time, the cost bound `γ` of the certificate.
     Mpc(MpcClaim),
+}
+
+/// What a constrained design claims of its invariant ellipsoid `E = {e : e' X⁻¹ e ≤ 1}`
+/// (theory.md §10), in design-model coordinates (error from the reference).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EllipsoidLimits {
+    /// `(state k, d)`: `|e_k| ≤ d` on E (E inside that face of the premise box).
+    pub faces: Vec<(usize, f64)>,
+    /// `(input j, d)`: the feedback part of input j stays within `±d` on E, for every rule's
+    /// gain (d is the room between the feedforward and the nearer limit).
+    pub input_room: Vec<(usize, f64)>,
+    /// Errors that must lie in E (required initial errors or reference steps).
+    pub required: Vec<Vec<f64>>,
+}
+
+impl EllipsoidLimits {
+    /// Shapes and finiteness against `n` states and `m` inputs.
+    pub fn check(&self, n: usize, m: usize) -> Result<(), String> {
+        for &(k, d) in &self.faces {
+            if k >= n || !(d.is_finite() && d > 0.0) {
+                return Err(format!(
+                    "ellipsoid face on state {k} with half-width {d}: expected a state index below {n} and a finite d > 0"
+                ));
+            }
+        }
+        for &(j, d) in &self.input_room {
+            if j >= m || !(d.is_finite() && d > 0.0) {
+                return Err(format!(
+                    "ellipsoid input room {d} on input {j}: expected an input index below {m} and a finite room > 0"
+                ));
+            }
+        }
+        if let Some(e) = self
+            .required
+            .iter()
+            .find(|e| e.len() != n || e.iter().any(|v| !v.is_finite()))
+        {
+            return Err(format!(
+                "a required error has {} entries, expected {n} finite ones",
+                e.len()
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The quantities a Theorem 5 design is verified against.
@@ -103,12 +151,15 @@ impl Claim {
             shape(&self.gains[i], m, n).map_err(|e| at("K", e))?;
         }
         match (&self.condition, &self.lyapunov) {
-            (Claimed::Quadratic { alpha, .. } | Claimed::DRegion { alpha, .. }, Lyapunov::Quadratic { x }) => {
+            (
+                Claimed::Quadratic { alpha, ellipsoid, .. } | Claimed::DRegion { alpha, ellipsoid, .. },
+                Lyapunov::Quadratic { x },
+            ) => {
                 shape(x, n, n).map_err(|e| format!("X {e}"))?;
                 if !(alpha.is_finite() && *alpha >= 0.0) {
                     return Err(format!("alpha = {alpha}, expected a finite value >= 0"));
                 }
-                Ok(())
+                ellipsoid.as_ref().map_or(Ok(()), |e| e.check(n, m))
             }
             (Claimed::Pdlf { .. }, Lyapunov::Pdlf { q, u, lambda }) => {
                 if q.len() != 1 && q.len() != r {

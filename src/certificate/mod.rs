@@ -4,7 +4,7 @@
 //! matrices) and `verify` (which checks them), so neither depends on the other.
 mod claim;
 use crate::linalg::sym_eigenvalues;
-pub use claim::{Claim, Claimed, MpcClaim};
+pub use claim::{Claim, Claimed, EllipsoidLimits, MpcClaim};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 

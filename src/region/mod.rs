@@ -134,6 +134,10 @@ pub struct CertifiedRegion {
     pub peak_inputs: Vec<PeakInput>,
     /// The largest `|e_k|` per state on the set (null when unbounded).
     pub extents: Vec<StateExtent>,
+    /// The largest initial error along each state axis (the other errors 0) inside the set:
+    /// `sqrt(level / P_kk)` (e.g. the largest certified release angle from rest).
+    #[serde(default)]
+    pub initial_errors: Vec<StateExtent>,
     /// For premises on states of other designs in the same results file: whether those
     /// designs' certified sets keep the premise inside its box (theory.md §9, cascades).
     #[serde(default)]
@@ -163,7 +167,19 @@ impl CertifiedRegion {
             })
             .collect();
         let steps = if steps.is_empty() {
-            "no state whose step is an equilibrium".to_string()
+            let starts: Vec<String> = self
+                .initial_errors
+                .iter()
+                .filter_map(|e| e.max_abs.map(|v| format!("{} {v:.4}", e.state)))
+                .collect();
+            if starts.is_empty() {
+                "no state whose step is an equilibrium".to_string()
+            } else {
+                format!(
+                    "initial errors along one state (the others 0) up to {}",
+                    starts.join(", ")
+                )
+            }
         } else {
             format!("steps of {}", steps.join(", "))
         };
@@ -527,8 +543,15 @@ pub fn certified_region(inp: &RegionInput) -> Result<CertifiedRegion, String> {
             max_abs: level.map(|l| (l * m.support_sq(k)).sqrt()),
         })
         .collect();
+    let initial_errors = (0..n)
+        .map(|k| StateExtent {
+            state: inp.states[k].clone(),
+            max_abs: level.map(|l| (l / m.start(k)).sqrt()),
+        })
+        .collect();
     Ok(CertifiedRegion {
         extents,
+        initial_errors,
         cascade: Vec::new(),
         lyapunov: m.describe(),
         level,

@@ -17,6 +17,7 @@ fn claim(x: Mat<f64>, k: Mat<f64>, a: Mat<f64>) -> Claim {
         condition: Claimed::Quadratic {
             relaxation: Relaxation::TanakaWang,
             alpha: 0.0,
+            ellipsoid: None,
         },
     }
 }

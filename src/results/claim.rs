@@ -34,12 +34,14 @@ pub fn claim_of(d: &DesignResult) -> std::result::Result<Claim, String> {
             .ok_or_else(|| format!("certificate matrix {name} is missing"))
     };
     let relaxation = || d.relaxation.ok_or_else(|| "the relaxation is missing".to_string());
+    let ellipsoid = d.constraints.as_ref().map(|c| c.limits(d)).transpose()?;
     let (lyapunov, condition) = match d.theorem {
         Theorem::TanakaWang => (
             Lyapunov::Quadratic { x: get("X")? },
             Claimed::Quadratic {
                 relaxation: relaxation()?,
                 alpha: d.settings.get("alpha").copied().unwrap_or(0.0),
+                ellipsoid,
             },
         ),
         Theorem::DRegion => {
@@ -56,6 +58,7 @@ pub fn claim_of(d: &DesignResult) -> std::result::Result<Claim, String> {
                     center,
                     radius,
                     alpha: d.settings.get("alpha").copied().unwrap_or(0.0),
+                    ellipsoid,
                 },
             )
         }

@@ -2,9 +2,11 @@
 //! Later stages (codegen, sweeps) read it back, so it derives both directions.
 mod check;
 mod claim;
+mod constraints;
 mod region;
 pub use check::check;
 pub use claim::{DesignCheck, claim_of, reverify};
+pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
 pub use region::{add_regions, region_of};
 
 use crate::linalg::to_rows;
@@ -383,6 +385,9 @@ pub struct DesignResult {
     pub decay: Option<DecayInfo>,
     /// Theorem 5's quantities.
     pub mpc: Option<MpcInfo>,
+    /// A constrained Theorem 1/3 design's limits and objective (theory.md §10).
+    #[serde(default)]
+    pub constraints: Option<ConstraintsInfo>,
     /// `verdict == feasible` (kept for readers of schema version 1).
     pub feasible: bool,
     /// The outcome.

@@ -42,6 +42,17 @@ fn premises(d: &DesignResult, spec: &SpecInfo) -> Result<Vec<PremiseInput>, Stri
 fn limits(d: &DesignResult, spec: &SpecInfo) -> (Vec<InputLimit>, Vec<String>) {
     let mut out = Vec::new();
     let mut notes = Vec::new();
+    for b in d.constraints.iter().flat_map(|c| &c.input_bounds) {
+        if let Some(input) = d.inputs.iter().position(|i| *i == b.input) {
+            out.push(InputLimit {
+                input,
+                lo: b.bounds[0],
+                hi: b.bounds[1],
+                feedforward: b.feedforward,
+                source: "the design's input_bounds".into(),
+            });
+        }
+    }
     if let Some(m) = &d.mpc
         && let Some(b) = &m.input_bounds
     {

@@ -1,6 +1,7 @@
 //! `[designs.*]`: which subsystem, which theorem, and the theorem's settings. Every setting
 //! is a declared field (so typos are unknown-key errors); a setting that does not belong to
 //! the chosen theorem is an error naming it.
+use super::constraints::{Constraints, design_states};
 use super::raw::{RawDesign, RawValue, SValue};
 use super::{Ctx, Subsystem, TimeDomain};
 use crate::error::Result;
@@ -64,6 +65,8 @@ pub enum TheoremSpec {
         relaxation: Relaxation,
         /// Guaranteed decay rate: `V̇ ≤ −2α V` (theory.md §10; 0: plain stability).
         alpha: f64,
+        /// Input bounds, premise box, required steps, objective (theory.md §10).
+        constraints: Constraints,
     },
     /// Theorem 3 (theory.md §5): disk with `center` (= −q < 0) and `radius` (> 0).
     DRegion {
@@ -73,6 +76,8 @@ pub enum TheoremSpec {
         radius: f64,
         /// Guaranteed decay rate of its Theorem 1 part (theory.md §10; 0: none).
         alpha: f64,
+        /// Input bounds, premise box, required steps, objective (theory.md §10).
+        constraints: Constraints,
     },
     /// Theorem 4 (theory.md §6).
     KlugPdlf {
@@ -140,8 +145,27 @@ impl Theorem {
     /// The settings a design of this theorem accepts; anything else present is an error.
     fn settings(&self) -> &'static [&'static str] {
         match self {
-            Theorem::TanakaWang => &["relaxation", "alpha"],
-            Theorem::DRegion => &["center", "radius", "alpha"],
+            Theorem::TanakaWang => &[
+                "relaxation",
+                "alpha",
+                "decay_search",
+                "input_bounds",
+                "feedforward",
+                "box",
+                "steps",
+                "maximize_step",
+            ],
+            Theorem::DRegion => &[
+                "center",
+                "radius",
+                "alpha",
+                "decay_search",
+                "input_bounds",
+                "feedforward",
+                "box",
+                "steps",
+                "maximize_step",
+            ],
             Theorem::KlugPdlf => &["lambda", "alpha", "decay_search", "common_q", "relaxation"],
             Theorem::FengMpc => &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"],
         }
@@ -218,8 +242,9 @@ impl Ctx<'_> {
             Theorem::TanakaWang => TheoremSpec::TanakaWang {
                 relaxation: relaxation()?,
                 alpha: self.decay_rate(&key, rd, params)?,
+                constraints: self.constraints(&key, rd, sub, params)?,
             },
-            Theorem::DRegion => self.d_region(&key, rd, params)?,
+            Theorem::DRegion => self.d_region(&key, rd, sub, params)?,
             Theorem::KlugPdlf => {
                 let decay = self.decay(&key, rd, params)?;
                 TheoremSpec::KlugPdlf {
@@ -233,7 +258,13 @@ impl Ctx<'_> {
     }
 
     /// Theorem 3's disk: `center < 0`, `radius > 0`.
-    fn d_region(&self, key: &str, rd: &RawDesign, params: &IndexMap<String, f64>) -> Result<TheoremSpec> {
+    fn d_region(
+        &self,
+        key: &str,
+        rd: &RawDesign,
+        sub: &Subsystem,
+        params: &IndexMap<String, f64>,
+    ) -> Result<TheoremSpec> {
         let num = |field: &str, v: &SValue| self.number(&format!("{key}.{field}"), v, params);
         let need = |field: &str, v: &Option<SValue>| -> Result<f64> {
             let v = v.as_ref().ok_or_else(|| {
@@ -262,7 +293,13 @@ impl Ctx<'_> {
             ));
         }
         let alpha = self.decay_rate(key, rd, params)?;
-        Ok(TheoremSpec::DRegion { center, radius, alpha })
+        let constraints = self.constraints(key, rd, sub, params)?;
+        Ok(TheoremSpec::DRegion {
+            center,
+            radius,
+            alpha,
+            constraints,
+        })
     }
 
     /// Theorem 1's decay rate `alpha ≥ 0` (0 when absent).
@@ -326,7 +363,7 @@ impl Ctx<'_> {
         })
     }
 
-    fn vector(
+    pub(super) fn vector(
         &self,
         key: &str,
         v: &Spanned<Vec<SValue>>,
@@ -422,10 +459,8 @@ impl Ctx<'_> {
         Ok(m)
     }
 
-    // Length: the MPC settings (x0, Q, R, bounds, feedforward, output bounds) checked key by key.
     fn mpc(&self, key: &str, rd: &RawDesign, sub: &Subsystem, params: &IndexMap<String, f64>) -> Result<MpcSpec> {
-        let mut states = sub.states.clone();
-        states.extend(sub.integral.iter().map(|&k| format!("int_{}", sub.states[k])));
+        let states = design_states(sub);
         let n = states.len();
         let m = sub.inputs.len();
         let missing = |f: &str, what: &str| {
@@ -458,56 +493,8 @@ impl Ctx<'_> {
             m,
             params,
         )?;
-        let feedforward = match &rd.feedforward {
-            Some(f) => self.vector(
-                &format!("{key}.feedforward"),
-                f,
-                m,
-                &format!("one per input: {}", sub.inputs.join(", ")),
-                params,
-            )?,
-            None => vec![0.0; m],
-        };
-        let input_bounds = match &rd.input_bounds {
-            None => None,
-            Some(b) => {
-                let bk = format!("{key}.input_bounds");
-                if b.get_ref().len() != m {
-                    return Err(self.err(
-                        &bk,
-                        Some(b.span()),
-                        format!("expected {m} pairs [lo, hi] (one per input: {})", sub.inputs.join(", ")),
-                    ));
-                }
-                let mut out = Vec::new();
-                for (i, pair) in b.get_ref().iter().enumerate() {
-                    if pair.len() != 2 {
-                        return Err(self.err(&bk, Some(b.span()), format!("entry {} must be [lo, hi]", i + 1)));
-                    }
-                    let lo = self.number(&format!("{bk}[{i}][0]"), &pair[0], params)?;
-                    let hi = self.number(&format!("{bk}[{i}][1]"), &pair[1], params)?;
-                    if lo >= hi {
-                        return Err(self.err(
-                            &bk,
-                            Some(b.span()),
-                            format!("input {}: expected lo < hi, got [{lo}, {hi}]", sub.inputs[i]),
-                        ));
-                    }
-                    if !(lo < feedforward[i] && feedforward[i] < hi) {
-                        return Err(self.err(
-                            &bk,
-                            Some(b.span()),
-                            format!(
-                                "input {}: the feedforward {} must lie strictly inside [{lo}, {hi}]",
-                                sub.inputs[i], feedforward[i]
-                            ),
-                        ));
-                    }
-                    out.push((lo, hi));
-                }
-                Some(out)
-            }
-        };
+        let feedforward = self.feedforward(key, rd, sub, params)?;
+        let input_bounds = self.input_bounds(key, rd, sub, &feedforward, params)?;
         let mut output_bounds = Vec::new();
         if let Some(ob) = &rd.output_bounds {
             for (name, v) in ob.get_ref() {

@@ -2,11 +2,13 @@
 //!
 //! Every problem is a [`TsfcError::Spec`] naming the file, the key path (and line:column) and
 //! what was expected; TOML syntax and shape errors come from toml with their own positions.
+mod constraints;
 mod design;
 mod raw;
 mod scenario;
 mod subsystem;
 
+pub use constraints::{BoxFace, Constraints, InputBound};
 pub use design::{Decay, MpcSpec, Relaxation, Theorem, TheoremSpec};
 pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
 

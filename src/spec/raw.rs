@@ -155,6 +155,10 @@ pub struct RawDesign {
     pub input_bounds: Option<Spanned<Vec<Vec<SValue>>>>,
     pub feedforward: Option<Spanned<Vec<SValue>>>,
     pub output_bounds: Option<Spanned<IndexMap<String, SValue>>>,
+    #[serde(rename = "box")]
+    pub in_box: Option<Spanned<bool>>,
+    pub steps: Option<Spanned<IndexMap<String, SValue>>>,
+    pub maximize_step: Option<Spanned<String>>,
 }
 
 impl RawDesign {
@@ -169,7 +173,8 @@ impl RawDesign {
         check!(center => "center", radius => "radius", lambda => "lambda", alpha => "alpha",
             decay_search => "decay_search", common_q => "common_q", relaxation => "relaxation",
             x0 => "x0", q => "Q", r => "R", input_bounds => "input_bounds",
-            feedforward => "feedforward", output_bounds => "output_bounds");
+            feedforward => "feedforward", output_bounds => "output_bounds", in_box => "box",
+            steps => "steps", maximize_step => "maximize_step");
         v
     }
 }

@@ -47,6 +47,7 @@ fn base_spec_parses_with_resolved_parameters() {
         TheoremSpec::TanakaWang {
             relaxation: Relaxation::TanakaWang,
             alpha: 0.0,
+            constraints: Default::default(),
         }
     );
     assert_eq!(s.name, "test");
@@ -549,6 +550,7 @@ fn theorem1_takes_a_decay_rate_and_refuses_a_negative_one() {
         TheoremSpec::TanakaWang {
             relaxation: Relaxation::TanakaWang,
             alpha: 0.5,
+            constraints: Default::default(),
         }
     );
     let e = parse_str(&with("-1")).unwrap_err().to_string();
@@ -568,7 +570,8 @@ fn theorem3_takes_a_decay_rate() {
         TheoremSpec::DRegion {
             center: -3.0,
             radius: 1.0,
-            alpha: 0.25
+            alpha: 0.25,
+            constraints: Default::default(),
         }
     );
 }

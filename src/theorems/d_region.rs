@@ -2,7 +2,8 @@
 //! every rule, `[−ρX, qX + A_i X − B_i M_i; *, −ρX] ≺ 0`, which places the eigenvalues of
 //! each local loop `A_i − B_i K_i` in the disk of center `−q`, radius `ρ`. Cross loops
 //! `A_i − B_i K_j` are not constrained (they are reported by verification).
-//! Normalized like Theorem 1: each disk condition `⪯ −I`.
+//! Normalized like Theorem 1: each disk condition `⪯ −I` (constrained: `⪯ −margin I`).
+use super::ellipsoid::{self, EllipsoidDesign};
 use super::tanaka_wang::{build_base, certificate_base, required_base};
 use super::{BuiltProblem, Certificate, Condition, Definiteness, Disk, RequiredLmi, block2, fro};
 use crate::lmi::AffineMat;
@@ -18,6 +19,8 @@ pub struct DRegion {
     pub rho: f64,
     /// Guaranteed decay rate of the Theorem 1 part (theory.md §10; 0: none).
     pub alpha: f64,
+    /// The invariant-ellipsoid constraints and objective (theory.md §10), if constrained.
+    pub ellipsoid: Option<EllipsoidDesign>,
 }
 
 impl Condition for DRegion {
@@ -26,9 +29,10 @@ impl Condition for DRegion {
     }
 
     fn build(&self, model: &TsModel) -> BuiltProblem {
-        let mut built = build_base(model, Relaxation::TanakaWang, self.alpha);
+        let e = self.ellipsoid.as_ref();
+        let mut built = build_base(model, Relaxation::TanakaWang, self.alpha, e);
         let n = model.states.len();
-        let eye2 = Mat::<f64>::identity(2 * n, 2 * n);
+        let eye2 = Mat::<f64>::identity(2 * n, 2 * n) * faer::Scale(ellipsoid::margin(model, e));
         for (i, v) in model.rules.iter().enumerate() {
             let p = &built.problem;
             let x = p.var(built.var("X"));
@@ -39,16 +43,17 @@ impl Condition for DRegion {
                 .minus(&p.var(built.var(&format!("M{}", i + 1))).lmul(&v.b));
             let diag = x.scale_by(-self.rho);
             let blk = AffineMat::block(&[vec![diag.clone(), off.clone()], vec![off.t(), diag]]);
-            built
-                .problem
-                .require_nsd(format!("rule {}: disk block + I <= 0", i + 1), blk.plus_const(&eye2));
+            built.problem.require_nsd(
+                format!("rule {}: disk block + margin I <= 0", i + 1),
+                blk.plus_const(&eye2),
+            );
             built.lmis += 1;
         }
         built
     }
 
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
-        let mut out = required_base(model, cert, Relaxation::TanakaWang, self.alpha);
+        let mut out = required_base(model, cert, Relaxation::TanakaWang, self.alpha, self.ellipsoid.as_ref());
         let Some(x) = cert.x() else { return out };
         for (i, v) in model.rules.iter().enumerate() {
             let m = &cert.gains[i] * x;
@@ -84,6 +89,7 @@ impl Condition for DRegion {
             center: -self.q,
             radius: self.rho,
             alpha: self.alpha,
+            ellipsoid: self.ellipsoid.as_ref().map(|e| e.limits.clone()),
         }
     }
 }

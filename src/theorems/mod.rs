@@ -4,6 +4,7 @@
 //! certificate, for the verifier (`verify`, which this module never calls).
 pub mod analysis;
 pub mod d_region;
+pub mod ellipsoid;
 pub mod feng_mpc;
 pub mod klug_pdlf;
 pub mod tanaka_wang;
@@ -86,17 +87,30 @@ pub fn claim(model: &TsModel, cond: &dyn Condition, cert: &Certificate) -> Claim
     }
 }
 
-/// The condition for a theorem spec; `period` is the subsystem's sampling period (discrete).
-pub fn condition(t: &TheoremSpec, period: Option<f64>) -> Box<dyn Condition> {
+/// The condition for a theorem spec on its model (the model's sampling period, for
+/// discrete designs, and its redundant premises, which a premise box leaves out).
+pub fn condition(t: &TheoremSpec, model: &TsModel) -> Box<dyn Condition> {
+    let period = model.time.period();
     match t {
-        TheoremSpec::TanakaWang { relaxation, alpha } => Box::new(tanaka_wang::TanakaWang {
+        TheoremSpec::TanakaWang {
+            relaxation,
+            alpha,
+            constraints,
+        } => Box::new(tanaka_wang::TanakaWang {
             relaxation: *relaxation,
             alpha: *alpha,
+            ellipsoid: ellipsoid::design_of(constraints, model),
         }),
-        TheoremSpec::DRegion { center, radius, alpha } => Box::new(d_region::DRegion {
+        TheoremSpec::DRegion {
+            center,
+            radius,
+            alpha,
+            constraints,
+        } => Box::new(d_region::DRegion {
             q: -center,
             rho: *radius,
             alpha: *alpha,
+            ellipsoid: ellipsoid::design_of(constraints, model),
         }),
         TheoremSpec::KlugPdlf {
             decay,

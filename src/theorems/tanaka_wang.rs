@@ -7,6 +7,9 @@
 //! strict feasibility is equivalent to `X ⪰ I` with every condition `⪯ −I` (scale any strict
 //! solution up). Among those we minimize `t` with `X ⪯ t I`: a bounded problem whose solution
 //! has a condition number of X at most t, and whose verdict does not depend on the margin.
+//! A constrained design (input bounds, premise box, required steps; theory.md §10) replaces
+//! the normalization and objective by the ellipsoid's (see [`super::ellipsoid`]).
+use super::ellipsoid::{self, EllipsoidDesign};
 use super::{BuiltProblem, Certificate, Condition, Definiteness, Lyapunov, RequiredLmi, double_sum_conditions, fro};
 use crate::linalg::right_solve_spd;
 use crate::lmi::{AffineMat, LmiProblem};
@@ -21,23 +24,40 @@ pub struct TanakaWang {
     /// Guaranteed decay rate α ≥ 0: every `M_ij` gets `+ 2α X`, so `V̇ ≤ −2α V` for the
     /// blended loop (Σ h_i h_j = 1; theory.md §10).
     pub alpha: f64,
+    /// The invariant-ellipsoid constraints and objective (theory.md §10), if constrained.
+    pub ellipsoid: Option<EllipsoidDesign>,
 }
 
 /// Variables, normalization and the Theorem 1 conditions; shared by Theorem 3, which adds
 /// its disk conditions to the same problem.
-pub(crate) fn build_base(model: &TsModel, relaxation: Relaxation, alpha: f64) -> BuiltProblem {
+pub(crate) fn build_base(
+    model: &TsModel,
+    relaxation: Relaxation,
+    alpha: f64,
+    ellipsoid: Option<&EllipsoidDesign>,
+) -> BuiltProblem {
     let n = model.states.len();
     let m = model.inputs.len();
     let r = model.rules.len();
     let mut p = LmiProblem::new();
     let x = p.symmetric("X", n);
     let mv: Vec<_> = (0..r).map(|i| p.full(&format!("M{}", i + 1), m, n)).collect();
-    let t = p.scalar("t");
-    let eye = Mat::<f64>::identity(n, n);
     let xe = p.var(x);
-    p.require_psd("X - I >= 0", xe.plus_const(&(&eye * faer::Scale(-1.0))));
-    p.require_psd("t I - X >= 0", p.var(t).times_identity(n).minus(&xe));
-    p.minimize_scalar(t, 1.0);
+    let margin = ellipsoid::margin(model, ellipsoid);
+    let eye = Mat::<f64>::identity(n, n) * faer::Scale(margin);
+    let (mut lmis, objective) = match ellipsoid {
+        None => {
+            let t = p.scalar("t");
+            p.require_psd("X - I >= 0", xe.plus_const(&(&eye * faer::Scale(-1.0))));
+            p.require_psd("t I - X >= 0", p.var(t).times_identity(n).minus(&xe));
+            p.minimize_scalar(t, 1.0);
+            (2, ("t", t))
+        }
+        Some(e) => {
+            let (added, tau) = ellipsoid::add(&mut p, x, &mv, e);
+            (added, ("tau", tau))
+        }
+    };
 
     let m_exprs: Vec<AffineMat> = mv.iter().map(|v| p.var(*v)).collect();
     // M_ij = He(A_i X − B_i M_j) + 2α X
@@ -48,16 +68,15 @@ pub(crate) fn build_base(model: &TsModel, relaxation: Relaxation, alpha: f64) ->
             .plus(&xe.scale_by(2.0 * alpha))
     };
     let (conds, pairs_dropped) = double_sum_conditions(r, relaxation, model.common_b());
-    let mut lmis = 2;
     for (label, terms) in conds {
         let mut f = AffineMat::zeros(n, n);
         for (c, i, j) in terms {
             f = f.plus(&mij(i, j).scale_by(c));
         }
-        p.require_nsd(format!("{label} <= -I"), f.plus_const(&eye));
+        p.require_nsd(format!("{label} <= -{margin:.1e} I"), f.plus_const(&eye));
         lmis += 1;
     }
-    let mut vars = vec![("X".to_string(), x), ("t".to_string(), t)];
+    let mut vars = vec![("X".to_string(), x), (objective.0.to_string(), objective.1)];
     vars.extend(mv.iter().enumerate().map(|(i, v)| (format!("M{}", i + 1), *v)));
     BuiltProblem {
         problem: p,
@@ -86,6 +105,7 @@ pub(crate) fn required_base(
     cert: &Certificate,
     relaxation: Relaxation,
     alpha: f64,
+    ellipsoid: Option<&EllipsoidDesign>,
 ) -> Vec<RequiredLmi> {
     let Lyapunov::Quadratic { x } = &cert.lyapunov else {
         return vec![RequiredLmi::unusable("Theorem 1", cert)];
@@ -132,6 +152,9 @@ pub(crate) fn required_base(
             scale,
         });
     }
+    if let Some(e) = ellipsoid {
+        out.extend(ellipsoid::required(&e.limits, cert));
+    }
     out
 }
 
@@ -140,13 +163,13 @@ impl Condition for TanakaWang {
         crate::spec::Theorem::TanakaWang
     }
     fn build(&self, model: &TsModel) -> BuiltProblem {
-        build_base(model, self.relaxation, self.alpha)
+        build_base(model, self.relaxation, self.alpha, self.ellipsoid.as_ref())
     }
     fn certificate(&self, built: &BuiltProblem, x: &[f64]) -> Option<Certificate> {
         certificate_base(built, x, built.vars.iter().filter(|(n, _)| n.starts_with('M')).count())
     }
     fn required(&self, model: &TsModel, cert: &Certificate) -> Vec<RequiredLmi> {
-        required_base(model, cert, self.relaxation, self.alpha)
+        required_base(model, cert, self.relaxation, self.alpha, self.ellipsoid.as_ref())
     }
     fn relaxation(&self) -> Option<Relaxation> {
         Some(self.relaxation)
@@ -155,6 +178,7 @@ impl Condition for TanakaWang {
         super::Claimed::Quadratic {
             relaxation: self.relaxation,
             alpha: self.alpha,
+            ellipsoid: self.ellipsoid.as_ref().map(|e| e.limits.clone()),
         }
     }
 }

@@ -11,6 +11,7 @@
 //!
 //! A design is verified only when every level run passes. faer computes every eigenvalue;
 //! the closed-loop poles of every local and cross loop are reported.
+mod ellipsoid;
 pub mod online;
 pub mod sampled;
 mod vertex;

@@ -88,13 +88,26 @@ fn positive(label: &str, m: &Mat<f64>) -> RequiredLmi {
 /// Every level-1 condition of the claim, and its scalar bounds.
 pub(crate) fn conditions(c: &Claim) -> (Vec<RequiredLmi>, Vec<BoundCheck>) {
     match (&c.condition, &c.lyapunov) {
-        (Claimed::Quadratic { relaxation, alpha }, Lyapunov::Quadratic { x }) => {
-            (quadratic(c, x, *relaxation, *alpha), Vec::new())
-        }
-        (Claimed::DRegion { center, radius, alpha }, Lyapunov::Quadratic { x }) => {
+        (
+            Claimed::Quadratic {
+                relaxation,
+                alpha,
+                ellipsoid,
+            },
+            Lyapunov::Quadratic { x },
+        ) => (quadratic(c, x, *relaxation, *alpha), limit_checks(c, x, ellipsoid)),
+        (
+            Claimed::DRegion {
+                center,
+                radius,
+                alpha,
+                ellipsoid,
+            },
+            Lyapunov::Quadratic { x },
+        ) => {
             let mut out = quadratic(c, x, Relaxation::TanakaWang, *alpha);
             out.extend(disk(c, x, *center, *radius));
-            (out, Vec::new())
+            (out, limit_checks(c, x, ellipsoid))
         }
         (Claimed::Pdlf { relaxation }, Lyapunov::Pdlf { q, u, lambda }) => {
             (pdlf(c, q, u, *lambda, *relaxation), Vec::new())
@@ -112,6 +125,10 @@ pub(crate) fn conditions(c: &Claim) -> (Vec<RequiredLmi>, Vec<BoundCheck>) {
         // `Claim::check_consistent` refuses mismatched kinds before this is reached.
         _ => (Vec::new(), Vec::new()),
     }
+}
+
+fn limit_checks(c: &Claim, x: &Mat<f64>, e: &Option<crate::certificate::EllipsoidLimits>) -> Vec<BoundCheck> {
+    e.as_ref().map_or_else(Vec::new, |e| super::ellipsoid::checks(c, x, e))
 }
 
 /// Theorem 1 in closed-loop form: `X ≻ 0` and the split of `Σ h_i h_j (He(G_ij X) + 2αX) < 0`

@@ -151,6 +151,9 @@ fn decay_and_mpc(d: &DesignResult) -> String {
             }
         );
     }
+    if let Some(c) = &d.constraints {
+        let _ = writeln!(s, "  constrained (theory.md §10): {}", constraints(c));
+    }
     if let Some(mp) = &d.mpc {
         let _ = writeln!(
             s,
@@ -164,6 +167,41 @@ fn decay_and_mpc(d: &DesignResult) -> String {
         );
     }
     s
+}
+
+/// The limits and objective of a constrained design, in one line.
+fn constraints(c: &tsfc::results::ConstraintsInfo) -> String {
+    let mut parts: Vec<String> = c
+        .input_bounds
+        .iter()
+        .map(|b| {
+            format!(
+                "{} in [{}, {}] around {}",
+                b.input, b.bounds[0], b.bounds[1], b.feedforward
+            )
+        })
+        .collect();
+    if !c.faces.is_empty() {
+        let f: Vec<String> = c.faces.iter().map(|f| f.state.clone()).collect();
+        parts.push(format!("ellipsoid inside the premise box on {}", f.join(", ")));
+    }
+    if !c.steps.is_empty() {
+        let st: Vec<String> = c.steps.iter().map(|s| format!("{} = {}", s.state, s.size)).collect();
+        parts.push(format!("required steps {}", st.join(", ")));
+    }
+    let scale = c.tau.filter(|t| *t > 0.0).map(|t| 1.0 / t.sqrt());
+    match (&c.maximize_step, scale) {
+        (Some(k), Some(s)) => parts.push(format!("largest step along {k}: {s:.4} on the ellipsoid")),
+        (None, Some(s)) if !c.steps.is_empty() => parts.push(format!("the required steps fit {s:.3} times over")),
+        _ => {}
+    }
+    if let Some(a) = &c.decay_search {
+        parts.push(format!(
+            "largest verified decay rate {:.4} (bracket [{:.4}, {:.4}], {} solves)",
+            a.alpha, a.bracket[0], a.bracket[1], a.solves
+        ));
+    }
+    parts.join("; ")
 }
 
 fn verification(v: &Verification, discrete: bool) -> String {

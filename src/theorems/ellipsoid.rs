@@ -1,0 +1,181 @@
+//! The invariant-ellipsoid constraints of a constrained Theorem 1/3 design (theory.md §10).
+//! With `E = {e : e' X⁻¹ e ≤ 1}`:
+//! - E inside the premise face `|e_k| ≤ d`: `X[k,k] ≤ d²`;
+//! - input j within `±d_j` of its feedforward on E for rule i's gain:
+//!   `[X, M_i' e_j; e_j' M_i, d_j²] ⪰ 0` (Schur: `k_ij X k_ij' ≤ d_j²` with `M_i = K_i X`);
+//! - a required error e0 in E: `[1, e0'; e0, X] ⪰ 0`;
+//! - the objective, the largest certified step along v: `min τ` with `[τ, v'; v, X] ⪰ 0`
+//!   (`s_max = 1/√τ`), or, with required steps and no direction, the largest common scale
+//!   of the steps (`[τ, e0'; e0, X] ⪰ 0`, `τ ≤ 1`, scale `1/√τ`).
+//!
+//! These fix the scale of X, so the `X ⪰ I` normalization of §4 is dropped; strictness is a
+//! margin relative to the data ([`margin`]), and `X ⪯ cap I` keeps the optimum attained when
+//! nothing else bounds the ellipsoid.
+use crate::certificate::{Certificate, Definiteness, EllipsoidLimits, RequiredLmi};
+use crate::lmi::{AffineMat, LmiProblem, VarId};
+use crate::model::TsModel;
+use crate::spec::Constraints;
+use faer::Mat;
+
+/// The objective of a constrained design.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepObjective {
+    /// Maximize the certified step along this error direction.
+    Direction(Vec<f64>),
+    /// Maximize the common scale of the required steps (at least 1).
+    ScaleRequired,
+}
+
+/// A constrained design's ellipsoid: what it must satisfy and what it maximizes.
+#[derive(Debug, Clone, PartialEq)]
+pub struct EllipsoidDesign {
+    /// Faces, input room and required errors (what the design claims).
+    pub limits: EllipsoidLimits,
+    /// The objective.
+    pub objective: StepObjective,
+}
+
+/// The ellipsoid design of a spec's constraints on `model` (`None`: unconstrained). Faces
+/// of redundant premises are left out: the model is exact for any value of them.
+pub fn design_of(c: &Constraints, model: &TsModel) -> Option<EllipsoidDesign> {
+    if c.is_empty() {
+        return None;
+    }
+    let n = model.states.len();
+    let unit = |k: usize, s: f64| (0..n).map(|i| if i == k { s } else { 0.0 }).collect::<Vec<f64>>();
+    let limits = EllipsoidLimits {
+        faces: c
+            .faces
+            .iter()
+            .filter(|f| !model.redundant_premises.contains(&f.premise))
+            .map(|f| (f.state, f.half_width()))
+            .collect(),
+        input_room: c.input_bounds.iter().map(|b| (b.input, b.room())).collect(),
+        required: c.steps.iter().map(|(k, _, s)| unit(*k, *s)).collect(),
+    };
+    let objective = match &c.maximize_step {
+        Some((k, _)) => StepObjective::Direction(unit(*k, 1.0)),
+        None => StepObjective::ScaleRequired,
+    };
+    Some(EllipsoidDesign { limits, objective })
+}
+
+/// The squared length scale of the ellipsoid the data implies (faces, steps; 1 without).
+fn length_scale_sq(e: &EllipsoidDesign) -> f64 {
+    let faces = e.limits.faces.iter().map(|f| f.1 * f.1);
+    let steps = e.limits.required.iter().map(|v| v.iter().map(|x| x * x).sum::<f64>());
+    let l = faces.chain(steps).fold(0.0, f64::max);
+    if l > 0.0 { l } else { 1.0 }
+}
+
+/// The strictness margin of the Lyapunov conditions: `⪯ −margin I`. Unconstrained designs
+/// use 1 (the problem is homogeneous, §4); constrained ones a margin relative to the data,
+/// `1e-6 (1 + max_i ‖A_i‖) L²`, far below the conditions' own size and far above round-off.
+pub fn margin(model: &TsModel, e: Option<&EllipsoidDesign>) -> f64 {
+    let Some(e) = e else { return 1.0 };
+    let a = model.rules.iter().map(|v| v.a.norm_l2()).fold(0.0, f64::max);
+    1e-6 * (1.0 + a) * length_scale_sq(e)
+}
+
+fn unit_row(len: usize, k: usize) -> Mat<f64> {
+    Mat::from_fn(1, len, |_, j| if j == k { 1.0 } else { 0.0 })
+}
+
+fn column(v: &[f64]) -> Mat<f64> {
+    Mat::from_fn(v.len(), 1, |i, _| v[i])
+}
+
+fn scalar(v: f64) -> AffineMat {
+    AffineMat::constant(Mat::from_fn(1, 1, |_, _| v))
+}
+
+/// Adds the ellipsoid's constraints and objective to the problem over `X` and `M_i`;
+/// returns the LMIs added and the objective's variable `τ`.
+pub(crate) fn add(p: &mut LmiProblem, x: VarId, m: &[VarId], e: &EllipsoidDesign) -> (usize, VarId) {
+    let xe = p.var(x);
+    let n = xe.rows();
+    let mut lmis = 0;
+    for &(k, d) in &e.limits.faces {
+        let row = unit_row(n, k);
+        let xkk = xe.lmul(&row).rmul(&row.transpose().to_owned());
+        p.require_psd(
+            format!("face |e_{}| <= {d}: d^2 - X[k,k] >= 0", k + 1),
+            scalar(d * d).minus(&xkk),
+        );
+        lmis += 1;
+    }
+    for (i, mi) in m.iter().enumerate() {
+        let mi = p.var(*mi);
+        for &(j, d) in &e.limits.input_room {
+            let row = mi.lmul(&unit_row(mi.rows(), j));
+            let blk = AffineMat::block(&[vec![xe.clone(), row.t()], vec![row, scalar(d * d)]]);
+            p.require_psd(format!("rule {}: |u{}| <= {d} on E", i + 1, j + 1), blk);
+            lmis += 1;
+        }
+    }
+    let tau = p.scalar("tau");
+    let te = p.var(tau);
+    let required_rhs = |te: &AffineMat| match e.objective {
+        StepObjective::Direction(_) => scalar(1.0),
+        StepObjective::ScaleRequired => te.clone(),
+    };
+    for (s, e0) in e.limits.required.iter().enumerate() {
+        let c = AffineMat::constant(column(e0));
+        let blk = AffineMat::block(&[vec![required_rhs(&te), c.t()], vec![c, xe.clone()]]);
+        p.require_psd(format!("step {}: [tau or 1, e0'; e0, X] >= 0", s + 1), blk);
+        lmis += 1;
+    }
+    match &e.objective {
+        StepObjective::Direction(v) => {
+            let c = AffineMat::constant(column(v));
+            let blk = AffineMat::block(&[vec![te.clone(), c.t()], vec![c, xe.clone()]]);
+            p.require_psd("objective: [tau, v'; v, X] >= 0", blk);
+        }
+        StepObjective::ScaleRequired => p.require_psd("tau <= 1", scalar(1.0).minus(&te)),
+    }
+    let cap = 1e6 * length_scale_sq(e);
+    p.require_psd(
+        format!("X <= {cap:.3e} I"),
+        AffineMat::constant(Mat::<f64>::identity(n, n) * faer::Scale(cap)).minus(&xe),
+    );
+    p.minimize_scalar(tau, 1.0);
+    (lmis + 2, tau)
+}
+
+/// The ellipsoid's conditions rebuilt from a certificate (the theorem's own cross-check):
+/// `d² − X[k,k] ≥ 0`, `[X, X k'; k X, d²] ⪰ 0` per rule and input, `[1, e0'; e0, X] ⪰ 0`.
+pub(crate) fn required(limits: &EllipsoidLimits, cert: &Certificate) -> Vec<RequiredLmi> {
+    let Some(x) = cert.x() else { return Vec::new() };
+    let n = x.nrows();
+    let psd = |label: String, matrix: Mat<f64>| {
+        let scale = matrix.norm_l2();
+        RequiredLmi {
+            label,
+            matrix,
+            kind: Definiteness::PositiveSemidefinite,
+            scale,
+        }
+    };
+    let mut out = Vec::new();
+    for &(k, d) in &limits.faces {
+        out.push(psd(
+            format!("face |e_{}| <= {d}: d^2 - X[k,k] >= 0", k + 1),
+            Mat::from_fn(1, 1, |_, _| d * d - x[(k, k)]),
+        ));
+    }
+    for (i, k) in cert.gains.iter().enumerate() {
+        for &(j, d) in &limits.input_room {
+            let row = k.as_ref().submatrix(j, 0, 1, n).to_owned() * x;
+            let blk = super::block2(x, &row.transpose().to_owned(), &Mat::from_fn(1, 1, |_, _| d * d));
+            out.push(psd(
+                format!("rule {}: [X, X k'; k X, d^2] >= 0 (input {})", i + 1, j + 1),
+                blk,
+            ));
+        }
+    }
+    for (s, e0) in limits.required.iter().enumerate() {
+        let blk = super::block2(&Mat::from_fn(1, 1, |_, _| 1.0), &column(e0).transpose().to_owned(), x);
+        out.push(psd(format!("step {}: [1, e0'; e0, X] >= 0", s + 1), blk));
+    }
+    out
+}

@@ -1,0 +1,266 @@
+//! Constrained continuous designs (theory.md §10) on cases with hand-computed answers: the
+//! largest decay rate under an input bound, the ellipsoid touching a premise face, an active
+//! input bound verified at its bound — and the independent re-check rejecting a results file
+//! whose gains, faces or required steps were edited.
+use std::path::Path;
+use tsfc::lmi::clarabel::ClarabelSolver;
+use tsfc::results::{DesignResult, ResultsFile, Verdict, reverify};
+use tsfc::{spec, synth};
+
+fn run(src: &str) -> ResultsFile {
+    let s = spec::parse(Path::new("inline.toml"), src).unwrap();
+    synth::run(&s, &[], &ClarabelSolver::default()).unwrap()
+}
+
+fn spec_error(src: &str) -> String {
+    spec::parse(Path::new("inline.toml"), src).unwrap_err().to_string()
+}
+
+fn design<'a>(r: &'a ResultsFile, name: &str) -> &'a DesignResult {
+    r.designs.iter().find(|d| d.name == name).unwrap()
+}
+
+fn gain(d: &DesignResult, rule: usize) -> Vec<f64> {
+    d.rules[rule].k.as_ref().unwrap()[0].clone()
+}
+
+fn lyapunov_x(d: &DesignResult) -> Vec<Vec<f64>> {
+    d.lyapunov.as_ref().unwrap()["X"].clone()
+}
+
+/// `x' = z x + u` with the premise `z = x` in [-1, 1] (two rules, a = ±1), |u| ≤ 2.
+const SCALAR: &str = r#"
+[signals]
+states = ["x"]
+inputs = ["u"]
+[subsystems.s]
+states = ["x"]
+inputs = ["u"]
+premises = [{ name = "z", expr = "x", bounds = [-1, 1] }]
+A = [["z"]]
+B = [[1]]
+"#;
+
+/// On the scalar plant, with `|u| ≤ ū = 2` on E and the step s = 0.5 required in E
+/// (X ≥ s²): the decay condition of the rule a = 1 is `2(1 + α)X − 2kX < 0`, so k > 1 + α,
+/// and the input bound is `k² X ≤ ū²`, so k ≤ ū/s = 4 at the smallest X: α* = ū/s − 1 = 3.
+#[test]
+fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
+    let src = format!(
+        "{SCALAR}\n[designs.fast]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = {{ x = 0.5 }}\n"
+    );
+    let r = run(&src);
+    let d = design(&r, "fast");
+    assert_eq!(d.verdict, Verdict::Feasible);
+    let search = d.constraints.as_ref().unwrap().decay_search.as_ref().unwrap();
+    assert!(
+        (2.99..3.0).contains(&search.alpha),
+        "alpha* = {} (expected just below 3)",
+        search.alpha
+    );
+    assert!(
+        search.bracket[1] >= 3.0 - 1e-9,
+        "the infeasible end {:?}",
+        search.bracket
+    );
+    let k = gain(d, 0)[0];
+    assert!((k - 4.0).abs() < 0.02, "K = {k}, expected 4 = u_max / s");
+    // The verifier recomputed the peak input on the ellipsoid: at the bound.
+    let v = d.verification.as_ref().unwrap();
+    let peak = v.bounds.iter().find(|b| b.label.contains("max |u1|")).unwrap();
+    assert!((peak.peak - 2.0).abs() < 1e-3 && peak.passed, "{peak:?}");
+    // The certified region (computed apart from the design) agrees: level 1, set by u.
+    let region = d.certified_region.as_ref().unwrap();
+    assert!((region.level.unwrap() - 1.0).abs() < 1e-3, "{:?}", region.level);
+    assert_eq!(d.settings["alpha"], search.alpha);
+}
+
+/// Maximizing the certified step with the ellipsoid inside the face |x| ≤ 1: the optimum is
+/// X = 1 (the ellipsoid touches the face), the step is 1 = 1/√τ, and the input bound holds.
+#[test]
+fn the_largest_step_touches_the_premise_face() {
+    let src = format!(
+        "{SCALAR}\n[designs.widest]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\nbox = true\ninput_bounds = [[-2, 2]]\nmaximize_step = \"x\"\n"
+    );
+    let r = run(&src);
+    let d = design(&r, "widest");
+    assert_eq!(d.verdict, Verdict::Feasible);
+    let x = lyapunov_x(d)[0][0];
+    assert!((x - 1.0).abs() < 1e-5, "X = {x}, expected the face 1");
+    let tau = d.constraints.as_ref().unwrap().tau.unwrap();
+    assert!((1.0 / tau.sqrt() - 1.0).abs() < 1e-4, "tau = {tau}");
+    let k = gain(d, 0)[0];
+    assert!(
+        k > 1.0 && k <= 2.0 + 1e-6,
+        "K = {k}: stabilizes a = 1 and respects |u| <= 2"
+    );
+}
+
+/// A 2-state plant with a drag premise on the velocity, `x2' = −0.1 v x2 + u`, v = x2 in
+/// [-1, 1]: the largest certified position step is set by the velocity face, which the
+/// ellipsoid touches (max |e2| on E = 1), and the region says the premise binds.
+#[test]
+fn a_two_state_ellipsoid_touches_the_velocity_face() {
+    let src = r#"
+[signals]
+states = ["x1", "x2"]
+inputs = ["u"]
+[subsystems.s]
+states = ["x1", "x2"]
+inputs = ["u"]
+premises = [{ name = "v", expr = "x2", bounds = [-1, 1] }]
+A = [[0, 1], [0, "-0.1*v"]]
+B = [[0], [1]]
+[designs.wide]
+subsystem = "s"
+theorem = "tanaka-wang"
+box = true
+input_bounds = [[-1, 1]]
+maximize_step = "x1"
+"#;
+    let r = run(src);
+    let d = design(&r, "wide");
+    assert_eq!(d.verdict, Verdict::Feasible);
+    let x = lyapunov_x(d);
+    assert!(
+        (x[1][1].sqrt() - 1.0).abs() < 1e-3,
+        "max |e2| on E = {}",
+        x[1][1].sqrt()
+    );
+    let region = d.certified_region.as_ref().unwrap();
+    assert!(
+        region.binding.as_ref().unwrap().contains("premise v"),
+        "{:?}",
+        region.binding
+    );
+    let step = region.steps.iter().find(|s| s.state == "x1").unwrap();
+    let tau = d.constraints.as_ref().unwrap().tau.unwrap();
+    // The region's certified step (computed from the premises, not the design) covers the
+    // design's 1/sqrt(tau) to the level's tolerance.
+    assert!(
+        step.max_step.unwrap() >= 0.999 / tau.sqrt(),
+        "{step:?} vs {}",
+        1.0 / tau.sqrt()
+    );
+}
+
+fn corrupted(d: &DesignResult, edit: impl Fn(&mut DesignResult)) -> Vec<String> {
+    let mut d = d.clone();
+    edit(&mut d);
+    let check = reverify(&d).unwrap();
+    assert!(!check.passed, "the edit was not caught");
+    check.failures
+}
+
+/// A verified results entry passes `reverify`; raising a gain, shrinking a face or enlarging
+/// a required step in the file is rejected with the limit named.
+#[test]
+fn the_verifier_rejects_edited_limits() {
+    let src = format!(
+        "{SCALAR}\n[designs.b]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\nbox = true\ninput_bounds = [[-2, 2]]\nsteps = {{ x = 0.5 }}\n"
+    );
+    let r = run(&src);
+    let d = design(&r, "b");
+    assert!(reverify(d).unwrap().passed);
+    let f = corrupted(d, |d| {
+        let k = d.rules[0].k.as_mut().unwrap();
+        k[0][0] *= 1.6;
+    });
+    assert!(f.iter().any(|m| m.contains("max |u1|")), "{f:#?}");
+    let f = corrupted(d, |d| {
+        d.constraints.as_mut().unwrap().faces[0].bounds = [-0.1, 0.1];
+    });
+    assert!(f.iter().any(|m| m.contains("premise face")), "{f:#?}");
+    let f = corrupted(d, |d| d.constraints.as_mut().unwrap().steps[0].size = 5.0);
+    assert!(f.iter().any(|m| m.contains("required error")), "{f:#?}");
+    let f = corrupted(d, |d| {
+        d.constraints.as_mut().unwrap().input_bounds[0].bounds = [-0.01, 0.01]
+    });
+    assert!(f.iter().any(|m| m.contains("max |u1|")), "{f:#?}");
+}
+
+/// Ill-posed constrained designs are refused at load, naming the key.
+#[test]
+fn ill_posed_constraints_are_spec_errors() {
+    let with = |extra: &str| format!("{SCALAR}\n[designs.d]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\n{extra}\n");
+    let e = spec_error(&with("decay_search = true"));
+    assert!(
+        e.contains("designs.d.decay_search") && e.contains("needs input_bounds"),
+        "{e}"
+    );
+    let e = spec_error(&with("input_bounds = [[-2, 2]]"));
+    assert!(e.contains("needs steps") && e.contains("maximize_step"), "{e}");
+    let e = spec_error(&with("feedforward = [1]"));
+    assert!(e.contains("designs.d.feedforward"), "{e}");
+    let e = spec_error(&with("input_bounds = [[1, 2]]\nsteps = { x = 0.1 }"));
+    assert!(e.contains("feedforward 0 must lie strictly inside"), "{e}");
+    let e = spec_error(&with("maximize_step = \"y\""));
+    assert!(
+        e.contains("designs.d.maximize_step") && e.contains("unknown state 'y'"),
+        "{e}"
+    );
+    let e = spec_error(&with("steps = { x = -1 }"));
+    assert!(e.contains("designs.d.steps.x"), "{e}");
+    let e = spec_error(&with(
+        "alpha = 1\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = { x = 0.1 }",
+    ));
+    assert!(e.contains("not both"), "{e}");
+    // A premise that is a nonlinear function of the state needs a declared box.
+    let nonlinear = SCALAR.replace("expr = \"x\", bounds = [-1, 1]", "expr = \"x^2\", bounds = [0, 1]");
+    let e = spec_error(&format!(
+        "{nonlinear}\n[designs.d]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\nbox = true\nmaximize_step = \"x\"\n"
+    ));
+    assert!(e.contains("designs.d.box") && e.contains("declare a box"), "{e}");
+    // A face that does not contain the regulation point.
+    let off = SCALAR.replace("bounds = [-1, 1]", "bounds = [0.5, 1]");
+    let e = spec_error(&format!(
+        "{off}\n[designs.d]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\nbox = true\nmaximize_step = \"x\"\n"
+    ));
+    assert!(e.contains("does not contain the regulation point"), "{e}");
+}
+
+/// Theorem 3 takes the same constraints; its disk blocks use the relative margin.
+#[test]
+fn a_constrained_d_region_design_verifies_within_its_bound() {
+    let src = format!(
+        "{SCALAR}\n[designs.dr]\nsubsystem = \"s\"\ntheorem = \"d-region\"\ncenter = -3\nradius = 2\ninput_bounds = [[-3, 3]]\nsteps = {{ x = 0.5 }}\n"
+    );
+    let r = run(&src);
+    let d = design(&r, "dr");
+    assert_eq!(d.verdict, Verdict::Feasible, "{:?}", d.warnings);
+    let v = d.verification.as_ref().unwrap();
+    assert!(v.bounds.iter().all(|b| b.passed) && !v.bounds.is_empty());
+    assert!(v.region.as_ref().unwrap().local_poles_inside);
+    // s = 0.5 with the poles in [-5, -1] needs k ≥ 2 (rule a = 1): peak k·√X ≤ 3 holds.
+    let k = gain(d, 0)[0];
+    assert!((2.0..=6.0).contains(&k), "K = {k}");
+}
+
+fn max_abs_gain(d: &DesignResult) -> f64 {
+    d.rules
+        .iter()
+        .flat_map(|r| r.k.as_ref().unwrap().iter().flatten())
+        .fold(0.0, |m: f64, v| m.max(v.abs()))
+}
+
+/// The pendulum (Wang, Tanaka & Griffin 1996): the unbounded Tanaka–Wang gains are ~5e5, the
+/// ±2000 N design's stay below 2e3, its peak force on its certified set is the bound, and the
+/// certified release angle from rest covers the example's 60°.
+#[test]
+fn the_input_bounded_pendulum_design_has_modest_gains_and_certifies_sixty_degrees() {
+    let src = std::fs::read_to_string("examples/pendulum.toml").unwrap();
+    let r = run(&src);
+    let (free, bounded) = (design(&r, "tw"), design(&r, "tw_bounded"));
+    assert_eq!(bounded.verdict, Verdict::Feasible);
+    let (kf, kb) = (max_abs_gain(free), max_abs_gain(bounded));
+    assert!(kf > 1e5 && kb < 2e3, "max |K|: unbounded {kf:.3e}, bounded {kb:.3e}");
+    let region = bounded.certified_region.as_ref().unwrap();
+    let peak = region.peak_inputs[0].peak.unwrap();
+    assert!(peak <= 2000.0 * (1.0 + 1e-6), "peak force {peak}");
+    let release = region.initial_errors.iter().find(|e| e.state == "x1").unwrap();
+    assert!(
+        release.max_abs.unwrap() >= std::f64::consts::FRAC_PI_3,
+        "certified release angle {:?}",
+        release.max_abs
+    );
+}
