@@ -507,6 +507,45 @@ fn the_bounded_pendulum_run_stays_within_its_force_bound() {
     assert!(peak < 2000.0, "peak force {peak}");
     assert_eq!(run["metrics"]["saturation_time"].as_f64(), Some(0.0));
     assert_eq!(run["certificate"][0]["entries"][0]["inside"], true);
+    // The scenario's own requirements are checked and met.
+    let reqs = run["requirements"].as_array().unwrap();
+    assert_eq!(reqs.len(), 2, "{reqs:?}");
+    assert!(reqs.iter().all(|r| r["passed"] == true), "{reqs:?}");
+}
+
+/// Requirements are CI gates: a tolerance the run misses exits 1 and names the output; a
+/// saturation budget the run exceeds exits 1; an unknown output is a usage error (exit 2).
+#[test]
+fn simulate_exits_1_when_a_run_misses_a_requirement() {
+    let base = ["simulate", "examples/pendulum.toml", "--scenario", "from_60deg_bounded"];
+    tsfc()
+        .args(base)
+        .args(["--tolerance", "x1=1e-9"])
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains(
+            "requirement MISSED: |x1 - ref| <= 0.000000001",
+        ));
+    tsfc()
+        .args([
+            "simulate",
+            "examples/pendulum.toml",
+            "--scenario",
+            "from_60deg",
+            "--run",
+            "d-region",
+        ])
+        .args(["--max-saturation", "0", "--tolerance", "x2=10"])
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains("requirement met: saturated at most 0 s"));
+    tsfc()
+        .args(base)
+        .args(["--tolerance", "nope=1"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("'nope' is not a recorded signal"));
+    tsfc().args(base).args(["--tolerance", "x1=-1"]).assert().code(2);
 }
 
 #[test]

@@ -35,6 +35,8 @@ pub struct RunMetrics {
     pub iae: IndexMap<String, f64>,
     /// max |commanded input| per input.
     pub peak_input: IndexMap<String, f64>,
+    /// max |applied input| per input (after limits and the rotor chain).
+    pub peak_applied_input: IndexMap<String, f64>,
     /// Largest rotor speed.
     pub max_rotor_speed: Option<f64>,
     /// Time with any premise of the design outside its bounds (validity region, theory.md §1).
@@ -125,7 +127,12 @@ pub fn compute(
     for c in columns.iter().filter(|c| c.starts_with("cmd.")) {
         let k = col(c).expect("listed");
         let peak = rows.iter().map(|r| r[k].abs()).fold(0.0, f64::max);
-        m.peak_input.insert(c["cmd.".len()..].to_string(), peak);
+        let name = &c["cmd.".len()..];
+        m.peak_input.insert(name.to_string(), peak);
+        if let Some(a) = col(name) {
+            let applied = rows.iter().map(|r| r[a].abs()).fold(0.0, f64::max);
+            m.peak_applied_input.insert(name.to_string(), applied);
+        }
     }
     if let Some(names) = rotors {
         let ks: Vec<usize> = names.iter().filter_map(|n| col(n)).collect();
@@ -173,6 +180,7 @@ mod tests {
             output_step: 0.01,
             divergence: 1e3,
             anti_windup: false,
+            requirements: Default::default(),
             runs: vec![],
         }
     }

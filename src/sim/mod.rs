@@ -8,6 +8,7 @@ pub mod controller;
 pub mod metrics;
 pub mod output;
 pub mod plant;
+pub mod requirements;
 pub mod validate;
 
 use crate::error::{Result, TsfcError};
@@ -54,6 +55,8 @@ pub struct RunOutput {
     pub metrics: metrics::RunMetrics,
     /// Per controller with a certified region: its entries and any box exit after one.
     pub certificate: Vec<certificate::CertificateTrace>,
+    /// The scenario's requirements (and the command line's) checked on this run.
+    pub requirements: Vec<requirements::RequirementCheck>,
     /// Wall time of the run (s).
     pub wall_time_s: f64,
 }
@@ -119,8 +122,36 @@ pub struct SimReport {
     pub duration: f64,
     /// The referenced signals.
     pub references: Vec<String>,
+    /// What every run must achieve (the scenario's, plus any added by the caller).
+    pub requirements: crate::spec::Requirements,
+    /// The reference steps (for re-checking requirements).
+    #[serde(skip)]
+    pub reference_steps: Vec<crate::spec::Reference>,
     /// One output per run.
     pub runs: Vec<RunOutput>,
+}
+
+impl SimReport {
+    /// Adds requirements (e.g. from the command line) and re-checks every run against the
+    /// merged set.
+    pub fn require(&mut self, extra: &crate::spec::Requirements) {
+        self.requirements.merge(extra);
+        for r in &mut self.runs {
+            r.requirements = requirements::check(
+                &self.requirements,
+                &r.columns,
+                &r.rows,
+                &r.metrics,
+                &self.reference_steps,
+                self.duration,
+            );
+        }
+    }
+
+    /// Whether every run met every requirement.
+    pub fn requirements_met(&self) -> bool {
+        self.runs.iter().all(|r| r.requirements.iter().all(|c| c.passed))
+    }
 }
 
 fn median(v: &[f64]) -> Option<f64> {
@@ -345,6 +376,8 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
         plant: plant.name.clone(),
         duration: scenario.duration,
         references: ref_names,
+        requirements: scenario.requirements.clone(),
+        reference_steps: scenario.references.clone(),
         runs,
     })
 }
@@ -768,6 +801,7 @@ pub fn run_loop(
         lp.rotors.as_ref().map(|r| r.names.as_slice()),
     );
     Ok(RunOutput {
+        requirements: requirements::of_scenario(scenario, &series.columns, &series.rows, &metrics),
         label: run.label.clone(),
         designs: lp.ctrls.iter().map(|c| c.design.clone()).collect(),
         online: run.online,

@@ -59,64 +59,83 @@ pub fn metrics_table(r: &SimReport) -> String {
         }
     }
     for run in &r.runs {
-        let peaks: Vec<String> = run
-            .metrics
-            .peak_input
-            .iter()
-            .map(|(k, v)| format!("{k} {v:.3}"))
-            .collect();
+        s += &run_lines(r, run);
+    }
+    s
+}
+
+/// A run's outcome, peaks, per-controller lines and requirement checks.
+fn run_lines(r: &SimReport, run: &super::RunOutput) -> String {
+    let mut s = String::new();
+    let peaks: Vec<String> = run
+        .metrics
+        .peak_input
+        .iter()
+        .map(|(k, v)| match run.metrics.peak_applied_input.get(k) {
+            Some(a) => format!("{k} {v:.3} commanded, {a:.3} applied"),
+            None => format!("{k} {v:.3} commanded"),
+        })
+        .collect();
+    let _ = writeln!(
+        s,
+        "{}: {}; peak |input| {}{}; saturated {:.2} s{}",
+        run.label,
+        match run.diverged_at {
+            Some(t) => format!("DIVERGED at t = {t:.3} s"),
+            None => "bounded".to_string(),
+        },
+        peaks.join(", "),
+        run.metrics
+            .max_rotor_speed
+            .map(|w| format!("; max rotor speed {w:.1} rad/s"))
+            .unwrap_or_default(),
+        run.metrics.saturation_time,
+        if run.metrics.max_rotor_speed.is_some() {
+            format!(
+                " (unrealizable rotor commands clamped at 0 for {:.2} s, up to {} rotors at once)",
+                run.metrics.rotor_clamp_time, run.metrics.max_rotors_clamped
+            )
+        } else {
+            String::new()
+        }
+    );
+    for c in &run.controllers {
+        let out = run.metrics.time_outside.get(&c.design).copied().unwrap_or(0.0);
+        let first = run.metrics.first_outside.get(&c.design).copied().flatten();
+        let mut line = format!(
+            "  {} ({}, {} rules{}): outside the premise bounds {:.2} s of {} s{}",
+            c.design,
+            c.theorem.as_str(),
+            c.rules,
+            c.period
+                .map(|p| format!(", T = {p} s"))
+                .unwrap_or_else(|| ", continuous".into()),
+            out,
+            r.duration,
+            first.map(|t| format!(" (first at {t:.2} s)")).unwrap_or_default()
+        );
+        if c.online {
+            let _ = write!(
+                line,
+                "; online MPC {} solves, median {} ms, max {} ms, median {} iterations, {} re-solved by Clarabel, {} fallbacks",
+                c.mpc_solves,
+                fmt_opt(c.mpc_solve_time_median_s.map(|v| v * 1e3), 2),
+                fmt_opt(c.mpc_solve_time_max_s.map(|v| v * 1e3), 2),
+                c.mpc_iterations_median.map_or("-".into(), |v| v.to_string()),
+                c.mpc_retries,
+                c.mpc_fallbacks
+            );
+        }
+        let _ = writeln!(s, "{line}");
+    }
+    for c in &run.requirements {
         let _ = writeln!(
             s,
-            "{}: {}; peak |input| {}{}; saturated {:.2} s{}",
-            run.label,
-            match run.diverged_at {
-                Some(t) => format!("DIVERGED at t = {t:.3} s"),
-                None => "bounded".to_string(),
-            },
-            peaks.join(", "),
-            run.metrics
-                .max_rotor_speed
-                .map(|w| format!("; max rotor speed {w:.1} rad/s"))
-                .unwrap_or_default(),
-            run.metrics.saturation_time,
-            if run.metrics.max_rotor_speed.is_some() {
-                format!(
-                    " (unrealizable rotor commands clamped at 0 for {:.2} s, up to {} rotors at once)",
-                    run.metrics.rotor_clamp_time, run.metrics.max_rotors_clamped
-                )
-            } else {
-                String::new()
-            }
+            "  requirement {}: {} ({})",
+            if c.passed { "met" } else { "MISSED" },
+            c.requirement,
+            c.found
         );
-        for c in &run.controllers {
-            let out = run.metrics.time_outside.get(&c.design).copied().unwrap_or(0.0);
-            let first = run.metrics.first_outside.get(&c.design).copied().flatten();
-            let mut line = format!(
-                "  {} ({}, {} rules{}): outside the premise bounds {:.2} s of {} s{}",
-                c.design,
-                c.theorem.as_str(),
-                c.rules,
-                c.period
-                    .map(|p| format!(", T = {p} s"))
-                    .unwrap_or_else(|| ", continuous".into()),
-                out,
-                r.duration,
-                first.map(|t| format!(" (first at {t:.2} s)")).unwrap_or_default()
-            );
-            if c.online {
-                let _ = write!(
-                    line,
-                    "; online MPC {} solves, median {} ms, max {} ms, median {} iterations, {} re-solved by Clarabel, {} fallbacks",
-                    c.mpc_solves,
-                    fmt_opt(c.mpc_solve_time_median_s.map(|v| v * 1e3), 2),
-                    fmt_opt(c.mpc_solve_time_max_s.map(|v| v * 1e3), 2),
-                    c.mpc_iterations_median.map_or("-".into(), |v| v.to_string()),
-                    c.mpc_retries,
-                    c.mpc_fallbacks
-                );
-            }
-            let _ = writeln!(s, "{line}");
-        }
     }
     s
 }

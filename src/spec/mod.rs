@@ -5,11 +5,13 @@
 mod constraints;
 mod design;
 mod raw;
+mod requirements;
 mod scenario;
 mod subsystem;
 
 pub use constraints::{BoxFace, Constraints, InputBound};
 pub use design::{Decay, MpcSpec, Relaxation, Theorem, TheoremSpec};
+pub use requirements::Requirements;
 pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
 
 use crate::error::{Result, TsfcError};

@@ -58,6 +58,10 @@ pub struct RawScenario {
     pub output_step: Option<SValue>,
     pub divergence: Option<SValue>,
     pub anti_windup: Option<bool>,
+    #[serde(default)]
+    pub tolerances: IndexMap<String, SValue>,
+    pub settle: Option<bool>,
+    pub max_saturation: Option<SValue>,
     pub runs: Spanned<Vec<RawRun>>,
 }
 
@@ -202,6 +206,8 @@ pub struct Scenario {
     /// Conditional integration: integral states hold while their controller's inputs are
     /// saturated (input limits, rotor clamps, MPC input bounds).
     pub anti_windup: bool,
+    /// What every run must achieve for `simulate` to exit 0.
+    pub requirements: super::Requirements,
     /// The runs.
     pub runs: Vec<Run>,
 }
@@ -474,6 +480,7 @@ impl Ctx<'_> {
             output_step,
             divergence,
             anti_windup: rs.anti_windup.unwrap_or(false),
+            requirements: sc.requirements(rs, &plant_states, &plant_signals)?,
             runs: sc.runs(rs)?,
         })
     }
@@ -650,6 +657,43 @@ impl ScenarioParser<'_> {
             });
         }
         Ok(references)
+    }
+
+    /// `tolerances = { y = tol }`, `settle = true`, `max_saturation = seconds`.
+    fn requirements(
+        &self,
+        rs: &RawScenario,
+        plant_states: &[String],
+        plant_signals: &[String],
+    ) -> Result<super::Requirements> {
+        let mut tolerances = Vec::new();
+        for (s, v) in &rs.tolerances {
+            let k = format!("{}.tolerances.{s}", self.key);
+            if !plant_states.contains(s) && !plant_signals.contains(s) {
+                return Err(self
+                    .ctx
+                    .err(&k, Some(v.span()), format!("'{s}' is not a plant state or signal")));
+            }
+            tolerances.push((s.clone(), self.positive(&k, v, "a tracking tolerance")?));
+        }
+        let max_saturation = match &rs.max_saturation {
+            Some(v) => {
+                let k = format!("{}.max_saturation", self.key);
+                let x = self.ctx.number(&k, v, self.params)?;
+                if x < 0.0 {
+                    return Err(self
+                        .ctx
+                        .err(&k, Some(v.span()), format!("expected a time >= 0 (s), got {x}")));
+                }
+                Some(x)
+            }
+            None => None,
+        };
+        Ok(super::Requirements {
+            tolerances,
+            settle: rs.settle.unwrap_or(false),
+            max_saturation,
+        })
     }
 
     fn actuator(&self, rs: &RawScenario) -> Result<Option<usize>> {

@@ -112,6 +112,28 @@ pub struct SimulateArgs {
     /// Print summary.json to stdout instead of the metrics table.
     #[arg(long)]
     pub json: bool,
+    /// Require |OUTPUT - ref| <= TOL at the end of every reference segment (repeatable; adds
+    /// to the scenario's `tolerances`); a run that misses it exits 1.
+    #[arg(long = "tolerance", value_name = "OUTPUT=TOL", value_parser = parse_tolerance)]
+    pub tolerances: Vec<(String, f64)>,
+    /// Require every reference step to settle to 2 % before the next step (exit 1 otherwise).
+    #[arg(long)]
+    pub settle: bool,
+    /// Allowed saturation time per run, s (exit 1 when a run saturates longer).
+    #[arg(long, value_name = "SECONDS")]
+    pub max_saturation: Option<f64>,
+}
+
+/// `OUTPUT=TOL` with a finite TOL > 0.
+fn parse_tolerance(s: &str) -> Result<(String, f64), String> {
+    let (name, v) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected OUTPUT=TOL, got '{s}'"))?;
+    let tol: f64 = v.trim().parse().map_err(|_| format!("'{v}' is not a number"))?;
+    if !(tol.is_finite() && tol > 0.0) {
+        return Err(format!("the tolerance must be a finite number > 0, got {tol}"));
+    }
+    Ok((name.trim().to_string(), tol))
 }
 
 #[derive(Debug, clap::Args)]

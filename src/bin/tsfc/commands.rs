@@ -98,7 +98,32 @@ fn controllability(a: ModelArgs) -> Result<u8> {
 
 fn simulate(a: SimulateArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
-    let report = tsfc::simulate(&spec, a.scenario.as_deref(), &a.runs, &ClarabelSolver::default())?;
+    let mut report = tsfc::simulate(&spec, a.scenario.as_deref(), &a.runs, &ClarabelSolver::default())?;
+    let extra = tsfc::spec::Requirements {
+        tolerances: a.tolerances.clone(),
+        settle: a.settle,
+        max_saturation: a.max_saturation,
+    };
+    if let Some(max) = a.max_saturation
+        && !(max.is_finite() && max >= 0.0)
+    {
+        return Err(tsfc::TsfcError::Usage(format!(
+            "--max-saturation: expected a time >= 0 (s), got {max}"
+        )));
+    }
+    if let Some((y, _)) = a
+        .tolerances
+        .iter()
+        .find(|(y, _)| report.runs.iter().any(|r| !r.columns.contains(y)))
+    {
+        return Err(tsfc::TsfcError::Usage(format!(
+            "--tolerance {y}=...: '{y}' is not a recorded signal of scenario '{}'",
+            report.scenario
+        )));
+    }
+    if !extra.is_empty() {
+        report.require(&extra);
+    }
     if let Some(dir) = &a.output {
         let files = tsfc::sim::output::write_all(&report, dir)?;
         if !a.json {
@@ -118,7 +143,7 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
         .flat_map(|r| &r.certificate)
         .any(|c| c.flag_kind == Some(tsfc::sim::certificate::FlagKind::Bug));
     Ok(exit_if_all(
-        report.runs.iter().all(|r| r.diverged_at.is_none()) && !contradiction,
+        report.runs.iter().all(|r| r.diverged_at.is_none()) && !contradiction && report.requirements_met(),
     ))
 }
 
