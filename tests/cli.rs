@@ -28,7 +28,7 @@ fn synth_quad_writes_results_and_exits_0() {
         .arg(&out)
         .assert()
         .code(0)
-        .stdout(predicate::str::contains("18/18 designs feasible and verified"))
+        .stdout(predicate::str::contains("20/20 designs feasible and verified"))
         .stdout(predicate::str::contains("verdict: FEASIBLE"))
         .stdout(predicate::str::contains("certified for steps of phi up to"))
         .stdout(predicate::str::contains(
@@ -73,7 +73,7 @@ fn synth_quad_writes_results_and_exits_0() {
     assert_eq!(json["schema_version"], 1);
     assert_eq!(json["spec"]["name"], "quadrotor");
     let designs = json["designs"].as_array().unwrap();
-    assert_eq!(designs.len(), 18);
+    assert_eq!(designs.len(), 20);
     let att = &designs[0];
     for key in [
         "name",
@@ -511,6 +511,48 @@ fn the_bounded_pendulum_run_stays_within_its_force_bound() {
     let reqs = run["requirements"].as_array().unwrap();
     assert_eq!(reqs.len(), 2, "{reqs:?}");
     assert!(reqs.iter().all(|r| r["passed"] == true), "{reqs:?}");
+}
+
+/// The constrained quad designs fly the 0.5 rad maneuver with the rotors and motor lag:
+/// every step settles to 2 % before the next, nothing saturates, the thrust command stays
+/// below 10 N. The thesis maneuver (0.8 rad) with the same designs exits 1 on the altitude
+/// step: hover at that tilt needs more thrust than the rotors give (theory.md §8 item 12).
+#[test]
+fn the_constrained_quad_designs_fly_their_maneuver_and_not_the_thesis_one() {
+    let out = tsfc()
+        .args([
+            "simulate",
+            "specs/quad.toml",
+            "--scenario",
+            "continuous_fly",
+            "--run",
+            "constrained",
+            "--json",
+        ])
+        .assert()
+        .code(0)
+        .get_output()
+        .stdout
+        .clone();
+    let s: serde_json::Value = serde_json::from_slice(&out).unwrap();
+    let run = &s["runs"][0];
+    let reqs = run["requirements"].as_array().unwrap();
+    assert_eq!(reqs.len(), 8, "7 steps settle + no saturation: {reqs:?}");
+    assert!(reqs.iter().all(|r| r["passed"] == true));
+    assert!(run["metrics"]["peak_input"]["U1"].as_f64().unwrap() < 10.0);
+    for c in run["certificate"].as_array().unwrap() {
+        assert!(
+            c["entries"].as_array().unwrap().iter().all(|e| e["inside"] == true),
+            "every reference step starts inside the certified set: {c}"
+        );
+    }
+    tsfc()
+        .args(["simulate", "specs/quad.toml", "--scenario", "continuous_fly_thesis"])
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains(
+            "requirement MISSED: z step at t = 0 s settles",
+        ));
 }
 
 /// Requirements are CI gates: a tolerance the run misses exits 1 and names the output; a
