@@ -12,7 +12,13 @@ use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::results::ResultsFile;
 use tsfc::{spec, synth};
 
-const DESIGNS: [&str; 4] = ["attitude_pdlf", "altitude_mpc", "attitude_mpc", "altitude_tw"];
+const DESIGNS: [&str; 5] = [
+    "attitude_pdlf",
+    "altitude_mpc",
+    "attitude_mpc",
+    "altitude_tw",
+    "altitude_fly",
+];
 const HOST_PERIOD: &str = "0.01";
 const VECTORS: usize = 1200;
 
@@ -38,7 +44,12 @@ fn codegen_cli(results: &Path, lang: &str, out: &Path, extra: &[&str]) {
             "-o",
             out.to_str().unwrap(),
         ])
-        .args(["--period", HOST_PERIOD])
+        // The host step is for continuous designs; a discrete design alone runs at its own.
+        .args(if extra.contains(&"--design") {
+            vec![]
+        } else {
+            vec!["--period", HOST_PERIOD]
+        })
         .args(extra)
         .assert()
         .code(0)
@@ -608,4 +619,59 @@ fn explicit_vertex_designs_without_memberships_are_refused() {
         .assert()
         .code(2)
         .stderr(predicates::str::contains("explicit vertices without premises"));
+}
+
+/// A constrained design's bounds clamp the generated law around its feedforward, and its
+/// integral state holds while clipped (conditional integration); the generated code agrees
+/// (the random-vector test above includes `altitude_fly`).
+#[test]
+fn a_clipped_law_holds_its_integral_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, res) = results(dir.path());
+    let d = res.designs.iter().find(|d| d.name == "altitude_fly").unwrap();
+    let law = PdcLaw::from_result(d, &res.spec.parameters, &[], Some(0.01)).unwrap();
+    assert_eq!(law.input_bounds, Some(vec![[0.0, 10.0]]));
+    assert!((law.feedforward[0] - 0.486 * 9.81).abs() < 1e-9);
+    let (x, w, s) = (vec![0.0, 0.0], vec![], vec![1.0, 0.0]);
+    // Far below the reference: the thrust clips at 10 N and xi holds.
+    let mut xi = vec![0.25];
+    let (u, clipped) = law.step(&x, &w, &s, &[-100.0, 0.0], &mut xi);
+    assert!(clipped && u[0] == 10.0 && xi == [0.25], "{u:?} {xi:?}");
+    // Near the reference: no clip, xi integrates T (z - z_ref).
+    let (_, clipped) = law.step(&x, &w, &s, &[-0.01, 0.0], &mut xi);
+    assert!(!clipped && (xi[0] - (0.25 + 0.01 * 0.01)).abs() < 1e-15, "{xi:?}");
+}
+
+/// `--period` is the host step of continuous designs: a discrete design alone with another
+/// period is refused (exit 2); in a mixed selection its header says it runs at its own.
+#[test]
+fn a_period_that_does_not_match_a_discrete_design_is_refused_or_noted() {
+    let dir = tempfile::tempdir().unwrap();
+    let (res_path, _) = results(dir.path());
+    let run = |args: &[&str]| {
+        Command::cargo_bin("tsfc")
+            .unwrap()
+            .args(["codegen", res_path.to_str().unwrap(), "--lang", "c", "-o"])
+            .arg(dir.path().join("out"))
+            .args(args)
+            .assert()
+    };
+    run(&["--design", "attitude_pdlf", "--period", "0.01"])
+        .code(2)
+        .stderr(predicates::str::contains("discrete with period 0.05 s"));
+    run(&["--design", "attitude_pdlf", "--period", "0.05"]).code(0);
+    run(&[
+        "--design",
+        "attitude_pdlf",
+        "--design",
+        "altitude_tw",
+        "--period",
+        "0.01",
+    ])
+    .code(0);
+    let header = std::fs::read_to_string(dir.path().join("out").join("attitude_pdlf.h")).unwrap();
+    assert!(
+        header.contains("Note: runs at the design's period 0.05 s; --period 0.01 applies only"),
+        "{header}"
+    );
 }

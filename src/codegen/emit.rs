@@ -98,7 +98,7 @@ pub(super) enum Stmt {
     OutputFromFeedforward,
     /// `u[r]` clipped to `[U_LO[r], U_HI[r]]`, raising the clipped flag.
     ClipOutput,
-    /// `xi[q] += T (x[k] − x_ref[k])`.
+    /// `xi[q] += T (x[k] − x_ref[k])`, skipped while a bound clipped u.
     Integrate { q: usize, k: usize },
 }
 
@@ -411,10 +411,16 @@ impl Target {
                     (false, Some(tp)) => self.num(tp),
                     (false, None) => unreachable!("Integrate is emitted only with a period"),
                 };
-                format!(
-                    "{pad}{} += {period} * (x[{k}] - x_ref[{k}]);\n",
+                let update = format!(
+                    "{} += {period} * (x[{k}] - x_ref[{k}]);",
                     self.state(&format!("xi[{q}]"))
-                )
+                );
+                // Conditional integration: ξ holds while a bound clipped u.
+                match (law.input_bounds.is_some(), rust) {
+                    (false, _) => format!("{pad}{update}\n"),
+                    (true, true) => format!("{pad}if !clipped {{\n{pad}    {update}\n{pad}}}\n"),
+                    (true, false) => format!("{pad}if (!clipped) {{\n{pad}    {update}\n{pad}}}\n"),
+                }
             }
         }
     }

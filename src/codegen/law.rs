@@ -70,6 +70,32 @@ pub struct PdcLaw {
     pub corners: Vec<String>,
     /// The certified region (theory.md §9) as header lines, recomputed from the file.
     pub region: Vec<String>,
+    /// Notes for the header (e.g. a host period that does not apply to this design).
+    pub notes: Vec<String>,
+}
+
+/// A bound far outside any physical input, standing for "unbounded" in the generated
+/// `U_LO`/`U_HI` arrays (finite in f32 too).
+pub(super) const UNBOUNDED: f64 = 1e30;
+
+/// The design's own bounds on its total input: the MPC's `input_bounds`, or a constrained
+/// design's (inputs it does not bound get ±[`UNBOUNDED`]); `None` when it has none.
+fn design_bounds(r: &DesignResult) -> Option<Vec<[f64; 2]>> {
+    if let Some(b) = r.mpc.as_ref().and_then(|m| m.input_bounds.clone()) {
+        return Some(b);
+    }
+    let c = r.constraints.as_ref().filter(|c| !c.input_bounds.is_empty())?;
+    Some(
+        r.inputs
+            .iter()
+            .map(|u| {
+                c.input_bounds
+                    .iter()
+                    .find(|b| b.input == *u)
+                    .map_or([-UNBOUNDED, UNBOUNDED], |b| b.bounds)
+            })
+            .collect(),
+    )
 }
 
 impl PdcLaw {
@@ -157,6 +183,12 @@ impl PdcLaw {
             Some(mpc) if mpc.feedforward.len() == m => mpc.feedforward.clone(),
             _ => vec![0.0; m],
         };
+        // A constrained design's bounds are around its own feedforward.
+        for b in r.constraints.iter().flat_map(|c| &c.input_bounds) {
+            if let Some(k) = r.inputs.iter().position(|u| *u == b.input) {
+                ff[k] = b.feedforward;
+            }
+        }
         // Overrides for inputs this design does not drive belong to another design.
         for (name, v) in feedforward {
             if let Some(k) = r.inputs.iter().position(|u| u == name) {
@@ -191,12 +223,13 @@ impl PdcLaw {
             gains,
             gammas,
             feedforward: ff,
-            input_bounds: r.mpc.as_ref().and_then(|m| m.input_bounds.clone()),
+            input_bounds: design_bounds(r),
             worst_relative_margin: v.worst_relative_margin,
             relative_tolerance: v.relative_tolerance,
             psd_tolerance: v.psd_tolerance,
             corners,
             region: Vec::new(),
+            notes: Vec::new(),
         })
     }
 
@@ -254,7 +287,9 @@ impl PdcLaw {
                 }
             }
         }
-        if let Some(t) = self.period {
+        // Conditional integration: ξ holds while a bound clips u (as the simulator's
+        // anti_windup), so a saturated loop does not wind up.
+        if let Some(t) = self.period.filter(|_| !clipped) {
             for (x_i, &k) in xi.iter_mut().zip(&self.integral) {
                 *x_i += t * (x[k] - r[k]);
             }

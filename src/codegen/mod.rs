@@ -176,15 +176,33 @@ fn header_lines(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> Vec<Str
         ),
     ];
     v.extend(law.region.iter().map(|l| format!("Region (theory.md §9): {l}")));
+    v.extend(law.notes.iter().map(|l| format!("Note: {l}")));
     v.extend([
         "Law: u = -sum_i h_i K_i [x - x_ref; xi] + sum_i h_i Gamma_i w + u_ff, clamped to the input bounds;".into(),
-        "     then xi += T (y - r) for the integral outputs (theory.md §3). Premises are clamped to their".into(),
+        "     then, unless a bound clipped u, xi += T (y - r) for the integral outputs (theory.md §3). Premises are clamped to their".into(),
         "     bounds before the memberships (outside the box the TS model is not a convex blend).".into(),
         format!("x = [{}]", law.states.join(", ")),
         "x_ref = the reference for each entry of x (an equilibrium)".to_string(),
         format!("w = [{}] (measured external inputs)", law.external.join(", ")),
         format!("s = [{}] (other signals the premises read)", law.signals.join(", ")),
         format!("u = [{}]", law.inputs.join(", ")),
+        match &law.input_bounds {
+            Some(b) => format!(
+                "input bounds (the design's; integral states hold while clipped): {}",
+                law.inputs
+                    .iter()
+                    .zip(b)
+                    .zip(&law.feedforward)
+                    .map(|((u, [lo, hi]), ff)| if *hi >= law::UNBOUNDED {
+                        format!("{u} unbounded")
+                    } else {
+                        format!("{u} in [{lo}, {hi}] around u_ff {ff}")
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            None => "input bounds: none in the design (the rotor allocation applies the actuator limits)".into(),
+        },
         format!(
             "integral outputs: [{}]",
             law.integral
@@ -534,6 +552,36 @@ pub struct CodegenOptions {
     pub period: Option<f64>,
 }
 
+fn same_period(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs())
+}
+
+/// `--period` is the host step of continuous designs; a discrete design's gains hold only at
+/// its own period. When every selected design is discrete, a different `--period` can only
+/// mean running them at another period: refused (usage, exit 2).
+fn check_period(selected: &[&crate::results::DesignResult], period: Option<f64>) -> Result<()> {
+    let Some(given) = period else { return Ok(()) };
+    if !(given.is_finite() && given > 0.0) {
+        return Err(TsfcError::Usage(format!(
+            "--period {given}: expected a finite step > 0 (s)"
+        )));
+    }
+    if selected.iter().any(|d| d.period.is_none()) {
+        return Ok(());
+    }
+    match selected
+        .iter()
+        .find(|d| d.period.is_some_and(|p| !same_period(p, given)))
+    {
+        Some(d) => Err(TsfcError::Usage(format!(
+            "--period {given}: design '{}' is discrete with period {} s and its gains hold only at that period (omit --period, or redesign at {given} s)",
+            d.name,
+            d.period.unwrap_or(f64::NAN)
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// Code for the named designs (all when empty) of a results file, plus the rotor allocation
 /// of every rotor chain in the spec. Unverified designs are refused (exit 1).
 pub fn generate(
@@ -576,9 +624,17 @@ pub fn generate(
         }
         margins.push(check.verification.map(|v| v.worst_relative_margin));
     }
+    check_period(&selected, o.period)?;
     let mut out = Vec::new();
     for (d, margin) in selected.into_iter().zip(margins) {
         let mut law = PdcLaw::from_result(d, &results.spec.parameters, &o.feedforward, o.period)?;
+        if let (Some(design), Some(given)) = (d.period, o.period)
+            && !same_period(design, given)
+        {
+            law.notes.push(format!(
+                "runs at the design's period {design} s; --period {given} applies only to the continuous designs"
+            ));
+        }
         if let Some(m) = margin {
             law.worst_relative_margin = m;
         }
