@@ -33,6 +33,43 @@ fn quad_designs(c: &mut Criterion) {
     g.finish();
 }
 
+/// One solve and verification of a constrained design (theory.md §10) next to its
+/// unconstrained counterpart on the same model: the cost of the limits per solve (the
+/// decay search multiplies it by its solve count, reported by synth).
+fn constrained_designs(c: &mut Criterion) {
+    let spec = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let models = synth::models(&spec).unwrap();
+    let solver = ClarabelSolver::default();
+    let mut g = c.benchmark_group("synth/constrained");
+    g.sample_size(10);
+    for (name, alpha) in [
+        ("attitude_wide_tw", None),
+        ("attitude_fly", Some(2.0)),
+        ("altitude_tw", None),
+        ("altitude_fly", Some(0.3)),
+    ] {
+        let d = spec.designs.iter().find(|d| d.name == name).unwrap();
+        let mut t = d.theorem.clone();
+        if let (
+            TheoremSpec::TanakaWang {
+                alpha: a, constraints, ..
+            },
+            Some(v),
+        ) = (&mut t, alpha)
+        {
+            *a = v;
+            constraints.decay_search = false;
+        }
+        let m = &models[d.subsystem];
+        let cond = tsfc::theorems::condition(&t, m);
+        assert!(synth::attempt(m, cond.as_ref(), &solver).unwrap().verified(), "{name}");
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(synth::attempt(m, cond.as_ref(), &solver).unwrap()))
+        });
+    }
+    g.finish();
+}
+
 /// One online (receding-horizon) MPC step of the 4-rule discrete attitude model at the
 /// design state, memberships of an off-center premise point.
 fn online_mpc_step(c: &mut Criterion) {
@@ -138,5 +175,5 @@ fn raw_solves(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, quad_designs, online_mpc_step, raw_solves);
+criterion_group!(benches, quad_designs, constrained_designs, online_mpc_step, raw_solves);
 criterion_main!(benches);
