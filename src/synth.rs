@@ -5,7 +5,7 @@ use crate::lmi::{SdpSolver, SolverStatus};
 use crate::model::{TsModel, controllability, sector};
 use crate::results::*;
 use crate::spec::{Decay, DesignSpec, Relaxation, Spec, TheoremSpec};
-use crate::theorems::{Certificate, Condition, Lyapunov, condition, feng_mpc::FengMpc, klug_pdlf::KlugPdlf};
+use crate::theorems::{Certificate, Condition, Lyapunov, condition, feng_mpc::FengMpc};
 use crate::verify::{Verification, verify};
 use indexmap::IndexMap;
 
@@ -149,22 +149,13 @@ pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) ->
 
 /// Bisection on λ for Theorem 4: the smallest verified-feasible λ in (0, 1] (feasibility is
 /// monotone in λ). Returns the attempt at the feasible end, the bracket and the solve count.
-fn decay_search(
-    model: &TsModel,
-    common_q: bool,
-    relaxation: crate::spec::Relaxation,
-    solver: &dyn SdpSolver,
-) -> Result<(Attempt, f64, [f64; 2], usize)> {
+fn decay_search(model: &TsModel, t: &TheoremSpec, solver: &dyn SdpSolver) -> Result<(Attempt, f64, [f64; 2], usize)> {
     let run = |lambda: f64| {
-        attempt(
-            model,
-            &KlugPdlf {
-                lambda,
-                common_q,
-                relaxation,
-            },
-            solver,
-        )
+        let mut t = t.clone();
+        if let TheoremSpec::KlugPdlf { decay, .. } = &mut t {
+            *decay = Decay::Lambda(lambda);
+        }
+        attempt(model, condition(&t, model).as_ref(), solver)
     };
     let mut best = run(1.0)?;
     let mut solves = 1;
@@ -399,7 +390,10 @@ fn constraints_info(
     att: &Attempt,
     search: Option<&AlphaSearch>,
 ) -> Option<ConstraintsInfo> {
-    let (TheoremSpec::TanakaWang { constraints: c, .. } | TheoremSpec::DRegion { constraints: c, .. }) = t else {
+    let (TheoremSpec::TanakaWang { constraints: c, .. }
+    | TheoremSpec::DRegion { constraints: c, .. }
+    | TheoremSpec::KlugPdlf { constraints: c, .. }) = t
+    else {
         return None;
     };
     if c.is_empty() {
@@ -449,16 +443,11 @@ fn solve(
     cond: &dyn Condition,
     solver: &dyn SdpSolver,
 ) -> Result<(Attempt, Option<DecayFound>)> {
-    let TheoremSpec::KlugPdlf {
-        decay,
-        common_q,
-        relaxation,
-    } = &design.theorem
-    else {
+    let TheoremSpec::KlugPdlf { decay, .. } = &design.theorem else {
         return Ok((attempt(model, cond, solver)?, None));
     };
     if let Decay::Search = decay {
-        let (a, lambda, bracket, solves) = decay_search(model, *common_q, *relaxation, solver)?;
+        let (a, lambda, bracket, solves) = decay_search(model, &design.theorem, solver)?;
         return Ok((a, Some((lambda, Some(bracket), Some(solves)))));
     }
     let att = attempt(model, cond, solver)?;
@@ -610,6 +599,7 @@ fn theorem_info(
             decay,
             common_q,
             relaxation,
+            ..
         } => {
             settings.insert("common_q".to_string(), f64::from(u8::from(*common_q)));
             if let Decay::Alpha(a) = decay {

@@ -28,7 +28,7 @@ fn synth_quad_writes_results_and_exits_0() {
         .arg(&out)
         .assert()
         .code(0)
-        .stdout(predicate::str::contains("20/20 designs feasible and verified"))
+        .stdout(predicate::str::contains("22/22 designs feasible and verified"))
         .stdout(predicate::str::contains("verdict: FEASIBLE"))
         .stdout(predicate::str::contains("certified for steps of phi up to"))
         .stdout(predicate::str::contains(
@@ -73,7 +73,7 @@ fn synth_quad_writes_results_and_exits_0() {
     assert_eq!(json["schema_version"], 1);
     assert_eq!(json["spec"]["name"], "quadrotor");
     let designs = json["designs"].as_array().unwrap();
-    assert_eq!(designs.len(), 20);
+    assert_eq!(designs.len(), 22);
     let att = &designs[0];
     for key in [
         "name",
@@ -553,6 +553,32 @@ fn the_constrained_quad_designs_fly_their_maneuver_and_not_the_thesis_one() {
         .stdout(predicate::str::contains(
             "requirement MISSED: z step at t = 0 s settles",
         ));
+}
+
+/// The constrained Theorem 4 designs fly the hybrid plant and the full rigid body (rotors,
+/// motor lag, 10 N): settled, unsaturated, every reference step inside the certified sets.
+#[test]
+fn the_constrained_discrete_quad_designs_fly_hybrid_and_rigid() {
+    for scenario in ["hybrid_fly", "hybrid_rigid_fly"] {
+        let out = tsfc()
+            .args(["simulate", "specs/quad.toml", "--scenario", scenario, "--json"])
+            .assert()
+            .code(0)
+            .get_output()
+            .stdout
+            .clone();
+        let s: serde_json::Value = serde_json::from_slice(&out).unwrap();
+        let run = &s["runs"][0];
+        let reqs = run["requirements"].as_array().unwrap();
+        assert_eq!(reqs.len(), 8, "{scenario}: {reqs:?}");
+        assert!(reqs.iter().all(|r| r["passed"] == true), "{scenario}");
+        for c in run["certificate"].as_array().unwrap() {
+            assert!(
+                c["entries"].as_array().unwrap().iter().all(|e| e["inside"] == true),
+                "{scenario}: {c}"
+            );
+        }
+    }
 }
 
 /// Requirements are CI gates: a tolerance the run misses exits 1 and names the output; a

@@ -264,3 +264,53 @@ fn the_input_bounded_pendulum_design_has_modest_gains_and_certifies_sixty_degree
         release.max_abs
     );
 }
+
+/// `x(k+1) = (1.5 + 0.1 z) x + u` (Euler, T = 1), Theorem 4 with λ = 1, |u| ≤ ū on the
+/// ellipsoid and the step s = 0.5 required in it: for a scalar the slack bound
+/// `U + U' − Q ⪯ U² / Q` is tight, so the conditions are exactly |a_i − k| < 1 at both
+/// vertices with k ≤ ū / s.
+fn discrete_scalar(u_max: f64) -> String {
+    format!(
+        r#"
+[signals]
+states = ["x"]
+inputs = ["u"]
+[subsystems.s]
+time = "discrete"
+period = 1
+discretization = "euler"
+states = ["x"]
+inputs = ["u"]
+premises = [{{ name = "z", expr = "x", bounds = [-1, 1] }}]
+A = [["0.5 + 0.1*z"]]
+B = [[1]]
+[designs.d]
+subsystem = "s"
+theorem = "klug-pdlf"
+input_bounds = [[-{u_max}, {u_max}]]
+steps = {{ x = 0.5 }}
+"#
+    )
+}
+
+#[test]
+fn theorem4_with_an_input_bound_has_the_hand_computed_boundary() {
+    // With z in [-1, 1] the vertices are a = 1.4 and 1.6: k in (0.6, 2.4) and k <= 2 u_max
+    // (s = 0.5): feasible iff 2 u_max > 0.6, i.e. u_max > 0.3.
+    let ok = run(&discrete_scalar(0.31));
+    assert_eq!(design(&ok, "d").verdict, Verdict::Feasible);
+    let no = run(&discrete_scalar(0.27));
+    assert_ne!(design(&no, "d").verdict, Verdict::Feasible);
+    let d = design(&ok, "d");
+    let v = d.verification.as_ref().unwrap();
+    assert!(v.bounds.iter().any(|b| b.label.contains("max |u1|")) && v.bounds.iter().all(|b| b.passed));
+    // Edited limits are rejected from the file.
+    assert!(reverify(d).unwrap().passed);
+    let f = corrupted(d, |d| {
+        let k = d.rules[0].k.as_mut().unwrap();
+        k[0][0] *= 1.3;
+    });
+    assert!(f.iter().any(|m| m.contains("max |u1|")), "{f:#?}");
+    let f = corrupted(d, |d| d.constraints.as_mut().unwrap().steps[0].size = 2.0);
+    assert!(f.iter().any(|m| m.contains("required error")), "{f:#?}");
+}

@@ -48,6 +48,7 @@ fn theorem4_common_q_is_the_quadratic_stability_test() {
                     lambda,
                     common_q,
                     relaxation: Relaxation::TanakaWang,
+                    ellipsoid: None,
                 },
                 &solver,
             )
@@ -118,6 +119,7 @@ decay_search = true
                     lambda,
                     common_q: false,
                     relaxation: Relaxation::TanakaWang,
+                    ellipsoid: None,
                 },
                 &solver,
             )
@@ -452,6 +454,7 @@ fn tuan_relaxation_contains_tanaka_wang_for_theorem4() {
                     lambda: 1.0,
                     common_q: false,
                     relaxation,
+                    ellipsoid: None,
                 },
                 &solver,
             )

@@ -164,6 +164,7 @@ fn klug_pdlf_rejects_a_shrunk_decay_and_a_negated_gain() {
         lambda: 0.9,
         common_q: false,
         relaxation: Relaxation::TanakaWang,
+        ellipsoid: None,
     };
     let good = verified(&discrete(), &cond);
     let mut faster = good.clone();
@@ -183,6 +184,7 @@ fn common_q_rejects_a_certificate_scaled_until_a_block_is_indefinite() {
         lambda: 0.9,
         common_q: true,
         relaxation: Relaxation::TanakaWang,
+        ellipsoid: None,
     };
     let good = verified(&discrete(), &cond);
     // Q is homogeneous with U and the gains' Y = K U, but not alone: scaled up, the

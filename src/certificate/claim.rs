@@ -35,6 +35,8 @@ pub enum Claimed {
     Pdlf {
         /// How the double sum is split into vertex conditions.
         relaxation: Relaxation,
+        /// Limits on every ellipsoid `{e' Q_i⁻¹ e ≤ 1}` (constrained designs).
+        ellipsoid: Option<EllipsoidLimits>,
     },
     /// Theorem 5 (theory.md §7): discrete time, the cost bound `γ` of the certificate.
     Mpc(MpcClaim),
@@ -161,9 +163,12 @@ impl Claim {
                 }
                 ellipsoid.as_ref().map_or(Ok(()), |e| e.check(n, m))
             }
-            (Claimed::Pdlf { .. }, Lyapunov::Pdlf { q, u, lambda }) => {
+            (Claimed::Pdlf { ellipsoid, .. }, Lyapunov::Pdlf { q, u, lambda }) => {
                 if q.len() != 1 && q.len() != r {
                     return Err(format!("{} Q matrices, expected 1 (common Q) or {r}", q.len()));
+                }
+                if let Some(e) = ellipsoid {
+                    e.check(n, m)?;
                 }
                 for (k, qk) in q.iter().enumerate() {
                     shape(qk, n, n).map_err(|e| format!("Q{} {e}", k + 1))?;

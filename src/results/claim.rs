@@ -79,6 +79,7 @@ pub fn claim_of(d: &DesignResult) -> std::result::Result<Claim, String> {
                 },
                 Claimed::Pdlf {
                     relaxation: relaxation()?,
+                    ellipsoid,
                 },
             )
         }

@@ -46,10 +46,10 @@ pub struct AlphaSearch {
     pub solves: usize,
 }
 
-/// The constraints and objective of a constrained Theorem 1/3 design.
+/// The constraints and objective of a constrained Theorem 1/3/4 design.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, schemars::JsonSchema)]
 pub struct ConstraintsInfo {
-    /// Input bounds on the ellipsoid `{e' X^-1 e <= 1}`.
+    /// Input bounds on the ellipsoid `{e' X^-1 e <= 1}` (Theorem 4: on every `{e' Q_i^-1 e <= 1}`).
     pub input_bounds: Vec<InputBoundInfo>,
     /// Premise-box faces the ellipsoid lies inside (`box = true`).
     pub faces: Vec<FaceInfo>,

@@ -385,7 +385,7 @@ pub struct DesignResult {
     pub decay: Option<DecayInfo>,
     /// Theorem 5's quantities.
     pub mpc: Option<MpcInfo>,
-    /// A constrained Theorem 1/3 design's limits and objective (theory.md §10).
+    /// A constrained Theorem 1/3/4 design's limits and objective (theory.md §10).
     #[serde(default)]
     pub constraints: Option<ConstraintsInfo>,
     /// `verdict == feasible` (kept for readers of schema version 1).

@@ -140,14 +140,16 @@ impl Ctx<'_> {
         }
     }
 
-    /// The constraints of a Theorem 1/3 design; `alpha_given` says whether `alpha` was set
-    /// (it excludes `decay_search`).
+    /// The constraints of a Theorem 1/3/4 design; `alpha_search` says whether
+    /// `decay_search` is the search for the largest α (Theorems 1, 3) — for Theorem 4 it is
+    /// the search for the smallest λ, checked with its decay.
     pub(super) fn constraints(
         &self,
         key: &str,
         rd: &RawDesign,
         sub: &Subsystem,
         params: &IndexMap<String, f64>,
+        alpha_search: bool,
     ) -> Result<Constraints> {
         let states = design_states(sub);
         let feedforward = self.feedforward(key, rd, sub, params)?;
@@ -191,7 +193,7 @@ impl Ctx<'_> {
             )),
             None => None,
         };
-        let decay_search = rd.decay_search.as_ref().is_some_and(|b| *b.get_ref());
+        let decay_search = alpha_search && rd.decay_search.as_ref().is_some_and(|b| *b.get_ref());
         let c = Constraints {
             input_bounds,
             faces,

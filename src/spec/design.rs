@@ -87,6 +87,9 @@ pub enum TheoremSpec {
         common_q: bool,
         /// The double-sum relaxation.
         relaxation: Relaxation,
+        /// Input bounds, premise box, required steps, objective (theory.md §10, Theorem 4
+        /// forms); `decay_search` stays Theorem 4's search for the smallest λ.
+        constraints: Constraints,
     },
     /// Theorem 5 offline (theory.md §7).
     FengMpc(Box<MpcSpec>),
@@ -166,7 +169,18 @@ impl Theorem {
                 "steps",
                 "maximize_step",
             ],
-            Theorem::KlugPdlf => &["lambda", "alpha", "decay_search", "common_q", "relaxation"],
+            Theorem::KlugPdlf => &[
+                "lambda",
+                "alpha",
+                "decay_search",
+                "common_q",
+                "relaxation",
+                "input_bounds",
+                "feedforward",
+                "box",
+                "steps",
+                "maximize_step",
+            ],
             Theorem::FengMpc => &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"],
         }
     }
@@ -242,15 +256,18 @@ impl Ctx<'_> {
             Theorem::TanakaWang => TheoremSpec::TanakaWang {
                 relaxation: relaxation()?,
                 alpha: self.decay_rate(&key, rd, params)?,
-                constraints: self.constraints(&key, rd, sub, params)?,
+                constraints: self.constraints(&key, rd, sub, params, true)?,
             },
             Theorem::DRegion => self.d_region(&key, rd, sub, params)?,
             Theorem::KlugPdlf => {
                 let decay = self.decay(&key, rd, params)?;
+                let mut constraints = self.constraints(&key, rd, sub, params, false)?;
+                constraints.decay_search = false;
                 TheoremSpec::KlugPdlf {
                     decay,
                     common_q: rd.common_q.as_ref().is_some_and(|b| *b.get_ref()),
                     relaxation: relaxation()?,
+                    constraints,
                 }
             }
             Theorem::FengMpc => TheoremSpec::FengMpc(Box::new(self.mpc(&key, rd, sub, params)?)),
@@ -293,7 +310,7 @@ impl Ctx<'_> {
             ));
         }
         let alpha = self.decay_rate(key, rd, params)?;
-        let constraints = self.constraints(key, rd, sub, params)?;
+        let constraints = self.constraints(key, rd, sub, params, true)?;
         Ok(TheoremSpec::DRegion {
             center,
             radius,

@@ -11,6 +11,7 @@
 //! These fix the scale of X, so the `X ⪰ I` normalization of §4 is dropped; strictness is a
 //! margin relative to the data ([`margin`]), and `X ⪯ cap I` keeps the optimum attained when
 //! nothing else bounds the ellipsoid.
+use crate::certificate::Lyapunov;
 use crate::certificate::{Certificate, Definiteness, EllipsoidLimits, RequiredLmi};
 use crate::lmi::{AffineMat, LmiProblem, VarId};
 use crate::model::TsModel;
@@ -89,64 +90,89 @@ fn scalar(v: f64) -> AffineMat {
     AffineMat::constant(Mat::from_fn(1, 1, |_, _| v))
 }
 
-/// Adds the ellipsoid's constraints and objective to the problem over `X` and `M_i`;
-/// returns the LMIs added and the objective's variable `τ`.
-pub(crate) fn add(p: &mut LmiProblem, x: VarId, m: &[VarId], e: &EllipsoidDesign) -> (usize, VarId) {
-    let xe = p.var(x);
-    let n = xe.rows();
+/// An input-bound block `[top, row'; row, d²] ⪰ 0`: `top` bounds the ellipsoid's shape from
+/// below (X itself for Theorem 1; `U + U' − Q_i ⪯ U' Q_i⁻¹ U` for Theorem 4), `gain` is the
+/// matrix whose rows give the feedback (`M_i = K_i X`, or `Y_j = K_j U`).
+pub(crate) struct InputBlock {
+    /// Label prefix ("rule 2", "Q1, rule 3").
+    pub label: String,
+    /// The lower bound of the shape in the Schur form.
+    pub top: AffineMat,
+    /// The gain term, inputs × states.
+    pub gain: AffineMat,
+}
+
+/// Adds the ellipsoid's constraints and objective for the ellipsoids `{e' S⁻¹ e ≤ 1}`, one
+/// per shape S (X; or every Q_i), and the input blocks; returns the LMIs added and `τ`.
+pub(crate) fn add(
+    p: &mut LmiProblem,
+    shapes: &[AffineMat],
+    blocks: &[InputBlock],
+    e: &EllipsoidDesign,
+) -> (usize, VarId) {
+    let n = shapes[0].rows();
     let mut lmis = 0;
-    for &(k, d) in &e.limits.faces {
-        let row = unit_row(n, k);
-        let xkk = xe.lmul(&row).rmul(&row.transpose().to_owned());
-        p.require_psd(
-            format!("face |e_{}| <= {d}: d^2 - X[k,k] >= 0", k + 1),
-            scalar(d * d).minus(&xkk),
-        );
-        lmis += 1;
+    for (si, se) in shapes.iter().enumerate() {
+        for &(k, d) in &e.limits.faces {
+            let row = unit_row(n, k);
+            let skk = se.lmul(&row).rmul(&row.transpose().to_owned());
+            p.require_psd(
+                format!("shape {}: face |e_{}| <= {d}", si + 1, k + 1),
+                scalar(d * d).minus(&skk),
+            );
+            lmis += 1;
+        }
     }
-    for (i, mi) in m.iter().enumerate() {
-        let mi = p.var(*mi);
+    for b in blocks {
         for &(j, d) in &e.limits.input_room {
-            let row = mi.lmul(&unit_row(mi.rows(), j));
-            let blk = AffineMat::block(&[vec![xe.clone(), row.t()], vec![row, scalar(d * d)]]);
-            p.require_psd(format!("rule {}: |u{}| <= {d} on E", i + 1, j + 1), blk);
+            let row = b.gain.lmul(&unit_row(b.gain.rows(), j));
+            let blk = AffineMat::block(&[vec![b.top.clone(), row.t()], vec![row, scalar(d * d)]]);
+            p.require_psd(format!("{}: |u{}| <= {d} on E", b.label, j + 1), blk);
             lmis += 1;
         }
     }
     let tau = p.scalar("tau");
     let te = p.var(tau);
-    let required_rhs = |te: &AffineMat| match e.objective {
+    let rhs = match e.objective {
         StepObjective::Direction(_) => scalar(1.0),
         StepObjective::ScaleRequired => te.clone(),
     };
-    for (s, e0) in e.limits.required.iter().enumerate() {
-        let c = AffineMat::constant(column(e0));
-        let blk = AffineMat::block(&[vec![required_rhs(&te), c.t()], vec![c, xe.clone()]]);
-        p.require_psd(format!("step {}: [tau or 1, e0'; e0, X] >= 0", s + 1), blk);
+    for se in shapes {
+        for (s, e0) in e.limits.required.iter().enumerate() {
+            let c = AffineMat::constant(column(e0));
+            let blk = AffineMat::block(&[vec![rhs.clone(), c.t()], vec![c, se.clone()]]);
+            p.require_psd(format!("step {}: [tau or 1, e0'; e0, S] >= 0", s + 1), blk);
+            lmis += 1;
+        }
+        if let StepObjective::Direction(v) = &e.objective {
+            let c = AffineMat::constant(column(v));
+            let blk = AffineMat::block(&[vec![te.clone(), c.t()], vec![c, se.clone()]]);
+            p.require_psd("objective: [tau, v'; v, S] >= 0", blk);
+            lmis += 1;
+        }
+        let cap = 1e6 * length_scale_sq(e);
+        p.require_psd(
+            format!("S <= {cap:.3e} I"),
+            AffineMat::constant(Mat::<f64>::identity(n, n) * faer::Scale(cap)).minus(se),
+        );
         lmis += 1;
     }
-    match &e.objective {
-        StepObjective::Direction(v) => {
-            let c = AffineMat::constant(column(v));
-            let blk = AffineMat::block(&[vec![te.clone(), c.t()], vec![c, xe.clone()]]);
-            p.require_psd("objective: [tau, v'; v, X] >= 0", blk);
-        }
-        StepObjective::ScaleRequired => p.require_psd("tau <= 1", scalar(1.0).minus(&te)),
+    if e.objective == StepObjective::ScaleRequired {
+        p.require_psd("tau <= 1", scalar(1.0).minus(&te));
+        lmis += 1;
     }
-    let cap = 1e6 * length_scale_sq(e);
-    p.require_psd(
-        format!("X <= {cap:.3e} I"),
-        AffineMat::constant(Mat::<f64>::identity(n, n) * faer::Scale(cap)).minus(&xe),
-    );
     p.minimize_scalar(tau, 1.0);
-    (lmis + 2, tau)
+    (lmis, tau)
 }
 
 /// The ellipsoid's conditions rebuilt from a certificate (the theorem's own cross-check):
-/// `d² − X[k,k] ≥ 0`, `[X, X k'; k X, d²] ⪰ 0` per rule and input, `[1, e0'; e0, X] ⪰ 0`.
+/// `d² − S[k,k] ≥ 0`, `[S, S k'; k S, d²] ⪰ 0` per shape, rule and input (Theorem 4 with
+/// the shape Q_i: implied by its `U + U' − Q_i` block), `[1, e0'; e0, S] ⪰ 0`.
 pub(crate) fn required(limits: &EllipsoidLimits, cert: &Certificate) -> Vec<RequiredLmi> {
-    let Some(x) = cert.x() else { return Vec::new() };
-    let n = x.nrows();
+    let shapes: Vec<&Mat<f64>> = match &cert.lyapunov {
+        Lyapunov::Quadratic { x } | Lyapunov::Mpc { x, .. } => vec![x],
+        Lyapunov::Pdlf { q, .. } => q.iter().collect(),
+    };
     let psd = |label: String, matrix: Mat<f64>| {
         let scale = matrix.norm_l2();
         RequiredLmi {
@@ -157,25 +183,36 @@ pub(crate) fn required(limits: &EllipsoidLimits, cert: &Certificate) -> Vec<Requ
         }
     };
     let mut out = Vec::new();
-    for &(k, d) in &limits.faces {
-        out.push(psd(
-            format!("face |e_{}| <= {d}: d^2 - X[k,k] >= 0", k + 1),
-            Mat::from_fn(1, 1, |_, _| d * d - x[(k, k)]),
-        ));
-    }
-    for (i, k) in cert.gains.iter().enumerate() {
-        for &(j, d) in &limits.input_room {
-            let row = k.as_ref().submatrix(j, 0, 1, n).to_owned() * x;
-            let blk = super::block2(x, &row.transpose().to_owned(), &Mat::from_fn(1, 1, |_, _| d * d));
+    for (si, x) in shapes.iter().enumerate() {
+        let n = x.nrows();
+        for &(k, d) in &limits.faces {
             out.push(psd(
-                format!("rule {}: [X, X k'; k X, d^2] >= 0 (input {})", i + 1, j + 1),
+                format!("shape {}: face |e_{}| <= {d}: d^2 - S[k,k] >= 0", si + 1, k + 1),
+                Mat::from_fn(1, 1, |_, _| d * d - x[(k, k)]),
+            ));
+        }
+        for (i, k) in cert.gains.iter().enumerate() {
+            for &(j, d) in &limits.input_room {
+                let row = k.as_ref().submatrix(j, 0, 1, n).to_owned() * *x;
+                let blk = super::block2(x, &row.transpose().to_owned(), &Mat::from_fn(1, 1, |_, _| d * d));
+                out.push(psd(
+                    format!(
+                        "shape {}, rule {}: [S, S k'; k S, d^2] >= 0 (input {})",
+                        si + 1,
+                        i + 1,
+                        j + 1
+                    ),
+                    blk,
+                ));
+            }
+        }
+        for (s, e0) in limits.required.iter().enumerate() {
+            let blk = super::block2(&Mat::from_fn(1, 1, |_, _| 1.0), &column(e0).transpose().to_owned(), x);
+            out.push(psd(
+                format!("shape {}, step {}: [1, e0'; e0, S] >= 0", si + 1, s + 1),
                 blk,
             ));
         }
-    }
-    for (s, e0) in limits.required.iter().enumerate() {
-        let blk = super::block2(&Mat::from_fn(1, 1, |_, _| 1.0), &column(e0).transpose().to_owned(), x);
-        out.push(psd(format!("step {}: [1, e0'; e0, X] >= 0", s + 1), blk));
     }
     out
 }

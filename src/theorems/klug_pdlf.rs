@@ -9,6 +9,7 @@
 //! 2U − 2U')]` — or the Tuan relaxation of the same double sum. Every local loop then has its
 //! poles in `|z| < √λ`. `common_q` uses one Q (a quadratic Lyapunov function).
 //! Normalization as Theorem 1: `Q_i ⪰ I`, conditions `⪯ −I`, minimize `t` with `Q_i ⪯ t I`.
+use super::ellipsoid::{self, EllipsoidDesign};
 use super::{
     BuiltProblem, Certificate, Condition, Definiteness, Disk, Lyapunov, RequiredLmi, block2, double_sum_conditions, fro,
 };
@@ -26,6 +27,8 @@ pub struct KlugPdlf {
     pub common_q: bool,
     /// The double-sum relaxation.
     pub relaxation: Relaxation,
+    /// The invariant-ellipsoid constraints (theory.md §10, Theorem 4 forms), if constrained.
+    pub ellipsoid: Option<EllipsoidDesign>,
 }
 
 impl KlugPdlf {
@@ -65,20 +68,42 @@ impl Condition for KlugPdlf {
         let qs: Vec<_> = self.q_names(r).iter().map(|nm| p.symmetric(nm, n)).collect();
         let u = p.full("U", n, n);
         let ys: Vec<_> = (0..r).map(|j| p.full(&format!("Y{}", j + 1), m, n)).collect();
-        let t = p.scalar("t");
-        let eye = Mat::<f64>::identity(n, n);
-        let eye2 = Mat::<f64>::identity(2 * n, 2 * n);
-        let mut lmis = 0;
-        for (k, q) in qs.iter().enumerate() {
-            let qe = p.var(*q);
-            p.require_psd(
-                format!("Q{} - I >= 0", k + 1),
-                qe.plus_const(&(&eye * faer::Scale(-1.0))),
-            );
-            p.require_psd(format!("t I - Q{} >= 0", k + 1), p.var(t).times_identity(n).minus(&qe));
-            lmis += 2;
-        }
-        p.minimize_scalar(t, 1.0);
+        let margin = ellipsoid::margin(model, self.ellipsoid.as_ref());
+        let eye2 = Mat::<f64>::identity(2 * n, 2 * n) * faer::Scale(margin);
+        let (mut lmis, objective) = match &self.ellipsoid {
+            None => {
+                let t = p.scalar("t");
+                let eye = Mat::<f64>::identity(n, n);
+                for (k, q) in qs.iter().enumerate() {
+                    let qe = p.var(*q);
+                    p.require_psd(
+                        format!("Q{} - I >= 0", k + 1),
+                        qe.plus_const(&(&eye * faer::Scale(-1.0))),
+                    );
+                    p.require_psd(format!("t I - Q{} >= 0", k + 1), p.var(t).times_identity(n).minus(&qe));
+                }
+                p.minimize_scalar(t, 1.0);
+                (2 * qs.len(), ("t", t))
+            }
+            Some(e) => {
+                // |k_jr x| <= d on every E_q: [U + U' − Q_q, Y_j' e_r; e_r' Y_j, d²] ⪰ 0
+                // (U' Q_q⁻¹ U ⪰ U + U' − Q_q; theory.md §10).
+                let shapes: Vec<AffineMat> = qs.iter().map(|q| p.var(*q)).collect();
+                let usym = p.var(u).he();
+                let mut blocks = Vec::new();
+                for (qi, sq) in shapes.iter().enumerate() {
+                    for (j, y) in ys.iter().enumerate() {
+                        blocks.push(ellipsoid::InputBlock {
+                            label: format!("Q{}, rule {}", qi + 1, j + 1),
+                            top: usym.minus(sq),
+                            gain: p.var(*y),
+                        });
+                    }
+                }
+                let (added, tau) = ellipsoid::add(&mut p, &shapes, &blocks, e);
+                (added, ("tau", tau))
+            }
+        };
         let ue = p.var(u);
         let qx: Vec<AffineMat> = qs.iter().map(|q| p.var(*q)).collect();
         let yx: Vec<AffineMat> = ys.iter().map(|y| p.var(*y)).collect();
@@ -100,13 +125,13 @@ impl Condition for KlugPdlf {
                 for &(c, i, j) in terms {
                     f = f.plus(&mij(q, i, j).scale_by(c));
                 }
-                p.require_nsd(format!("q = {}, {label} <= -I", q + 1), f.plus_const(&eye2));
+                p.require_nsd(format!("q = {}, {label} <= -margin I", q + 1), f.plus_const(&eye2));
                 lmis += 1;
             }
         }
         let mut vars: Vec<(String, _)> = self.q_names(r).into_iter().zip(qs).collect();
         vars.push(("U".into(), u));
-        vars.push(("t".into(), t));
+        vars.push((objective.0.into(), objective.1));
         vars.extend(ys.iter().enumerate().map(|(j, y)| (format!("Y{}", j + 1), *y)));
         BuiltProblem {
             problem: p,
@@ -188,6 +213,9 @@ impl Condition for KlugPdlf {
                 });
             }
         }
+        if let Some(e) = &self.ellipsoid {
+            out.extend(ellipsoid::required(&e.limits, cert));
+        }
         out
     }
 
@@ -205,6 +233,7 @@ impl Condition for KlugPdlf {
     fn claimed(&self) -> super::Claimed {
         super::Claimed::Pdlf {
             relaxation: self.relaxation,
+            ellipsoid: self.ellipsoid.as_ref().map(|e| e.limits.clone()),
         }
     }
 }

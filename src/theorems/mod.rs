@@ -116,6 +116,7 @@ pub fn condition(t: &TheoremSpec, model: &TsModel) -> Box<dyn Condition> {
             decay,
             common_q,
             relaxation,
+            constraints,
         } => {
             let lambda = match *decay {
                 Decay::Lambda(l) => l,
@@ -126,6 +127,7 @@ pub fn condition(t: &TheoremSpec, model: &TsModel) -> Box<dyn Condition> {
                 lambda,
                 common_q: *common_q,
                 relaxation: *relaxation,
+                ellipsoid: ellipsoid::design_of(constraints, model),
             })
         }
         TheoremSpec::FengMpc(m) => Box::new(feng_mpc::FengMpc::new(m)),

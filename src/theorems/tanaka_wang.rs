@@ -54,7 +54,16 @@ pub(crate) fn build_base(
             (2, ("t", t))
         }
         Some(e) => {
-            let (added, tau) = ellipsoid::add(&mut p, x, &mv, e);
+            let blocks: Vec<ellipsoid::InputBlock> = mv
+                .iter()
+                .enumerate()
+                .map(|(i, v)| ellipsoid::InputBlock {
+                    label: format!("rule {}", i + 1),
+                    top: xe.clone(),
+                    gain: p.var(*v),
+                })
+                .collect();
+            let (added, tau) = ellipsoid::add(&mut p, std::slice::from_ref(&xe), &blocks, e);
             (added, ("tau", tau))
         }
     };

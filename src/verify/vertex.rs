@@ -109,8 +109,12 @@ pub(crate) fn conditions(c: &Claim) -> (Vec<RequiredLmi>, Vec<BoundCheck>) {
             out.extend(disk(c, x, *center, *radius));
             (out, limit_checks(c, x, ellipsoid))
         }
-        (Claimed::Pdlf { relaxation }, Lyapunov::Pdlf { q, u, lambda }) => {
-            (pdlf(c, q, u, *lambda, *relaxation), Vec::new())
+        (Claimed::Pdlf { relaxation, ellipsoid }, Lyapunov::Pdlf { q, u, lambda }) => {
+            let shapes: Vec<&Mat<f64>> = q.iter().collect();
+            let bounds = ellipsoid
+                .as_ref()
+                .map_or_else(Vec::new, |e| super::ellipsoid::checks(c, &shapes, e));
+            (pdlf(c, q, u, *lambda, *relaxation), bounds)
         }
         (Claimed::Mpc(m), Lyapunov::Mpc { x, gamma, .. }) => {
             let mut out = vec![positive("X > 0", x)];
@@ -128,7 +132,8 @@ pub(crate) fn conditions(c: &Claim) -> (Vec<RequiredLmi>, Vec<BoundCheck>) {
 }
 
 fn limit_checks(c: &Claim, x: &Mat<f64>, e: &Option<crate::certificate::EllipsoidLimits>) -> Vec<BoundCheck> {
-    e.as_ref().map_or_else(Vec::new, |e| super::ellipsoid::checks(c, x, e))
+    e.as_ref()
+        .map_or_else(Vec::new, |e| super::ellipsoid::checks(c, &[x], e))
 }
 
 /// Theorem 1 in closed-loop form: `X ≻ 0` and the split of `Σ h_i h_j (He(G_ij X) + 2αX) < 0`
