@@ -487,65 +487,58 @@ fn every_flag_has_help() {
 /// bound: it exits 0, starts inside its certified set, and never reaches the clamp.
 #[test]
 fn the_bounded_pendulum_run_stays_within_its_force_bound() {
+    // The scenario's own requirements (x1 tolerance, no saturation) are checked and met.
+    let run = flown(&["examples/pendulum.toml", "--scenario", "from_60deg_bounded"], 2);
+    assert!(run["diverged_at"].is_null());
+    let peak = run["metrics"]["peak_input"]["u"].as_f64().unwrap();
+    assert!(peak < 2000.0, "peak force {peak}");
+    assert_eq!(run["metrics"]["saturation_time"].as_f64(), Some(0.0));
+}
+
+/// Runs `simulate ARGS --json`, expects exit 0, every requirement met (`n` of them) and every
+/// reference step inside the certified sets; the run's JSON.
+fn flown(args: &[&str], n: usize) -> serde_json::Value {
     let out = tsfc()
-        .args([
-            "simulate",
-            "examples/pendulum.toml",
-            "--scenario",
-            "from_60deg_bounded",
-            "--json",
-        ])
+        .arg("simulate")
+        .args(args)
+        .arg("--json")
         .assert()
         .code(0)
         .get_output()
         .stdout
         .clone();
     let s: serde_json::Value = serde_json::from_slice(&out).unwrap();
-    let run = &s["runs"][0];
-    assert!(run["diverged_at"].is_null());
-    let peak = run["metrics"]["peak_input"]["u"].as_f64().unwrap();
-    assert!(peak < 2000.0, "peak force {peak}");
-    assert_eq!(run["metrics"]["saturation_time"].as_f64(), Some(0.0));
-    assert_eq!(run["certificate"][0]["entries"][0]["inside"], true);
-    // The scenario's own requirements are checked and met.
+    let run = s["runs"][0].clone();
     let reqs = run["requirements"].as_array().unwrap();
-    assert_eq!(reqs.len(), 2, "{reqs:?}");
-    assert!(reqs.iter().all(|r| r["passed"] == true), "{reqs:?}");
+    assert_eq!(reqs.len(), n, "{args:?}: {reqs:?}");
+    assert!(reqs.iter().all(|r| r["passed"] == true), "{args:?}: {reqs:?}");
+    for c in run["certificate"].as_array().unwrap() {
+        assert!(
+            c["entries"].as_array().unwrap().iter().all(|e| e["inside"] == true),
+            "{args:?}: every reference step starts inside the certified set: {c}"
+        );
+    }
+    run
 }
 
 /// The constrained quad designs fly the 0.5 rad maneuver with the rotors and motor lag:
-/// every step settles to 2 % before the next, nothing saturates, the thrust command stays
-/// below 10 N. The thesis maneuver (0.8 rad) with the same designs exits 1 on the altitude
-/// step: hover at that tilt needs more thrust than the rotors give (theory.md §8 item 12).
+/// every step settles to 2 % before the next (7 steps), nothing saturates, the thrust command
+/// stays below 10 N. The thesis maneuver (0.8 rad) with the same designs exits 1 on the
+/// altitude step: hover at that tilt needs more thrust than the rotors give (theory.md §8
+/// item 12).
 #[test]
 fn the_constrained_quad_designs_fly_their_maneuver_and_not_the_thesis_one() {
-    let out = tsfc()
-        .args([
-            "simulate",
+    let run = flown(
+        &[
             "specs/quad.toml",
             "--scenario",
             "continuous_fly",
             "--run",
             "constrained",
-            "--json",
-        ])
-        .assert()
-        .code(0)
-        .get_output()
-        .stdout
-        .clone();
-    let s: serde_json::Value = serde_json::from_slice(&out).unwrap();
-    let run = &s["runs"][0];
-    let reqs = run["requirements"].as_array().unwrap();
-    assert_eq!(reqs.len(), 8, "7 steps settle + no saturation: {reqs:?}");
-    assert!(reqs.iter().all(|r| r["passed"] == true));
+        ],
+        8,
+    );
     assert!(run["metrics"]["peak_input"]["U1"].as_f64().unwrap() < 10.0);
-    for c in run["certificate"].as_array().unwrap() {
-        assert!(
-            c["entries"].as_array().unwrap().iter().all(|e| e["inside"] == true),
-            "every reference step starts inside the certified set: {c}"
-        );
-    }
     tsfc()
         .args(["simulate", "specs/quad.toml", "--scenario", "continuous_fly_thesis"])
         .assert()
@@ -560,24 +553,7 @@ fn the_constrained_quad_designs_fly_their_maneuver_and_not_the_thesis_one() {
 #[test]
 fn the_constrained_discrete_quad_designs_fly_hybrid_and_rigid() {
     for scenario in ["hybrid_fly", "hybrid_rigid_fly"] {
-        let out = tsfc()
-            .args(["simulate", "specs/quad.toml", "--scenario", scenario, "--json"])
-            .assert()
-            .code(0)
-            .get_output()
-            .stdout
-            .clone();
-        let s: serde_json::Value = serde_json::from_slice(&out).unwrap();
-        let run = &s["runs"][0];
-        let reqs = run["requirements"].as_array().unwrap();
-        assert_eq!(reqs.len(), 8, "{scenario}: {reqs:?}");
-        assert!(reqs.iter().all(|r| r["passed"] == true), "{scenario}");
-        for c in run["certificate"].as_array().unwrap() {
-            assert!(
-                c["entries"].as_array().unwrap().iter().all(|e| e["inside"] == true),
-                "{scenario}: {c}"
-            );
-        }
+        flown(&["specs/quad.toml", "--scenario", scenario], 8);
     }
 }
 

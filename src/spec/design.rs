@@ -146,43 +146,20 @@ impl Theorem {
     }
 
     /// The settings a design of this theorem accepts; anything else present is an error.
-    fn settings(&self) -> &'static [&'static str] {
-        match self {
-            Theorem::TanakaWang => &[
-                "relaxation",
-                "alpha",
-                "decay_search",
-                "input_bounds",
-                "feedforward",
-                "box",
-                "steps",
-                "maximize_step",
-            ],
-            Theorem::DRegion => &[
-                "center",
-                "radius",
-                "alpha",
-                "decay_search",
-                "input_bounds",
-                "feedforward",
-                "box",
-                "steps",
-                "maximize_step",
-            ],
-            Theorem::KlugPdlf => &[
-                "lambda",
-                "alpha",
-                "decay_search",
-                "common_q",
-                "relaxation",
-                "input_bounds",
-                "feedforward",
-                "box",
-                "steps",
-                "maximize_step",
-            ],
-            Theorem::FengMpc => &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"],
+    fn settings(&self) -> Vec<&'static str> {
+        // The constrained-design keys (theory.md §10) of Theorems 1, 3 and 4.
+        const LIMITS: [&str; 5] = ["input_bounds", "feedforward", "box", "steps", "maximize_step"];
+        let (own, limits): (&[&str], bool) = match self {
+            Theorem::TanakaWang => (&["relaxation", "alpha", "decay_search"], true),
+            Theorem::DRegion => (&["center", "radius", "alpha", "decay_search"], true),
+            Theorem::KlugPdlf => (&["lambda", "alpha", "decay_search", "common_q", "relaxation"], true),
+            Theorem::FengMpc => (&["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"], false),
+        };
+        let mut out = own.to_vec();
+        if limits {
+            out.extend(LIMITS);
         }
+        out
     }
 
     fn discrete_time(&self) -> bool {
