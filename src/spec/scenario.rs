@@ -628,11 +628,7 @@ impl ScenarioParser<'_> {
         let mut references = Vec::new();
         for (s, v) in &rs.references {
             let k = format!("{}.references.{s}", self.key);
-            if !plant_states.contains(s) && !plant_signals.contains(s) {
-                return Err(self
-                    .ctx
-                    .err(&k, Some(v.span()), format!("'{s}' is not a plant state or signal")));
-            }
+            self.recorded_signal(&k, s, v.span(), plant_states, plant_signals)?;
             let mut steps = Vec::new();
             for (i, pair) in v.get_ref().iter().enumerate() {
                 if pair.len() != 2 {
@@ -659,6 +655,23 @@ impl ScenarioParser<'_> {
         Ok(references)
     }
 
+    /// `s` is a plant state or a derived signal of the plant (what a run records).
+    fn recorded_signal(
+        &self,
+        key: &str,
+        s: &str,
+        span: std::ops::Range<usize>,
+        plant_states: &[String],
+        plant_signals: &[String],
+    ) -> Result<()> {
+        if plant_states.iter().any(|p| p == s) || plant_signals.iter().any(|p| p == s) {
+            return Ok(());
+        }
+        Err(self
+            .ctx
+            .err(key, Some(span), format!("'{s}' is not a plant state or signal")))
+    }
+
     /// `tolerances = { y = tol }`, `settle = true`, `max_saturation = seconds`.
     fn requirements(
         &self,
@@ -669,11 +682,7 @@ impl ScenarioParser<'_> {
         let mut tolerances = Vec::new();
         for (s, v) in &rs.tolerances {
             let k = format!("{}.tolerances.{s}", self.key);
-            if !plant_states.contains(s) && !plant_signals.contains(s) {
-                return Err(self
-                    .ctx
-                    .err(&k, Some(v.span()), format!("'{s}' is not a plant state or signal")));
-            }
+            self.recorded_signal(&k, s, v.span(), plant_states, plant_signals)?;
             tolerances.push((s.clone(), self.positive(&k, v, "a tracking tolerance")?));
         }
         let max_saturation = match &rs.max_saturation {
