@@ -267,6 +267,25 @@ fn bad_inputs_exit_2_naming_the_key() {
             vec!["cyclic parameter definitions", "c1 -> c2 -> c1"],
         ),
         (
+            "tolerance.toml",
+            quad_with(
+                "settle = true\nmax_saturation = 0\n\n[[scenarios.continuous_fly.runs]]",
+                "settle = true\nmax_saturation = 0\ntolerances = { nope = 1 }\n\n[[scenarios.continuous_fly.runs]]",
+            ),
+            vec![
+                "scenarios.continuous_fly.tolerances.nope",
+                "not a plant state or signal",
+            ],
+        ),
+        (
+            "input_bound.toml",
+            quad_with(
+                "input_bounds = [[0, 10]]\nfeedforward = [\"m*g\"]\nsteps = { z = 4 }\ndecay_search",
+                "input_bounds = [[5, 10]]\nfeedforward = [\"m*g\"]\nsteps = { z = 4 }\ndecay_search",
+            ),
+            vec!["designs.altitude_fly.input_bounds", "must lie strictly inside [5, 10]"],
+        ),
+        (
             "theorem.toml",
             quad_with("theorem = \"tanaka-wang\"", "theorem = \"lqr\""),
             vec!["designs.attitude_tw.theorem", "unknown theorem 'lqr'"],
