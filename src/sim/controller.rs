@@ -65,7 +65,8 @@ pub struct Controller {
     /// Non-augmented vertex matrices for the feedforward.
     vertex_abc: Vec<VertexAbc>,
     ff_override: Vec<Option<f64>>,
-    /// Bounds on the total input (MPC `input_bounds`), enforced by clamping.
+    /// Bounds on the total input (an MPC's or a constrained design's `input_bounds`),
+    /// enforced by clamping.
     input_bounds: Option<Vec<(f64, f64)>>,
     /// The online MPC and the independent check of its steps.
     online: Option<(OnlineMpc, OnlineVerifier)>,
@@ -184,6 +185,18 @@ impl Controller {
                 let checker = OnlineVerifier::of(&problem);
                 online_mpc = Some((problem, checker));
             }
+        }
+        if let TheoremSpec::TanakaWang { constraints: c, .. }
+        | TheoremSpec::DRegion { constraints: c, .. }
+        | TheoremSpec::KlugPdlf { constraints: c, .. } = &design.theorem
+            && !c.input_bounds.is_empty()
+        {
+            // A constrained design's bounds clamp its command, as in the generated code.
+            let mut b = vec![(f64::NEG_INFINITY, f64::INFINITY); m];
+            for ib in &c.input_bounds {
+                b[ib.input] = (ib.lo, ib.hi);
+            }
+            input_bounds = Some(b);
         }
         for &(i, v) in ff_override {
             if let Some(k) = inputs.iter().position(|&x| x == i) {
