@@ -337,12 +337,8 @@ fn alpha_search(
     model: &TsModel,
     solver: &dyn SdpSolver,
 ) -> Result<(TheoremSpec, Option<(Attempt, AlphaSearch)>)> {
-    let searching = match t {
-        TheoremSpec::TanakaWang { constraints, .. } | TheoremSpec::DRegion { constraints, .. } => {
-            constraints.decay_search
-        }
-        _ => false,
-    };
+    // Theorem 4's `decay_search` is its λ search, never set in its constraints.
+    let searching = t.constraints().is_some_and(|c| c.decay_search);
     if !searching {
         return Ok((t.clone(), None));
     }
@@ -390,12 +386,7 @@ fn constraints_info(
     att: &Attempt,
     search: Option<&AlphaSearch>,
 ) -> Option<ConstraintsInfo> {
-    let (TheoremSpec::TanakaWang { constraints: c, .. }
-    | TheoremSpec::DRegion { constraints: c, .. }
-    | TheoremSpec::KlugPdlf { constraints: c, .. }) = t
-    else {
-        return None;
-    };
+    let c = t.constraints()?;
     if c.is_empty() {
         return None;
     }

@@ -186,9 +186,7 @@ impl Controller {
                 online_mpc = Some((problem, checker));
             }
         }
-        if let TheoremSpec::TanakaWang { constraints: c, .. }
-        | TheoremSpec::DRegion { constraints: c, .. }
-        | TheoremSpec::KlugPdlf { constraints: c, .. } = &design.theorem
+        if let Some(c) = design.theorem.constraints()
             && !c.input_bounds.is_empty()
         {
             // A constrained design's bounds clamp its command, as in the generated code.

@@ -96,6 +96,16 @@ pub enum TheoremSpec {
 }
 
 impl TheoremSpec {
+    /// The constrained-design settings (theory.md §10) of Theorems 1, 3 and 4.
+    pub fn constraints(&self) -> Option<&Constraints> {
+        match self {
+            TheoremSpec::TanakaWang { constraints, .. }
+            | TheoremSpec::DRegion { constraints, .. }
+            | TheoremSpec::KlugPdlf { constraints, .. } => Some(constraints),
+            TheoremSpec::FengMpc(_) => None,
+        }
+    }
+
     /// Which theorem.
     pub fn id(&self) -> Theorem {
         match self {
