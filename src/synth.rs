@@ -239,6 +239,10 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             common_b: model.common_b(),
             uncontrollable_rules,
             zoh_blend_error: model.zoh_blend_error,
+            actuator: model.actuator.map(|a| crate::results::LagInfo {
+                lag: a.lag,
+                gain: a.gain,
+            }),
         },
         lyapunov: cert.map(lyapunov_matrices),
         relaxation,

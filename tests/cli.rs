@@ -28,7 +28,7 @@ fn synth_quad_writes_results_and_exits_0() {
         .arg(&out)
         .assert()
         .code(0)
-        .stdout(predicate::str::contains("22/22 designs feasible and verified"))
+        .stdout(predicate::str::contains("24/24 designs feasible and verified"))
         .stdout(predicate::str::contains("verdict: FEASIBLE"))
         .stdout(predicate::str::contains("certified for steps of phi up to"))
         .stdout(predicate::str::contains(
@@ -73,7 +73,7 @@ fn synth_quad_writes_results_and_exits_0() {
     assert_eq!(json["schema_version"], 1);
     assert_eq!(json["spec"]["name"], "quadrotor");
     let designs = json["designs"].as_array().unwrap();
-    assert_eq!(designs.len(), 22);
+    assert_eq!(designs.len(), 24);
     let att = &designs[0];
     for key in [
         "name",
@@ -527,17 +527,18 @@ fn flown(args: &[&str], n: usize) -> serde_json::Value {
         .stdout
         .clone();
     let s: serde_json::Value = serde_json::from_slice(&out).unwrap();
-    let run = s["runs"][0].clone();
-    let reqs = run["requirements"].as_array().unwrap();
-    assert_eq!(reqs.len(), n, "{args:?}: {reqs:?}");
-    assert!(reqs.iter().all(|r| r["passed"] == true), "{args:?}: {reqs:?}");
-    for c in run["certificate"].as_array().unwrap() {
-        assert!(
-            c["entries"].as_array().unwrap().iter().all(|e| e["inside"] == true),
-            "{args:?}: every reference step starts inside the certified set: {c}"
-        );
+    for run in s["runs"].as_array().unwrap() {
+        let reqs = run["requirements"].as_array().unwrap();
+        assert_eq!(reqs.len(), n, "{args:?}: {reqs:?}");
+        assert!(reqs.iter().all(|r| r["passed"] == true), "{args:?}: {reqs:?}");
+        for c in run["certificate"].as_array().unwrap() {
+            assert!(
+                c["entries"].as_array().unwrap().iter().all(|e| e["inside"] == true),
+                "{args:?}: every reference step starts inside the certified set: {c}"
+            );
+        }
     }
-    run
+    s["runs"][0].clone()
 }
 
 /// The constrained quad designs fly the 0.5 rad maneuver with the rotors and motor lag:
@@ -573,6 +574,53 @@ fn the_constrained_quad_designs_fly_their_maneuver_and_not_the_thesis_one() {
 fn the_constrained_discrete_quad_designs_fly_hybrid_and_rigid() {
     for scenario in ["hybrid_fly", "hybrid_rigid_fly"] {
         flown(&["specs/quad.toml", "--scenario", scenario], 8);
+    }
+}
+
+/// The altitude designed with the motor lag in its model (theory.md §11) flies both plants,
+/// and the law's actuator estimate (the lag run on its own command) follows the thrust the
+/// simulated rotor chain applies: within 0.15 N of about 5-6 N (the rotors are nonlinear in
+/// the speed; the lag model is their small-signal form), at every sample of the discrete law
+/// and at every output row of the continuous one.
+#[test]
+fn the_lag_designs_fly_and_their_estimate_follows_the_applied_thrust() {
+    let dir = tempfile::tempdir().unwrap();
+    let cases = [
+        ("continuous_fly", "constrained-lag", "altitude_lag_fly", 1),
+        ("hybrid_fly", "pdlf-lag", "altitude_lag_pdlf_fly", 10),
+    ];
+    for (scenario, run, design, every) in cases {
+        flown(&["specs/quad.toml", "--scenario", scenario, "--run", run], 8);
+        let out = dir.path().join(scenario);
+        tsfc()
+            .args([
+                "simulate",
+                "specs/quad.toml",
+                "--scenario",
+                scenario,
+                "--run",
+                run,
+                "-o",
+            ])
+            .arg(&out)
+            .assert()
+            .code(0);
+        let text = std::fs::read_to_string(out.join(format!("timeseries_{run}.csv"))).unwrap();
+        let mut lines = text.lines();
+        let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let col = |n: &str| {
+            head.iter()
+                .position(|h| *h == n)
+                .unwrap_or_else(|| panic!("{n} in {head:?}"))
+        };
+        let (applied, estimate) = (col("U1"), col(&format!("{design}.act_U1")));
+        let mut worst: f64 = 0.0;
+        for (row, line) in lines.enumerate().filter(|(i, _)| i % every == 0) {
+            let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+            assert!(v[applied] > 3.0, "{scenario} row {row}: thrust {}", v[applied]);
+            worst = worst.max((v[applied] - v[estimate]).abs());
+        }
+        assert!(worst < 0.15, "{scenario}: estimate vs applied thrust {worst}");
     }
 }
 

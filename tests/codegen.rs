@@ -12,12 +12,14 @@ use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::results::ResultsFile;
 use tsfc::{spec, synth};
 
-const DESIGNS: [&str; 5] = [
+const DESIGNS: [&str; 7] = [
     "attitude_pdlf",
     "altitude_mpc",
     "attitude_mpc",
     "altitude_tw",
     "altitude_fly",
+    "altitude_lag_fly",
+    "altitude_lag_pdlf_fly",
 ];
 const HOST_PERIOD: &str = "0.01";
 const VECTORS: usize = 1200;
@@ -82,7 +84,7 @@ fn vectors(law: &PdcLaw, seed: u64) -> Vec<Vec<f64>> {
             for _ in &law.states {
                 v.push(rng.random_range(-1.0..=1.0));
             }
-            for _ in &law.integral {
+            for _ in 0..law.n_memory() {
                 v.push(rng.random_range(-1.0..=1.0));
             }
             v
@@ -674,4 +676,47 @@ fn a_period_that_does_not_match_a_discrete_design_is_refused_or_noted() {
         header.contains("Note: runs at the design's period 0.05 s; --period 0.01 applies only"),
         "{header}"
     );
+}
+
+#[test]
+fn the_simulator_and_the_generated_law_run_the_same_actuator_estimate() {
+    // A design with the motor lag in its model (theory.md §11): at level attitude (cc = 1)
+    // the simulator's equilibrium feedforward is the design's constant m g / g_act, so both
+    // evaluations give the same command from the same memory [û_a; ξ], and one sampled step
+    // of the law's estimate is the exact lag: û+ = e^{-T/τ} û + g (1 − e^{-T/τ}) u.
+    use tsfc::sim::controller::Controller;
+    use tsfc::sim::plant::Plant;
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let models = synth::models(&s).unwrap();
+    let d = s.designs.iter().find(|d| d.name == "altitude_lag_pdlf_fly").unwrap();
+    let model = &models[d.subsystem];
+    assert_eq!(model.states, ["z", "dz", "act_U1", "int_z"]);
+    let solver = ClarabelSolver::default();
+    let result = synth::synthesize(&s, d, model, &solver).unwrap();
+    let plant = Plant::new(&s, &s.scenarios.iter().find(|x| x.name == "hybrid_fly").unwrap().plant).unwrap();
+    let refs = vec!["z".to_string()];
+    let mut ctrl = Controller::new(&s, d, model, &result, &plant.layout, &refs, &[], None).unwrap();
+    let law = PdcLaw::from_result(&result, &s.parameters, &[], None).unwrap();
+    let (iz, idz) = (plant.layout.index("z").unwrap(), plant.layout.index("dz").unwrap());
+    let mut rng = StdRng::seed_from_u64(5);
+    let mut worst: f64 = 0.0;
+    for _ in 0..300 {
+        let mut env = vec![0.0; plant.layout.len()];
+        env[iz] = rng.random_range(-6.0..2.0);
+        env[idz] = rng.random_range(-3.0..3.0);
+        let r = [rng.random_range(-5.0..0.0)];
+        let memory = [rng.random_range(2.0..8.0), rng.random_range(-1.0..1.0)];
+        let u_sim = ctrl.evaluate(&env, &r, &memory, &solver).u;
+        let mut xi = memory.to_vec();
+        let (u_law, clipped) = law.step(&[env[iz], env[idz]], &[], &[0.0, 0.0], &[r[0], 0.0], &mut xi);
+        worst = worst.max((u_sim[0] - u_law[0]).abs() / (1.0 + u_law[0].abs()));
+        let a = result.model.actuator.unwrap();
+        let decay = (-0.1 / a.lag).exp();
+        let want = decay * memory[0] + a.gain * (1.0 - decay) * u_law[0];
+        assert!((xi[0] - want).abs() < 1e-12, "estimate {} vs {want}", xi[0]);
+        if !clipped {
+            assert!((xi[1] - (memory[1] + 0.1 * (env[iz] - r[0]))).abs() < 1e-12);
+        }
+    }
+    assert!(worst < 1e-12, "simulator vs generated law: {worst:e}");
 }

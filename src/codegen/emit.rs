@@ -10,10 +10,11 @@ use std::fmt::Write as _;
 #[derive(Debug, Clone, Copy)]
 pub(super) enum Dim {
     States,
-    Integral,
+    /// The controller memory: actuator estimates (theory.md §11), then integral states.
+    Memory,
     Rules,
     Inputs,
-    /// States plus integral states (the length of `e`).
+    /// States plus memory (the length of `e`).
     Augmented,
     External,
     /// Other signals the premises read (`s`).
@@ -25,7 +26,7 @@ impl Dim {
     /// The sizes the generated files declare, in order.
     pub(super) const DECLARED: [Dim; 7] = [
         Dim::States,
-        Dim::Integral,
+        Dim::Memory,
         Dim::Inputs,
         Dim::External,
         Dim::Signals,
@@ -36,7 +37,7 @@ impl Dim {
     pub(super) fn name(self) -> &'static str {
         match self {
             Dim::States => "NX",
-            Dim::Integral => "NI",
+            Dim::Memory => "NI",
             Dim::Rules => "NR",
             Dim::Inputs => "NU",
             Dim::Augmented => "NA",
@@ -49,10 +50,10 @@ impl Dim {
     pub(super) fn value(self, law: &PdcLaw) -> usize {
         match self {
             Dim::States => law.states.len(),
-            Dim::Integral => law.integral.len(),
+            Dim::Memory => law.n_memory(),
             Dim::Rules => law.n_rules(),
             Dim::Inputs => law.inputs.len(),
-            Dim::Augmented => law.states.len() + law.integral.len(),
+            Dim::Augmented => law.states.len() + law.n_memory(),
             Dim::External => law.external.len(),
             Dim::Signals => law.signals.len(),
             Dim::Premises => law.premises.len(),
@@ -100,6 +101,8 @@ pub(super) enum Stmt {
     ClipOutput,
     /// `xi[q] += T (x[k] − x_ref[k])`, skipped while a bound clipped u.
     Integrate { q: usize, k: usize },
+    /// `xi[r] = d xi[r] + g (1 − d) u[r]`: the exact sampled lag on the command sent.
+    Estimate { decay: f64, gain: f64 },
 }
 
 /// A constant of the law: name, dimensions (outermost first), value as a literal.
@@ -149,6 +152,24 @@ pub(super) fn constants(law: &PdcLaw, t: &Target) -> Vec<Const> {
         });
     }
     out.push(real("", "U_FF", vec![Dim::Inputs], t.array(&law.feedforward)));
+    if let Some(a) = law.actuator {
+        let mut reference = vec![0.0; law.n_memory()];
+        for (k, f) in law.feedforward.iter().enumerate() {
+            reference[k] = a.gain * f;
+        }
+        out.push(real(
+            "Memory at the equilibrium: actuator outputs g u_ff (theory.md §11), integral states 0.",
+            "XI_REF",
+            vec![Dim::Memory],
+            t.array(&reference),
+        ));
+        out.push(real(
+            "Memory at start: the actuator at the feedforward's steady state.",
+            "XI_INIT",
+            vec![Dim::Memory],
+            t.array(&law.initial_memory()),
+        ));
+    }
     if let Some(b) = &law.input_bounds {
         let lo: Vec<f64> = b.iter().map(|x| x[0]).collect();
         let hi: Vec<f64> = b.iter().map(|x| x[1]).collect();
@@ -179,7 +200,7 @@ fn side_literal(law: &PdcLaw, t: &Target) -> String {
 /// integral update.
 pub(super) fn control_step(law: &PdcLaw, t: &Target) -> Vec<Stmt> {
     let (zero, one) = (t.num(0.0), t.num(1.0));
-    let (ni, np) = (law.integral.len(), law.premises.len());
+    let (ni, np) = (law.n_memory(), law.premises.len());
     let set = |lhs: &str, op, rhs: String| Stmt::Set {
         lhs: lhs.to_string(),
         op,
@@ -244,8 +265,15 @@ pub(super) fn control_step(law: &PdcLaw, t: &Target) -> Vec<Stmt> {
     if ni > 0 {
         out.push(Stmt::For {
             var: "k",
-            bound: dim(Dim::Integral),
-            body: vec![set(&format!("e[{} + k]", dim(Dim::States)), "=", t.state("xi[k]"))],
+            bound: dim(Dim::Memory),
+            body: vec![set(
+                &format!("e[{} + k]", dim(Dim::States)),
+                "=",
+                match law.actuator {
+                    Some(_) => format!("{} - XI_REF[k]", t.state("xi[k]")),
+                    None => t.state("xi[k]"),
+                },
+            )],
         });
     }
     out.push(Stmt::OutputFromFeedforward);
@@ -257,7 +285,16 @@ pub(super) fn control_step(law: &PdcLaw, t: &Target) -> Vec<Stmt> {
         out.push(Stmt::ClipOutput);
     }
     if law.period.is_some() {
-        out.extend(law.integral.iter().enumerate().map(|(q, &k)| Stmt::Integrate { q, k }));
+        let na = law.n_actuator();
+        out.extend(
+            law.integral
+                .iter()
+                .enumerate()
+                .map(|(q, &k)| Stmt::Integrate { q: na + q, k }),
+        );
+    }
+    if let (Some(a), Some(decay)) = (law.actuator, law.actuator_decay()) {
+        out.push(Stmt::Estimate { decay, gain: a.gain });
     }
     out
 }
@@ -420,6 +457,21 @@ impl Target {
                     (false, _) => format!("{pad}{update}\n"),
                     (true, true) => format!("{pad}if !clipped {{\n{pad}    {update}\n{pad}}}\n"),
                     (true, false) => format!("{pad}if (!clipped) {{\n{pad}    {update}\n{pad}}}\n"),
+                }
+            }
+            Stmt::Estimate { decay, gain } => {
+                let xi = self.state("xi[r]");
+                let update = format!(
+                    "{xi} = {} * {xi} + {} * u[r];",
+                    self.num(*decay),
+                    self.num(gain * (1.0 - decay))
+                );
+                match rust {
+                    true => format!("{pad}for r in 0..NU {{\n{pad}    {update}\n{pad}}}\n"),
+                    false => format!(
+                        "{pad}for (r = 0; r < {}; ++r) {{\n{pad}    {update}\n{pad}}}\n",
+                        self.dim(Dim::Inputs, law)
+                    ),
                 }
             }
         }

@@ -44,6 +44,9 @@ pub struct PdcLaw {
     pub states: Vec<String>,
     /// Positions in `states` of the outputs with integral action.
     pub integral: Vec<usize>,
+    /// The actuator in the design model (theory.md §11): the law's memory starts with its
+    /// estimated outputs, advanced by the exact sampled lag on the command.
+    pub actuator: Option<crate::results::LagInfo>,
     /// Input names.
     pub inputs: Vec<String>,
     /// Measured external inputs (`w`), compensated by Γ.
@@ -117,7 +120,8 @@ impl PdcLaw {
             )));
         }
         let ni = r.model.integral_outputs.len();
-        let states: Vec<String> = r.states[..r.states.len() - ni].to_vec();
+        let na = r.model.actuator.map_or(0, |_| r.inputs.len());
+        let states: Vec<String> = r.states[..r.states.len() - ni - na].to_vec();
         let integral = r
             .model
             .integral_outputs
@@ -131,10 +135,15 @@ impl PdcLaw {
             .collect::<Result<Vec<_>>>()?;
         let continuous = r.period.is_none();
         let period = r.period.or(period);
-        if continuous && ni > 0 && period.is_none() {
+        if continuous && ni + na > 0 && period.is_none() {
             return Err(TsfcError::Usage(format!(
-                "design '{}' is continuous with integral action: give --period T (the step at which the generated code integrates ξ)",
-                r.name
+                "design '{}' is continuous with {}: give --period T (the step at which the generated code advances it)",
+                r.name,
+                if ni > 0 {
+                    "integral action"
+                } else {
+                    "the actuator in its model"
+                }
             )));
         }
         let external: Vec<String> = r.compensation.as_ref().map(|c| c.external.clone()).unwrap_or_default();
@@ -216,6 +225,7 @@ impl PdcLaw {
             continuous,
             states,
             integral,
+            actuator: r.model.actuator,
             inputs: r.inputs.clone(),
             external,
             signals,
@@ -268,11 +278,44 @@ impl PdcLaw {
         crate::model::sector::memberships(&bounds, z)
     }
 
-    /// One control step: returns `u` and whether a bound clipped it; advances `xi`.
+    /// Length of the law's memory: actuator estimates, then integral states.
+    pub fn n_memory(&self) -> usize {
+        self.n_actuator() + self.integral.len()
+    }
+
+    /// Number of actuator estimates (0 unless the actuator is in the design model).
+    pub fn n_actuator(&self) -> usize {
+        self.actuator.map_or(0, |_| self.inputs.len())
+    }
+
+    /// The memory a controller starts with: estimates at the steady state of the feedforward
+    /// (`g u_ff`, the hover thrust for the altitude), integral states 0.
+    pub fn initial_memory(&self) -> Vec<f64> {
+        let mut m = vec![0.0; self.n_memory()];
+        if let Some(a) = self.actuator {
+            for (k, f) in self.feedforward.iter().enumerate() {
+                m[k] = a.gain * f;
+            }
+        }
+        m
+    }
+
+    /// `e^{−T/τ}`, the sampled lag's decay per step (theory.md §11).
+    pub fn actuator_decay(&self) -> Option<f64> {
+        Some((-self.period? / self.actuator?.lag).exp())
+    }
+
+    /// One control step: returns `u` and whether a bound clipped it; advances the memory
+    /// `xi = [û_a; ξ]`.
     pub fn step(&self, x: &[f64], w: &[f64], s: &[f64], r: &[f64], xi: &mut [f64]) -> (Vec<f64>, bool) {
         let h = self.weights(&self.premise_values(x, w, s));
+        let na = self.n_actuator();
         let mut e: Vec<f64> = x.iter().zip(r).map(|(a, b)| a - b).collect();
-        e.extend_from_slice(xi);
+        if let Some(a) = self.actuator {
+            // At the equilibrium the actuator outputs g u_ff (theory.md §11).
+            e.extend((0..na).map(|k| xi[k] - a.gain * self.feedforward[k]));
+        }
+        e.extend_from_slice(&xi[na..]);
         let mut u = self.feedforward.clone();
         blend(&h, &self.gains, &e, -1.0, &mut u);
         if let Some(gs) = &self.gammas {
@@ -290,8 +333,14 @@ impl PdcLaw {
         // Conditional integration: ξ holds while a bound clips u (as the simulator's
         // anti_windup), so a saturated loop does not wind up.
         if let Some(t) = self.period.filter(|_| !clipped) {
-            for (x_i, &k) in xi.iter_mut().zip(&self.integral) {
+            for (x_i, &k) in xi[na..].iter_mut().zip(&self.integral) {
                 *x_i += t * (x[k] - r[k]);
+            }
+        }
+        // The estimate follows the command actually sent, clipped or not.
+        if let (Some(a), Some(d)) = (self.actuator, self.actuator_decay()) {
+            for k in 0..na {
+                xi[k] = d * xi[k] + a.gain * (1.0 - d) * u[k];
             }
         }
         (u, clipped)
@@ -300,14 +349,14 @@ impl PdcLaw {
     /// Floating-point operations of one step and bytes of constant data (f64 or f32).
     pub fn cost(&self, float_bytes: usize) -> (usize, usize) {
         let (r, m) = (self.n_rules(), self.inputs.len());
-        let na = self.states.len() + self.integral.len();
+        let na = self.states.len() + self.n_memory();
         let nw = self.external.len();
         let p = self.premises.len();
         let premise_flops: usize = self.premises.iter().map(|q| q.node.flops() + 2 + 2).sum();
         let weight_flops = r * p.saturating_sub(0) + p;
         let feedback = r * m * (2 * na + 2) + self.states.len();
         let comp = self.gammas.as_ref().map_or(0, |_| r * m * (2 * nw + 2));
-        let integral = 3 * self.integral.len();
+        let integral = 3 * self.integral.len() + 6 * self.n_actuator();
         let clamp = self.input_bounds.as_ref().map_or(0, |_| 2 * m);
         let flops = premise_flops + weight_flops + feedback + comp + integral + clamp;
         let consts = r * m * na

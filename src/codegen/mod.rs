@@ -212,6 +212,16 @@ fn header_lines(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> Vec<Str
                 .join(", ")
         ),
     ]);
+    if let Some(a) = law.actuator {
+        v.push(format!(
+            "actuator in the design model (theory.md §11): gain {} / ({} s + 1) on every input; xi[0..NU] holds the",
+            a.gain, a.lag
+        ));
+        v.push(
+            "     estimated actuator outputs (the lag run on the u sent, started at g u_ff); overwrite them with measured".into(),
+        );
+        v.push("     values before a call when the actuator is measured.".into());
+    }
     for p in &law.premises {
         v.push(format!("premise {} = {} in [{}, {}]", p.name, p.text, p.lo, p.hi));
     }
@@ -265,7 +275,7 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
     let id = ident(&law.design);
     let up = id.to_uppercase();
     let real = format!("{id}_real");
-    let ni = law.integral.len();
+    let ni = law.n_memory();
     let mut h = String::from("/*\n");
     for l in header_lines(results, law, prec) {
         let _ = writeln!(h, " * {l}");
@@ -278,7 +288,7 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
     let _ = writeln!(h, "\ntypedef {} {real};\n", t.real());
     let _ = writeln!(
         h,
-        "/* Controller memory: the integral states (one unused slot when there are none). */"
+        "/* Controller memory: the actuator estimates (when the actuator is in the design model),\n   then the integral states (one unused slot when there are none). */"
     );
     let _ = writeln!(h, "typedef struct {{ {real} xi[{}]; }} {id}_state;\n", ni.max(1));
     let _ = writeln!(h, "void {id}_init({id}_state *st);");
@@ -301,11 +311,14 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
     for k in emit::constants(law, &t) {
         c += &t.constant(&k, law, &real);
     }
+    let start = match law.actuator {
+        Some(_) => "XI_INIT[k]".to_string(),
+        None => t.num(0.0),
+    };
     let _ = writeln!(
         c,
-        "\nvoid {id}_init({id}_state *st) {{\n    int k;\n    for (k = 0; k < {}; ++k) st->xi[k] = {};\n}}\n",
+        "\nvoid {id}_init({id}_state *st) {{\n    int k;\n    for (k = 0; k < {}; ++k) st->xi[k] = {start};\n}}\n",
         ni.max(1),
-        t.num(0.0)
     );
     let _ = writeln!(c, "{signature} {{");
     let _ = writeln!(c, "    int i, j, r, k, clipped = 0;");
@@ -361,8 +374,11 @@ fn gen_rust(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedF
     m.push_str(&consts);
     let _ = writeln!(
         m,
-        "\n/// Controller memory (the integral states).\n#[derive(Debug, Clone, Copy, PartialEq)]\npub struct State {{\n    pub xi: [Real; NI],\n}}\n\nimpl State {{\n    pub const fn new() -> Self {{\n        State {{ xi: [{}; NI] }}\n    }}\n}}\n\nimpl Default for State {{\n    fn default() -> Self {{\n        Self::new()\n    }}\n}}\n",
-        t.num(0.0)
+        "\n/// Controller memory: the actuator estimates (when the actuator is in the design model),\n/// then the integral states.\n#[derive(Debug, Clone, Copy, PartialEq)]\npub struct State {{\n    pub xi: [Real; NI],\n}}\n\nimpl State {{\n    pub const fn new() -> Self {{\n        State {{ xi: {} }}\n    }}\n}}\n\nimpl Default for State {{\n    fn default() -> Self {{\n        Self::new()\n    }}\n}}\n",
+        match law.actuator {
+            Some(_) => "XI_INIT".to_string(),
+            None => format!("[{}; NI]", t.num(0.0)),
+        }
     );
     let _ = writeln!(
         m,

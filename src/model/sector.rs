@@ -84,7 +84,8 @@ pub struct Exactness {
 pub struct TsModel {
     /// The subsystem's name.
     pub subsystem: String,
-    /// States of the design model (augmented states `int_<y>` last).
+    /// States of the design model: plant states, actuator outputs `act_<u>` when the actuator
+    /// is in the design (theory.md §11), integral states `int_<y>` last.
     pub states: Vec<String>,
     /// Input names.
     pub inputs: Vec<String>,
@@ -107,6 +108,9 @@ pub struct TsModel {
     pub zoh_blend_error: Option<f64>,
     /// Measured-input compensation, when the subsystem has a `G` term.
     pub compensation: Option<Compensation>,
+    /// The actuator the design model contains (theory.md §11): its outputs `act_<u>` follow
+    /// the plant states, and the model's input is the command.
+    pub actuator: Option<crate::spec::Actuator>,
 }
 
 /// `G(z) w` matched by the input: per rule `B_i Γ_i = −G_i`, so `u = … + Σ h_i Γ_i w`
@@ -315,7 +319,9 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
         time: sub.time,
         zoh_blend_error: None,
         compensation: None,
+        actuator: None,
     };
+    augment_actuator(&mut model, sub);
     if let TimeDomain::Discrete {
         period,
         method: Some(method),
@@ -379,7 +385,9 @@ fn from_explicit_vertices(
         time: sub.time,
         zoh_blend_error: None,
         compensation: None,
+        actuator: None,
     };
+    augment_actuator(&mut model, sub);
     if let TimeDomain::Discrete {
         period,
         method: Some(method),
@@ -391,6 +399,19 @@ fn from_explicit_vertices(
     }
     augment_integral(&mut model, &sub.integral);
     Ok(model)
+}
+
+/// The actuator outputs appended to the continuous vertices' state (theory.md §11), before
+/// any discretization: the sampled model is then the ZOH (or Euler) of the augmented one.
+fn augment_actuator(model: &mut TsModel, sub: &Subsystem) {
+    let Some(act) = sub.design_actuator() else { return };
+    for r in &mut model.rules {
+        super::actuator::augment_vertex(r, act);
+    }
+    model
+        .states
+        .extend(sub.inputs.iter().map(|u| super::actuator::state_name(u)));
+    model.actuator = Some(act);
 }
 
 /// `[B G c]` as one input matrix, discretized together with A.
@@ -425,8 +446,10 @@ fn discretize_vertex(r: &mut VertexModel, t: f64, method: Discretization) {
 fn zoh_blend_error(sub: &Subsystem, model: &TsModel, t: f64, samples: &[Vec<f64>]) -> f64 {
     let mut worst: f64 = 0.0;
     for z in samples.iter().take(50) {
-        let a = eval_matrix(&sub.a, z);
-        let b = eval_matrix(&sub.b, z);
+        let (mut a, mut b) = (eval_matrix(&sub.a, z), eval_matrix(&sub.b, z));
+        if let Some(act) = sub.design_actuator() {
+            (a, b) = super::actuator::augment(&a, &b, act);
+        }
         let (ad, bd) = discretize::zoh(&a, &b, t);
         let h = memberships(&model.premises, z);
         let mut ab = Mat::<f64>::zeros(ad.nrows(), ad.ncols());
@@ -660,6 +683,7 @@ impl TsModel {
             time: TimeDomain::Continuous,
             zoh_blend_error: None,
             compensation: None,
+            actuator: None,
         }
     }
 

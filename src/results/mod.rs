@@ -217,6 +217,19 @@ pub struct ModelInfo {
     pub uncontrollable_rules: Vec<usize>,
     /// ZOH only: the blend of ZOH vertices vs the ZOH of the blended model.
     pub zoh_blend_error: Option<f64>,
+    /// The actuator inside the design model (theory.md §11): its outputs `act_<u>` follow the
+    /// plant states, and the law runs the lag model on its command to estimate them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub actuator: Option<LagInfo>,
+}
+
+/// A first-order actuator `gain / (lag s + 1)` on every input of a subsystem.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, schemars::JsonSchema)]
+pub struct LagInfo {
+    /// Time constant (s).
+    pub lag: f64,
+    /// Gain.
+    pub gain: f64,
 }
 
 /// Γ_i of one rule.

@@ -9,18 +9,20 @@ use crate::expr::BoundExpr;
 use crate::linalg::to_rows;
 use crate::lmi::SdpSolver;
 use crate::lmi::ipm::WarmStarted;
+use crate::model::actuator;
 use crate::model::sector::memberships;
 use crate::model::{PremiseBounds, TsModel};
 use crate::results::{DesignResult, Rows, Verdict};
 use crate::spec::OnlineSolver;
-use crate::spec::{DesignSpec, Spec, TheoremSpec};
+use crate::spec::{Actuator, DesignSpec, Spec, TheoremSpec};
 use crate::theorems::feng_mpc::{OnlineMpc, OnlineStep};
 use crate::verify::online::OnlineVerifier;
 use faer::Mat;
 use faer::linalg::solvers::Solve;
 use std::time::Instant;
 
-/// One rule's `(A_i, B_i, c_i)` without integral augmentation.
+/// One rule's plant rows `(A_i, B_i, c_i)` for the feedforward: without integral
+/// augmentation, and with an actuator in the design model its steady state folded in.
 type VertexAbc = (Mat<f64>, Mat<f64>, Option<Vec<f64>>);
 
 /// Online MPC statistics of one run.
@@ -62,8 +64,13 @@ pub struct Controller {
     external: Vec<usize>,
     /// Spec input indices this controller drives.
     pub inputs: Vec<usize>,
+    /// Their names.
+    input_names: Vec<String>,
     /// Non-augmented vertex matrices for the feedforward.
     vertex_abc: Vec<VertexAbc>,
+    /// The actuator in the design model (theory.md §11): the law runs its lag model on the
+    /// command to estimate the actuator outputs `û_a` its gains multiply.
+    actuator: Option<Actuator>,
     ff_override: Vec<Option<f64>>,
     /// Bounds on the total input (an MPC's or a constrained design's `input_bounds`),
     /// enforced by clamping.
@@ -73,8 +80,10 @@ pub struct Controller {
     /// The warm-started interior-point solver of the online steps (`online_solver = "ipm"`);
     /// `None`: every step goes to the simulation's solver (Clarabel).
     online_solver: Option<WarmStarted>,
-    /// Discrete integral states (continuous ones live in the integrator state).
-    pub xi: Vec<f64>,
+    /// A discrete controller's state `[û_a; ξ]`: actuator estimates (when the actuator is in
+    /// the design model) and integral states. A continuous controller's lives in the
+    /// integrator state.
+    pub state: Vec<f64>,
     /// Online MPC statistics.
     pub stats: OnlineStats,
     /// The design's certified set (theory.md §9), when it has one; the run checks its
@@ -97,6 +106,9 @@ pub struct Evaluation {
     pub clamped: bool,
     /// Whether an online step fell back to the last verified gains.
     pub fallback: bool,
+    /// The actuator estimates `û_a` the law used (empty unless the actuator is in the
+    /// design model).
+    pub estimates: Vec<f64>,
 }
 
 impl Controller {
@@ -160,17 +172,8 @@ impl Controller {
             .collect();
         let n = sub.states.len();
         let m = sub.inputs.len();
-        let vertex_abc = model
-            .rules
-            .iter()
-            .map(|r| {
-                (
-                    r.a.as_ref().submatrix(0, 0, n, n).to_owned(),
-                    r.b.as_ref().submatrix(0, 0, n, m).to_owned(),
-                    r.c.as_ref().map(|c| c[..n].to_vec()),
-                )
-            })
-            .collect();
+        let actuator = model.actuator;
+        let vertex_abc = model.rules.iter().map(|r| plant_rows(r, n, m, actuator)).collect();
         let mut ff = vec![None; m];
         let mut input_bounds = None;
         let mut online_mpc = None;
@@ -216,31 +219,70 @@ impl Controller {
             gammas,
             external,
             inputs,
+            input_names: sub.inputs.clone(),
             vertex_abc,
+            actuator,
             ff_override: ff,
             input_bounds,
             online: online_mpc,
-            xi: vec![0.0; sub.integral.len()],
+            state: vec![0.0; actuator.map_or(0, |_| m) + sub.integral.len()],
             stats: OnlineStats::default(),
             online_solver: (online == Some(OnlineSolver::Ipm)).then(WarmStarted::default),
         })
     }
 
-    /// Number of integral states.
-    pub fn n_integral(&self) -> usize {
-        self.integral.len()
+    /// Number of controller states `[û_a; ξ]`.
+    pub fn n_state(&self) -> usize {
+        self.n_actuator() + self.integral.len()
     }
 
-    /// The design model's state: `[x − x_ref; ξ]` (the error the certificate is about).
-    pub fn error_state(&self, env: &[f64], refs: &[f64], xi: &[f64]) -> Vec<f64> {
+    /// Names of the actuator estimates in the time series (`act_<u>`, empty unless the
+    /// actuator is in the design model).
+    pub fn estimate_names(&self) -> Vec<String> {
+        match self.actuator {
+            None => Vec::new(),
+            Some(_) => self.input_names.iter().map(|u| actuator::state_name(u)).collect(),
+        }
+    }
+
+    /// Number of actuator estimates (0 unless the actuator is in the design model).
+    fn n_actuator(&self) -> usize {
+        self.actuator.map_or(0, |_| self.inputs.len())
+    }
+
+    /// The design model's state `[x − x_ref; û_a − u_a,ref; ξ]` (the error the certificate
+    /// is about) from the controller state `[û_a; ξ]`.
+    pub fn error_state(&self, env: &[f64], refs: &[f64], state: &[f64]) -> Vec<f64> {
+        let ff = match self.actuator {
+            None => Vec::new(),
+            Some(_) => {
+                let z: Vec<f64> = self.premises.iter().map(|p| p.eval(env)).collect();
+                self.feedforward(&memberships(&self.bounds, &z), &self.references(refs))
+            }
+        };
+        self.error_with(env, refs, state, &ff)
+    }
+
+    /// As [`Controller::error_state`], with the command feedforward already computed: at the
+    /// equilibrium the actuator outputs `u_a,ref = g u_ff` (theory.md §11).
+    fn error_with(&self, env: &[f64], refs: &[f64], state: &[f64], ff: &[f64]) -> Vec<f64> {
         let mut x: Vec<f64> = self
             .states
             .iter()
             .zip(&self.refs)
             .map(|(&i, r)| env[i] - r.map_or(0.0, |k| refs[k]))
             .collect();
-        x.extend_from_slice(xi);
+        let na = self.n_actuator();
+        if let Some(act) = self.actuator {
+            x.extend((0..na).map(|k| state[k] - actuator::steady_output(act, ff[k])));
+        }
+        x.extend_from_slice(&state[na..]);
         x
+    }
+
+    /// The reference of each design-model plant state (0 where none is given).
+    fn references(&self, refs: &[f64]) -> Vec<f64> {
+        self.refs.iter().map(|r| r.map_or(0.0, |k| refs[k])).collect()
     }
 
     /// Number of rules.
@@ -249,20 +291,65 @@ impl Controller {
     }
 
     /// `y − r` for each integral output (the integrator's input).
-    pub fn integral_input(&self, env: &[f64], refs: &[f64]) -> Vec<f64> {
+    fn integral_input(&self, env: &[f64], refs: &[f64]) -> Vec<f64> {
         self.integral
             .iter()
             .map(|&k| env[self.states[k]] - self.refs[k].map_or(0.0, |r| refs[r]))
             .collect()
     }
 
-    /// The integral update at a sample: `ξ(k+1) = ξ(k) + T (y(k) − r)` (theory.md §3).
-    pub fn advance_integral(&mut self, env: &[f64], refs: &[f64]) {
-        if let Some(t) = self.period {
+    /// A continuous controller's state derivative: the lag model on its command `u` for the
+    /// actuator estimates, `y − r` for ξ (0 while `hold`, the anti-windup).
+    pub fn state_derivative(&self, env: &[f64], refs: &[f64], state: &[f64], u: &[f64], hold: bool, out: &mut [f64]) {
+        let na = self.n_actuator();
+        if let Some(act) = self.actuator {
+            for k in 0..na {
+                out[k] = actuator::derivative(act, state[k], u[k]);
+            }
+        }
+        let d = self.integral_input(env, refs);
+        for (o, v) in out[na..].iter_mut().zip(d) {
+            *o = if hold { 0.0 } else { v };
+        }
+    }
+
+    /// A discrete controller's update after a sample with command `u` held: the exact
+    /// sampled lag for `û_a`, `ξ(k+1) = ξ(k) + T (y(k) − r)` (theory.md §3) unless `hold`.
+    pub fn advance(&mut self, env: &[f64], refs: &[f64], u: &[f64], hold: bool) {
+        let Some(t) = self.period else { return };
+        let na = self.n_actuator();
+        if let Some(act) = self.actuator {
+            for (est, &uk) in self.state[..na].iter_mut().zip(u) {
+                *est = actuator::sampled_step(act, t, *est, uk);
+            }
+        }
+        if !hold {
             let d = self.integral_input(env, refs);
-            for (x, d) in self.xi.iter_mut().zip(d) {
+            for (x, d) in self.state[na..].iter_mut().zip(d) {
                 *x += t * d;
             }
+        }
+    }
+
+    /// Actuator estimates at the equilibrium of the current references, `û_a = g u_ff`.
+    pub fn reference_estimates(&self, env: &[f64], refs: &[f64], state: &mut [f64]) {
+        let Some(act) = self.actuator else { return };
+        let z: Vec<f64> = self.premises.iter().map(|p| p.eval(env)).collect();
+        let ff = self.feedforward(&memberships(&self.bounds, &z), &self.references(refs));
+        for (k, f) in ff.iter().enumerate() {
+            state[k] = actuator::steady_output(act, *f);
+        }
+    }
+
+    /// Actuator estimates at the start: the steady state `g u_c` of the initial command (the
+    /// command with `û_a = u_a,ref`), where the simulated rotors start too. `state` is the
+    /// controller state to set (the integrator's block or [`Controller::state`]).
+    pub fn start_estimates(&mut self, env: &[f64], refs: &[f64], state: &mut [f64]) {
+        let Some(act) = self.actuator else { return };
+        self.reference_estimates(env, refs, state);
+        let e = self.evaluate_with(env, refs, state, None);
+        for (k, u) in e.u.iter().enumerate() {
+            state[k] = actuator::steady_output(act, *u);
         }
     }
 
@@ -326,21 +413,28 @@ impl Controller {
 
     /// The law with the current gains (no online solve), e.g. to initialize the actuators.
     pub fn evaluate_fixed(&mut self, env: &[f64], refs: &[f64]) -> Evaluation {
-        let xi = self.xi.clone();
-        self.evaluate_with(env, refs, &xi, None)
+        let state = self.state.clone();
+        self.evaluate_with(env, refs, &state, None)
     }
 
-    /// The command at the current environment, references and integral states.
-    pub fn evaluate(&mut self, env: &[f64], refs: &[f64], xi: &[f64], solver: &dyn SdpSolver) -> Evaluation {
-        self.evaluate_with(env, refs, xi, Some(solver))
+    /// The command at the current environment, references and controller state `[û_a; ξ]`.
+    pub fn evaluate(&mut self, env: &[f64], refs: &[f64], state: &[f64], solver: &dyn SdpSolver) -> Evaluation {
+        self.evaluate_with(env, refs, state, Some(solver))
     }
 
-    fn evaluate_with(&mut self, env: &[f64], refs: &[f64], xi: &[f64], solver: Option<&dyn SdpSolver>) -> Evaluation {
+    fn evaluate_with(
+        &mut self,
+        env: &[f64],
+        refs: &[f64],
+        state: &[f64],
+        solver: Option<&dyn SdpSolver>,
+    ) -> Evaluation {
         let z: Vec<f64> = self.premises.iter().map(|p| p.eval(env)).collect();
         let outside = z.iter().zip(&self.bounds).any(|(v, b)| !(b.lo..=b.hi).contains(v));
         let h = memberships(&self.bounds, &z);
-        let xref: Vec<f64> = self.refs.iter().map(|r| r.map_or(0.0, |k| refs[k])).collect();
-        let x = self.error_state(env, refs, xi);
+        let xref = self.references(refs);
+        let ff = self.feedforward(&h, &xref);
+        let x = self.error_with(env, refs, state, &ff);
         let m = self.inputs.len();
         let mut u = vec![0.0; m];
         let mut fallback = false;
@@ -390,7 +484,6 @@ impl Controller {
             let w: Vec<f64> = self.external.iter().map(|&i| env[i]).collect();
             blend(&h, gs, &w, 1.0, &mut u);
         }
-        let ff = self.feedforward(&h, &xref);
         let mut clamped = false;
         for (k, ur) in u.iter_mut().enumerate() {
             *ur += ff[k];
@@ -409,6 +502,19 @@ impl Controller {
             outside,
             clamped,
             fallback,
+            estimates: state[..self.n_actuator()].to_vec(),
         }
     }
+}
+
+/// One rule's plant rows for the equilibrium: `(A_11, B_eff, c_1)` with, when the actuator is
+/// in the design model, its steady state `u_a = g u_c` folded into the input matrix,
+/// `B_eff = g A_12 + B_1` (continuous: `B_1 = 0`; sampled: both blocks are nonzero).
+fn plant_rows(r: &crate::model::VertexModel, n: usize, m: usize, act: Option<Actuator>) -> VertexAbc {
+    let a = r.a.as_ref().submatrix(0, 0, n, n).to_owned();
+    let mut b = r.b.as_ref().submatrix(0, 0, n, m).to_owned();
+    if let Some(act) = act {
+        b += r.a.as_ref().submatrix(0, n, n, m) * faer::Scale(act.gain);
+    }
+    (a, b, r.c.as_ref().map(|c| c[..n].to_vec()))
 }

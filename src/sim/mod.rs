@@ -167,7 +167,7 @@ struct Loop<'a> {
     plant: &'a Plant,
     rotors: Option<Rotors>,
     ctrls: Vec<Controller>,
-    /// Offset in the integrator state of each continuous controller's integral states.
+    /// Offset in the integrator state of each continuous controller's state `[û_a; ξ]`.
     cont_xi: Vec<Option<usize>>,
     n_x: usize,
     /// Commanded inputs (all spec inputs); discrete controllers' entries are held.
@@ -219,7 +219,7 @@ impl Loop<'_> {
                 evals.push(None);
                 continue;
             }
-            let xi = off.map_or(&[][..], |o| &y[o..o + c.n_integral()]);
+            let xi = off.map_or(&[][..], |o| &y[o..o + c.n_state()]);
             let e = c.evaluate(&self.env, &self.refs, xi, self.solver);
             for (k, &i) in c.inputs.iter().enumerate() {
                 cmd[i] = e.u[k];
@@ -273,12 +273,11 @@ impl Loop<'_> {
         }
         self.plant.deriv(&self.env, &mut dy[..self.n_x]);
         for (c, off) in self.ctrls.iter().zip(&self.cont_xi) {
-            if let Some(o) = off {
+            if let Some(o) = *off {
                 let hold = self.anti_windup && self.saturated_by(rotor_cmd.as_ref(), &cmd, &c.inputs);
-                let d = c.integral_input(&self.env, &self.refs);
-                for (k, v) in d.iter().enumerate() {
-                    dy[o + k] = if hold { 0.0 } else { *v };
-                }
+                let u: Vec<f64> = c.inputs.iter().map(|&i| cmd[i]).collect();
+                let range = o..o + c.n_state();
+                c.state_derivative(&self.env, &self.refs, &y[range.clone()], &u, hold, &mut dy[range]);
             }
         }
     }
@@ -506,10 +505,10 @@ impl<'a> Loop<'a> {
         let mut off = n_x + rotors.as_ref().map_or(0, |r| r.len());
         let mut cont_xi = Vec::new();
         for c in &ctrls {
-            let continuous_integral = c.period.is_none() && c.n_integral() > 0;
-            cont_xi.push(continuous_integral.then_some(off));
-            if continuous_integral {
-                off += c.n_integral();
+            let continuous_state = c.period.is_none() && c.n_state() > 0;
+            cont_xi.push(continuous_state.then_some(off));
+            if continuous_state {
+                off += c.n_state();
             }
         }
         let mut y = vec![0.0; off];
@@ -545,8 +544,8 @@ impl<'a> Loop<'a> {
         for (k, (c, off)) in self.ctrls.iter().zip(&self.cont_xi).enumerate() {
             let Some(cert) = &c.certified else { continue };
             let xi: Vec<f64> = match off {
-                Some(o) => y[*o..*o + c.n_integral()].to_vec(),
-                None => c.xi.clone(),
+                Some(o) => y[*o..*o + c.n_state()].to_vec(),
+                None => c.state.clone(),
             };
             let e = c.error_state(&self.env, &self.refs, &xi);
             log.entries[k].push(certificate::CertifiedEntry {
@@ -581,6 +580,26 @@ impl<'a> Loop<'a> {
         }
     }
 
+    /// Sets the actuator estimates of the controllers whose design model contains the
+    /// actuator: at the reference equilibrium (`settled = false`, while the rotors settle),
+    /// then at the steady state of the initial command, where the rotors start.
+    fn init_estimates(&mut self, y: &mut [f64], settled: bool) {
+        self.fill_env(y);
+        for (c, off) in self.ctrls.iter_mut().zip(&self.cont_xi) {
+            let range = off.map(|o| o..o + c.n_state());
+            let mut state = range.clone().map_or_else(|| c.state.clone(), |r| y[r].to_vec());
+            if settled {
+                c.start_estimates(&self.env, &self.refs, &mut state);
+            } else {
+                c.reference_estimates(&self.env, &self.refs, &mut state);
+            }
+            match range {
+                Some(r) => y[r].copy_from_slice(&state),
+                None => c.state = state,
+            }
+        }
+    }
+
     /// Discrete controllers due at `t` sample, compute and hold (ZOH); then their ξ advances
     /// (unless anti-windup holds it). Returns whether an online MPC step fell back.
     fn sample_due(&mut self, t: f64, y: &[f64], sampling: &mut Sampling) -> bool {
@@ -591,7 +610,7 @@ impl<'a> Loop<'a> {
                 continue;
             }
             self.fill_env(y);
-            let xi = self.ctrls[ci].xi.clone();
+            let xi = self.ctrls[ci].state.clone();
             let e = self.ctrls[ci].evaluate(&self.env, &self.refs, &xi, self.solver);
             for (kk, &i) in self.ctrls[ci].inputs.iter().enumerate() {
                 self.held[i] = e.u[kk];
@@ -599,9 +618,7 @@ impl<'a> Loop<'a> {
             fallback |= e.fallback;
             let (env, refs) = (self.env.clone(), self.refs.clone());
             let hold = self.anti_windup && (e.clamped || self.saturated(&self.held, &self.ctrls[ci].inputs));
-            if !hold {
-                self.ctrls[ci].advance_integral(&env, &refs);
-            }
+            self.ctrls[ci].advance(&env, &refs, &e.u, hold);
             sampling.last_eval[ci] = Some(e);
             sampling.count[ci] += 1;
             sampling.next[ci] = Some((k + 1, p));
@@ -640,7 +657,8 @@ impl<'a> Loop<'a> {
                 let d = &c.design;
                 let premises = c.premise_names.iter().map(move |p| format!("{d}.{p}"));
                 let weights = (1..=c.n_rules()).map(move |i| format!("{d}.h{i}"));
-                premises.chain(weights).chain([format!("{d}.outside")])
+                let estimates = c.estimate_names().into_iter().map(move |a| format!("{d}.{a}"));
+                premises.chain(weights).chain([format!("{d}.outside")]).chain(estimates)
             };
             match r.snap.evals[ci].as_ref().or(r.last_eval[ci].as_ref()) {
                 Some(e) => {
@@ -649,13 +667,17 @@ impl<'a> Loop<'a> {
                         .iter()
                         .chain(&e.h)
                         .copied()
-                        .chain([f64::from(u8::from(e.outside))]);
+                        .chain([f64::from(u8::from(e.outside))])
+                        .chain(e.estimates.iter().copied());
                     s.group(names, values);
                     saturated |= e.clamped;
                 }
                 None => s.group(
                     names,
-                    std::iter::repeat_n(f64::NAN, c.premise_names.len() + c.n_rules() + 1),
+                    std::iter::repeat_n(
+                        f64::NAN,
+                        c.premise_names.len() + c.n_rules() + 1 + c.estimate_names().len(),
+                    ),
                 ),
             }
         }
@@ -733,7 +755,9 @@ pub fn run_loop(
 ) -> Result<RunOutput> {
     let wall = Instant::now();
     let (mut lp, mut y) = Loop::new(spec, scenario, plant, ctrls, solver)?;
+    lp.init_estimates(&mut y, false);
     lp.settle_rotors(&mut y);
+    lp.init_estimates(&mut y, true);
     let duration = scenario.duration;
     let n_ctrls = lp.ctrls.len();
     let mut sampling = Sampling {

@@ -131,8 +131,16 @@ pub struct Subsystem {
     pub c: Option<Vec<Entry>>,
     /// Indices (into `states`) of the outputs with integral action (theory.md §3).
     pub integral: Vec<usize>,
-    /// Actuator dynamics used when judging a design (sweep-ts), not in the design model.
+    /// The first-order actuator: in the design model when `in_design` (theory.md §11),
+    /// otherwise only used when judging a design (sweep-ts `--actuator`).
     pub actuator: Option<Actuator>,
+}
+
+impl Subsystem {
+    /// The actuator the design model contains (`in_design = true`), if any.
+    pub fn design_actuator(&self) -> Option<Actuator> {
+        self.actuator.filter(|a| a.in_design)
+    }
 }
 
 /// First-order lag on each input, `u_act' = (gain u − u_act) / lag` (e.g. the quad's motor
@@ -143,6 +151,8 @@ pub struct Actuator {
     pub lag: f64,
     /// Gain.
     pub gain: f64,
+    /// Whether the design model is augmented with the actuator outputs (theory.md §11).
+    pub in_design: bool,
 }
 
 /// One explicit vertex model `(A_i, B_i)` (entries in parameters only).

@@ -116,6 +116,8 @@ pub struct RawVertex {
 pub struct RawActuator {
     pub lag: SValue,
     pub gain: Option<SValue>,
+    /// Augment the design model with the actuator outputs (theory.md §11).
+    pub in_design: Option<bool>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -299,7 +299,17 @@ impl Ctx<'_> {
                     Some(g) => self.positive(&format!("{key}.actuator.gain"), g, params, "the gain")?,
                     None => 1.0,
                 };
-                Some(Actuator { lag, gain })
+                let in_design = ra.in_design.unwrap_or(false);
+                if in_design && rs.g.is_some() {
+                    // Γ w would reach the plant through the lag and cancel G w only in steady
+                    // state, so the certificate of the augmented model would not hold.
+                    return Err(self.err(
+                        format!("{key}.actuator.in_design"),
+                        None,
+                        "an actuator in the design model together with a measured external term G is not supported: the compensation Γ w would pass through the lag and cancel G w only when w is constant",
+                    ));
+                }
+                Some(Actuator { lag, gain, in_design })
             }
         })
     }

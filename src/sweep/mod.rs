@@ -62,13 +62,7 @@ pub struct SimCheck {
 }
 
 /// A first-order actuator `gain / (lag s + 1)` in the evaluated loop.
-#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq)]
-pub struct ActuatorInfo {
-    /// Time constant (s).
-    pub lag: f64,
-    /// Gain.
-    pub gain: f64,
-}
+pub use crate::results::LagInfo as ActuatorInfo;
 
 /// The stability verdict at one sweep point.
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq)]
@@ -155,6 +149,7 @@ pub fn evaluation_vertices(
     let mut cont = sub.clone();
     cont.time = TimeDomain::Continuous;
     cont.integral = Vec::new();
+    cont.actuator = None;
     let model = sector::build(&cont, file)?;
     let n = sub.states.len();
     let m = sub.inputs.len();
@@ -165,25 +160,7 @@ pub fn evaluation_vertices(
         .map(|r| {
             let (a, b) = match actuator {
                 None => (r.a.clone(), r.b.clone()),
-                Some(act) => {
-                    let a = Mat::from_fn(n + m, n + m, |i, j| {
-                        if i < n && j < n {
-                            r.a[(i, j)]
-                        } else if i < n {
-                            r.b[(i, j - n)]
-                        } else if i == j {
-                            -1.0 / act.lag
-                        } else {
-                            0.0
-                        }
-                    });
-                    let b = Mat::from_fn(
-                        n + m,
-                        m,
-                        |i, j| if i >= n && i - n == j { act.gain / act.lag } else { 0.0 },
-                    );
-                    (a, b)
-                }
+                Some(act) => crate::model::actuator::augment(&r.a, &r.b, act),
             };
             let (ad, bd) = match method {
                 Discretization::Zoh => discretize::zoh(&a, &b, t),
@@ -281,8 +258,13 @@ fn evaluate_point(
         .iter()
         .map(|r| crate::linalg::from_rows(r.k.as_ref().expect("verified"), d.states.len()))
         .collect();
-    let verts = evaluation_vertices(sub, &spec.file, ta, eval.method, eval.actuator)?;
-    let extra = eval.actuator.map_or(0, |_| sub.inputs.len());
+    // A design whose model contains the actuator measures (estimates) its outputs: it is
+    // judged on that actuator, and its gains already cover the actuator states.
+    let (actuator, extra) = match sub.design_actuator() {
+        Some(act) => (Some(act), 0),
+        None => (eval.actuator, eval.actuator.map_or(0, |_| sub.inputs.len())),
+    };
+    let verts = evaluation_vertices(sub, &spec.file, ta, eval.method, actuator)?;
     let padded: Vec<Mat<f64>> = gains.iter().map(|k| pad_gain(k, sub.states.len(), extra)).collect();
     let g = analysis::closed_loops(&verts, &padded);
     let r = g.len();
@@ -461,6 +443,7 @@ pub fn run(
     let actuator = cfg.actuator.map(|a| Actuator {
         lag: a.lag,
         gain: a.gain,
+        in_design: false,
     });
     let all = grid(cfg);
     let grid_points = all.len();
