@@ -239,6 +239,7 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             common_b: model.common_b(),
             uncontrollable_rules,
             zoh_blend_error: model.zoh_blend_error,
+            equilibrium_input: model.equilibrium_input(),
             actuator: model.actuator.map(|a| crate::results::LagInfo {
                 lag: a.lag,
                 gain: a.gain,

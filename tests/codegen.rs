@@ -720,3 +720,47 @@ fn the_simulator_and_the_generated_law_run_the_same_actuator_estimate() {
     }
     assert!(worst < 1e-12, "simulator vs generated law: {worst:e}");
 }
+
+/// A law without the gravity feedforward its model needs is generated with a warning (on
+/// stdout and in the header) naming the input and the missing value; with `--feedforward`, or
+/// for a constrained design that carries its own, there is none.
+#[test]
+fn a_missing_gravity_feedforward_is_a_warning() {
+    let dir = tempfile::tempdir().unwrap();
+    let (results, _) = results(dir.path());
+    let warn = "U1 holds the plant against its constant term with 4.7677 to 19.0706";
+    let out = dir.path().join("tw");
+    let run = |extra: &[&str], out: &Path| {
+        Command::cargo_bin("tsfc")
+            .unwrap()
+            .args(["codegen", results.to_str().unwrap(), "--lang", "c", "-o"])
+            .arg(out)
+            .args(extra)
+            .assert()
+            .code(0)
+            .get_output()
+            .stdout
+            .clone()
+    };
+    let stdout = String::from_utf8(run(&["--design", "altitude_tw", "--period", "0.01"], &out)).unwrap();
+    assert!(
+        stdout.contains(&format!("warning: design 'altitude_tw': {warn}")),
+        "{stdout}"
+    );
+    let header = std::fs::read_to_string(out.join("altitude_tw.h")).unwrap();
+    assert!(header.contains("WARNING: design 'altitude_tw'"), "{header}");
+    let fed = dir.path().join("fed");
+    let args = [
+        "--design",
+        "altitude_tw",
+        "--period",
+        "0.01",
+        "--feedforward",
+        "U1=4.768",
+    ];
+    let stdout = String::from_utf8(run(&args, &fed)).unwrap();
+    assert!(!stdout.contains("warning"), "{stdout}");
+    let own = dir.path().join("own");
+    let stdout = String::from_utf8(run(&["--design", "altitude_fly", "--period", "0.01"], &own)).unwrap();
+    assert!(!stdout.contains("warning"), "{stdout}");
+}

@@ -49,6 +49,8 @@ pub struct Generated {
     pub const_bytes: usize,
     /// Math functions the premises call.
     pub math_functions: Vec<&'static str>,
+    /// Warnings about the generated law (also in its header).
+    pub warnings: Vec<String>,
 }
 
 /// A C / Rust identifier from a design name.
@@ -598,6 +600,33 @@ fn check_period(selected: &[&crate::results::DesignResult], period: Option<f64>)
     }
 }
 
+/// Inputs whose law feedforward is 0 while the model needs a nonzero input to hold `x = 0`
+/// against its constant term (gravity, for the altitude): such a controller holds its
+/// reference only through integral action, after a transient, or not at all.
+fn missing_feedforward(d: &crate::results::DesignResult, law: &PdcLaw) -> Vec<String> {
+    let Some(eq) = &d.model.equilibrium_input else {
+        return Vec::new();
+    };
+    let integral = if law.integral.is_empty() {
+        "it has no integral action, so it will hold the reference off by the missing input"
+    } else {
+        "only its integral state can make up for it, after a transient"
+    };
+    (0..law.inputs.len())
+        .filter(|&k| law.feedforward[k] == 0.0)
+        .filter_map(|k| {
+            let (lo, hi) = eq.iter().map(|u| u[k]).fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| (a.min(v), b.max(v)));
+            let needed = lo.abs().max(hi.abs());
+            (needed > 1e-9).then(|| {
+                format!(
+                    "design '{}': {} holds the plant against its constant term with {lo:.4} to {hi:.4} (by rule), but the law's feedforward is 0 — {integral}; give --feedforward {}=VALUE",
+                    d.name, law.inputs[k], law.inputs[k]
+                )
+            })
+        })
+        .collect()
+}
+
 /// Code for the named designs (all when empty) of a results file, plus the rotor allocation
 /// of every rotor chain in the spec. Unverified designs are refused (exit 1).
 pub fn generate(
@@ -654,6 +683,8 @@ pub fn generate(
         if let Some(m) = margin {
             law.worst_relative_margin = m;
         }
+        let warnings = missing_feedforward(d, &law);
+        law.notes.extend(warnings.iter().map(|w| format!("WARNING: {w}")));
         if let Ok(Some(r)) = crate::results::region_of(d, &results.spec) {
             law.region = std::iter::once(r.summary()).chain(r.conditions()).collect();
         }
@@ -676,6 +707,7 @@ pub fn generate(
             flops,
             const_bytes,
             math_functions: mathf,
+            warnings,
         });
     }
     let mut rotors = Vec::new();

@@ -4,6 +4,7 @@ use crate::error::{Result, TsfcError};
 use crate::model::discretize;
 use crate::spec::{Discretization, Entry, Subsystem, TimeDomain};
 use faer::Mat;
+use faer::linalg::solvers::Solve;
 use rand::rngs::StdRng;
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
@@ -627,7 +628,51 @@ fn augment_integral(model: &mut TsModel, outputs: &[usize]) {
     }
 }
 
+impl VertexModel {
+    /// The plant rows `(A_11, B_eff, c_1)` of this rule for equilibria: the first `n` (plant)
+    /// states, without integral rows; with the actuator in the design model its steady state
+    /// `u_a = g u_c` is folded into the input matrix, `B_eff = g A_12 + B_1` (theory.md §11;
+    /// continuous `B_1 = 0`, sampled both blocks are nonzero).
+    pub fn plant_rows(
+        &self,
+        n: usize,
+        m: usize,
+        act: Option<crate::spec::Actuator>,
+    ) -> (Mat<f64>, Mat<f64>, Option<Vec<f64>>) {
+        let a = self.a.as_ref().submatrix(0, 0, n, n).to_owned();
+        let mut b = self.b.as_ref().submatrix(0, 0, n, m).to_owned();
+        if let Some(act) = act {
+            b += self.a.as_ref().submatrix(0, n, n, m) * faer::Scale(act.gain);
+        }
+        (a, b, self.c.as_ref().map(|c| c[..n].to_vec()))
+    }
+}
+
 impl TsModel {
+    /// Number of plant states (without actuator and integral states).
+    pub fn n_plant(&self) -> usize {
+        let na = self.actuator.map_or(0, |_| self.inputs.len());
+        self.states.len() - na - self.integral_outputs.len()
+    }
+
+    /// Per rule, the input that holds the plant at `x = 0` against its constant term,
+    /// `u = −B_eff⁺ c` (least squares; e.g. the hover thrust `m g / cc` of the altitude);
+    /// `None` when the model has no constant term.
+    pub fn equilibrium_input(&self) -> Option<Vec<Vec<f64>>> {
+        let (n, m) = (self.n_plant(), self.inputs.len());
+        self.rules
+            .iter()
+            .map(|r| {
+                let (_, b, c) = r.plant_rows(n, m, self.actuator);
+                let c = c?;
+                let cm = Mat::from_fn(n, 1, |i, _| c[i]);
+                let btb = b.transpose() * &b;
+                let u = btb.partial_piv_lu().solve(b.transpose() * &cm);
+                Some((0..m).map(|k| -u[(k, 0)]).collect::<Vec<f64>>())
+            })
+            .collect::<Option<Vec<_>>>()
+            .filter(|us| us.iter().flatten().all(|v| v.is_finite()))
+    }
     /// A model from given vertex matrices (for benchmarks, tests and tools that produce
     /// vertices themselves). `vertices.len()` must be a power of two; the premises are
     /// synthetic `z1..zp` on `[0, 1]`, and the exactness check is vacuous (reported as 0 points).

@@ -221,6 +221,11 @@ pub struct ModelInfo {
     /// plant states, and the law runs the lag model on its command to estimate them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub actuator: Option<LagInfo>,
+    /// Per rule, the input that holds the plant at `x = 0` against its constant term `c`
+    /// (e.g. the hover thrust); absent without a constant term. A law whose feedforward is 0
+    /// where this is not can hold its reference only through integral action.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub equilibrium_input: Option<Vec<Vec<f64>>>,
 }
 
 /// A first-order actuator `gain / (lag s + 1)` on every input of a subsystem.

@@ -21,8 +21,8 @@ use faer::Mat;
 use faer::linalg::solvers::Solve;
 use std::time::Instant;
 
-/// One rule's plant rows `(A_i, B_i, c_i)` for the feedforward: without integral
-/// augmentation, and with an actuator in the design model its steady state folded in.
+/// One rule's plant rows `(A_i, B_i, c_i)` for the feedforward
+/// ([`crate::model::VertexModel::plant_rows`]).
 type VertexAbc = (Mat<f64>, Mat<f64>, Option<Vec<f64>>);
 
 /// Online MPC statistics of one run.
@@ -173,7 +173,7 @@ impl Controller {
         let n = sub.states.len();
         let m = sub.inputs.len();
         let actuator = model.actuator;
-        let vertex_abc = model.rules.iter().map(|r| plant_rows(r, n, m, actuator)).collect();
+        let vertex_abc = model.rules.iter().map(|r| r.plant_rows(n, m, actuator)).collect();
         let mut ff = vec![None; m];
         let mut input_bounds = None;
         let mut online_mpc = None;
@@ -505,16 +505,4 @@ impl Controller {
             estimates: state[..self.n_actuator()].to_vec(),
         }
     }
-}
-
-/// One rule's plant rows for the equilibrium: `(A_11, B_eff, c_1)` with, when the actuator is
-/// in the design model, its steady state `u_a = g u_c` folded into the input matrix,
-/// `B_eff = g A_12 + B_1` (continuous: `B_1 = 0`; sampled: both blocks are nonzero).
-fn plant_rows(r: &crate::model::VertexModel, n: usize, m: usize, act: Option<Actuator>) -> VertexAbc {
-    let a = r.a.as_ref().submatrix(0, 0, n, n).to_owned();
-    let mut b = r.b.as_ref().submatrix(0, 0, n, m).to_owned();
-    if let Some(act) = act {
-        b += r.a.as_ref().submatrix(0, n, n, m) * faer::Scale(act.gain);
-    }
-    (a, b, r.c.as_ref().map(|c| c[..n].to_vec()))
 }

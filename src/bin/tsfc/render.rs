@@ -507,6 +507,7 @@ pub struct CodegenDesign<'a> {
     pub flops: usize,
     pub const_bytes: usize,
     pub math_functions: &'a [&'static str],
+    pub warnings: &'a [String],
 }
 
 impl<'a> CodegenSummary<'a> {
@@ -521,6 +522,7 @@ impl<'a> CodegenSummary<'a> {
                     flops: g.flops,
                     const_bytes: g.const_bytes,
                     math_functions: &g.math_functions,
+                    warnings: &g.warnings,
                 })
                 .collect(),
             rotor_files: rotors.iter().map(|f| f.name.as_str()).collect(),
@@ -545,6 +547,9 @@ pub fn codegen(designs: &[Generated], rotors: &[GeneratedFile], output: &Path) -
             g.flops,
             g.const_bytes
         );
+        for w in g.warnings {
+            let _ = writeln!(s, "  warning: {w}");
+        }
     }
     if !summary.rotor_files.is_empty() {
         let _ = writeln!(s, "rotor allocation: {}", summary.rotor_files.join(", "));
