@@ -147,3 +147,17 @@ fn an_actuator_in_the_design_with_a_measured_external_term_is_refused() {
     assert!(e.contains("subsystems.s.actuator.in_design"), "{e}");
     assert!(e.contains("compensation"), "{e}");
 }
+
+#[test]
+fn design_keys_name_the_augmented_states_in_model_order() {
+    // States p, v, act_u (the actuator), int_p (the integral, last): a required step on
+    // int_p is the fourth state, act_u the third.
+    let src = double_integrator("time = \"continuous\"", "integral = { outputs = [\"p\"] }")
+        + "[designs.d]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\ninput_bounds = [[-5, 5]]\nsteps = { int_p = 0.1, act_u = 0.2 }\n";
+    let s = spec::parse(Path::new("inline.toml"), &src).unwrap();
+    let m = &synth::models(&s).unwrap()[0];
+    assert_eq!(m.states, ["p", "v", "act_u", "int_p"]);
+    let c = s.designs[0].theorem.constraints().unwrap();
+    let steps: Vec<(usize, &str)> = c.steps.iter().map(|(k, n, _)| (*k, n.as_str())).collect();
+    assert_eq!(steps, [(3, "int_p"), (2, "act_u")]);
+}

@@ -314,3 +314,52 @@ fn theorem4_with_an_input_bound_has_the_hand_computed_boundary() {
     let f = corrupted(d, |d| d.constraints.as_mut().unwrap().steps[0].size = 2.0);
     assert!(f.iter().any(|m| m.contains("required error")), "{f:#?}");
 }
+
+/// Feng MPC with `box = true` (theory.md §10): the premise face |x| ≤ 1 becomes the state
+/// bound |x(k+1)| ≤ 1 on the invariant ellipsoid, checked by the verifier for every rule and
+/// every pair of the blended closed loop (B depends on the premise here, so the pairs differ
+/// from the rules); an edited bound in the results file is rejected.
+#[test]
+fn an_mpc_with_the_box_bounds_the_next_state_on_every_blend() {
+    let src = r#"
+[signals]
+states = ["x"]
+inputs = ["u"]
+[subsystems.s]
+time = "discrete"
+period = 1
+discretization = "euler"
+states = ["x"]
+inputs = ["u"]
+premises = [{ name = "z", expr = "x", bounds = [-1, 1] }]
+A = [["0.5 + 0.1*z"]]
+B = [["1 + 0.5*z"]]
+[designs.m]
+subsystem = "s"
+theorem = "feng-mpc"
+x0 = [0.9]
+Q = [[1]]
+R = [[1]]
+box = true
+"#;
+    let r = run(src);
+    let d = design(&r, "m");
+    assert_eq!(d.verdict, Verdict::Feasible);
+    assert_eq!(d.mpc.as_ref().unwrap().output_bounds["x"], 1.0);
+    let v = d.verification.as_ref().unwrap();
+    let labels: Vec<&str> = v.bounds.iter().map(|b| b.label.as_str()).collect();
+    for want in [
+        "rule 1: max |x(k+1)|",
+        "rule 2: max |x(k+1)|",
+        "pair (1, 2): max |x(k+1)|",
+    ] {
+        assert!(labels.iter().any(|l| l.starts_with(want)), "{want} in {labels:?}");
+    }
+    let next: Vec<_> = v.bounds.iter().filter(|b| b.label.contains("max |x(k+1)|")).collect();
+    assert!(next.iter().all(|b| b.passed && b.peak <= 1.0 + 1e-6), "{next:?}");
+    assert!(reverify(d).unwrap().passed);
+    let f = corrupted(d, |d| {
+        d.mpc.as_mut().unwrap().output_bounds.insert("x".into(), 0.05);
+    });
+    assert!(f.iter().any(|m| m.contains("max |x(k+1)|")), "{f:#?}");
+}

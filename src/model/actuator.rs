@@ -46,7 +46,7 @@ pub fn augment_vertex(r: &mut VertexModel, act: Actuator) {
 
 /// Name of the actuator state of input `u`.
 pub fn state_name(u: &str) -> String {
-    format!("act_{u}")
+    Actuator::state_name(u)
 }
 
 /// The steady state of the lag under a constant command: `u_a = g u_c` (also under ZOH

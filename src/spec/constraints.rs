@@ -248,7 +248,7 @@ impl Ctx<'_> {
     /// The faces of the premise box as state bounds: a premise equal to a state, or a premise
     /// with a declared (proved) box of states. Premises on signals that are not states cannot
     /// be kept by the design (the certified region states them as assumptions).
-    fn faces(
+    pub(super) fn faces(
         &self,
         key: &str,
         span: std::ops::Range<usize>,
@@ -317,9 +317,13 @@ impl Ctx<'_> {
     }
 }
 
-/// The design-model states: the subsystem's, then its integral states `int_<y>`.
+/// The design-model states: the subsystem's, the actuator outputs `act_<u>` when the actuator
+/// is in the design model (theory.md §11), then its integral states `int_<y>`.
 pub(super) fn design_states(sub: &Subsystem) -> Vec<String> {
     let mut states = sub.states.clone();
+    if sub.design_actuator().is_some() {
+        states.extend(sub.inputs.iter().map(|u| super::Actuator::state_name(u)));
+    }
     states.extend(sub.integral.iter().map(|&k| format!("int_{}", sub.states[k])));
     states
 }

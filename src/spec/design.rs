@@ -163,7 +163,10 @@ impl Theorem {
             Theorem::TanakaWang => (&["relaxation", "alpha", "decay_search"], true),
             Theorem::DRegion => (&["center", "radius", "alpha", "decay_search"], true),
             Theorem::KlugPdlf => (&["lambda", "alpha", "decay_search", "common_q", "relaxation"], true),
-            Theorem::FengMpc => (&["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds"], false),
+            Theorem::FengMpc => (
+                &["x0", "Q", "R", "input_bounds", "feedforward", "output_bounds", "box"],
+                false,
+            ),
         };
         let mut out = own.to_vec();
         if limits {
@@ -512,6 +515,18 @@ impl Ctx<'_> {
                 })?;
                 let max = self.positive(&k, v, params, "the bound")?;
                 output_bounds.push((idx, name.clone(), max));
+            }
+        }
+        // box = true (theory.md §10): the premise faces as symmetric state bounds on the
+        // invariant ellipsoid, the tighter side of each face; a bound given explicitly for
+        // the same state keeps the smaller value.
+        if let Some(b) = rd.in_box.as_ref().filter(|b| *b.get_ref()) {
+            for f in self.faces(key, b.span(), sub, &states)? {
+                let d = f64::min(-f.lo, f.hi);
+                match output_bounds.iter_mut().find(|o| o.0 == f.state) {
+                    Some(o) => o.2 = o.2.min(d),
+                    None => output_bounds.push((f.state, states[f.state].clone(), d)),
+                }
             }
         }
         Ok(MpcSpec {

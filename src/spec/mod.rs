@@ -136,6 +136,13 @@ pub struct Subsystem {
     pub actuator: Option<Actuator>,
 }
 
+impl Actuator {
+    /// The design-model state of the actuator output of input `u` (theory.md §11).
+    pub fn state_name(u: &str) -> String {
+        format!("act_{u}")
+    }
+}
+
 impl Subsystem {
     /// The actuator the design model contains (`in_design = true`), if any.
     pub fn design_actuator(&self) -> Option<Actuator> {

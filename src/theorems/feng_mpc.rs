@@ -165,14 +165,29 @@ fn build_common(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> (MpcVars,
         let c = Mat::from_fn(mpc.output_bounds.len(), n, |i, k| {
             if mpc.output_bounds[i].0 == k { 1.0 } else { 0.0 }
         });
-        for (j, y) in ye.iter().enumerate() {
-            let v = &model.rules[j];
-            let cx = xe.lmul(&v.a).plus(&y.lmul(&v.b)).lmul(&c);
-            p.require_psd(
-                format!("output bounds, rule {}", j + 1),
-                AffineMat::block(&[vec![ze.clone(), cx.clone()], vec![cx.t(), xe.clone()]]),
-            );
-            lmis += 1;
+        // x(k+1) = Σ h_i h_j G_ij x: the rules and the pair averages (G_jl + G_lj)/2 are the
+        // vertices of the blend (theory.md §7; as the cost block's pairs).
+        for j in 0..r {
+            for l in j..r {
+                let (vj, vl) = (&model.rules[j], &model.rules[l]);
+                let next = xe
+                    .lmul(&vj.a)
+                    .plus(&ye[l].lmul(&vj.b))
+                    .plus(&xe.lmul(&vl.a))
+                    .plus(&ye[j].lmul(&vl.b))
+                    .scale_by(0.5);
+                let cx = next.lmul(&c);
+                let which = if j == l {
+                    format!("rule {}", j + 1)
+                } else {
+                    format!("pair ({}, {})", j + 1, l + 1)
+                };
+                p.require_psd(
+                    format!("output bounds, {which}"),
+                    AffineMat::block(&[vec![ze.clone(), cx.clone()], vec![cx.t(), xe.clone()]]),
+                );
+                lmis += 1;
+            }
         }
     }
     (MpcVars { x, ys, gamma, uc, z }, lmis, pairs_dropped)

@@ -318,8 +318,8 @@ pub(crate) fn kothare_block(x: &Mat<f64>, sx: &Mat<f64>, qx: &Mat<f64>, rkx: &Ma
 }
 
 /// Peaks over the invariant ellipsoid `x' X⁻¹ x ≤ 1`: `|k_jr x| ≤ sqrt(k_jr X k_jr')` per
-/// rule and input, `|e_k' G_jj x|` per output bound (Kothare et al.; convex in h, so the
-/// vertices bound every blend). `scale` divides the bounds (the online problem is solved at
+/// rule and input, `|e_k' G x|` per output bound for every rule's and pair's closed loop
+/// (Kothare et al.; the peaks are convex, so these vertices bound every blend). `scale` divides the bounds (the online problem is solved at
 /// x/‖x‖). Non-strict: a peak may exceed its bound by the solver's accuracy (1e-6).
 pub(crate) fn ellipsoid_bounds(c: &Claim, m: &MpcClaim, x: &Mat<f64>, scale: f64) -> Vec<BoundCheck> {
     let peak = |row: Mat<f64>| (&row * x * row.transpose())[(0, 0)].max(0.0).sqrt();
@@ -335,15 +335,32 @@ pub(crate) fn ellipsoid_bounds(c: &Claim, m: &MpcClaim, x: &Mat<f64>, scale: f64
                 passed: within(p, b / scale),
             });
         }
-        let (g, _) = closed_loop(c, j, j);
-        for (idx, name, b) in &m.output_bounds {
-            let p = peak(g.as_ref().submatrix(*idx, 0, 1, g.ncols()).to_owned());
-            out.push(BoundCheck {
-                label: format!("rule {}: max |{name}(k+1)| on the ellipsoid", j + 1),
-                peak: p,
-                bound: b / scale,
-                passed: within(p, b / scale),
-            });
+    }
+    // The blended closed loop Σ_i Σ_j h_i h_j G_ij is a convex combination of G_jj and of the
+    // pair averages (G_jl + G_lj)/2 (weights h_j², 2 h_j h_l), and the peak is convex in the
+    // row: these vertices bound every blend.
+    let r = c.gains.len();
+    for j in 0..r {
+        for l in j..r {
+            let g = if j == l {
+                closed_loop(c, j, j).0
+            } else {
+                (closed_loop(c, j, l).0 + closed_loop(c, l, j).0) * faer::Scale(0.5)
+            };
+            let which = if j == l {
+                format!("rule {}", j + 1)
+            } else {
+                format!("pair ({}, {})", j + 1, l + 1)
+            };
+            for (idx, name, b) in &m.output_bounds {
+                let p = peak(g.as_ref().submatrix(*idx, 0, 1, g.ncols()).to_owned());
+                out.push(BoundCheck {
+                    label: format!("{which}: max |{name}(k+1)| on the ellipsoid"),
+                    peak: p,
+                    bound: b / scale,
+                    passed: within(p, b / scale),
+                });
+            }
         }
     }
     out
