@@ -943,3 +943,26 @@ fn merge_refuses_parts_whose_grid_disagrees_with_their_configuration() {
         assert!(!dir.path().join("merged").exists());
     }
 }
+
+/// A premise that is not a number where the design works (theory.md §12) is refused at load
+/// naming it; written with `sinc`, the same model designs and simulates from rest.
+#[test]
+fn a_nan_premise_is_a_spec_error_and_sinc_removes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = |premise: &str| {
+        format!(
+            "[signals]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\n[subsystems.p]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\npremises = [{{ name = \"s\", expr = \"{premise}\", bounds = [0.6, 1] }}]\nA = [[0, 1], [\"9.8*s\", 0]]\nB = [[0], [1]]\n[designs.tw]\nsubsystem = \"p\"\ntheorem = \"tanaka-wang\"\n[plants.nl]\nstates = [\"x1\", \"x2\"]\ndynamics = {{ x1 = \"x2\", x2 = \"9.8*sin(x1) + u\" }}\n[scenarios.rest]\nduration = 1\nplant = \"nl\"\n[[scenarios.rest.runs]]\nlabel = \"tw\"\ndesigns = [\"tw\"]\n"
+        )
+    };
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, spec("sin(x1)/x1")).unwrap();
+    tsfc()
+        .args(["simulate", bad.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("subsystems.p.premises[0].expr"))
+        .stderr(predicate::str::contains("is NaN at the operating point"));
+    let good = dir.path().join("good.toml");
+    std::fs::write(&good, spec("sinc(x1)")).unwrap();
+    tsfc().args(["simulate", good.to_str().unwrap()]).assert().code(0);
+}

@@ -263,9 +263,6 @@ fn generated_c_and_rust_match_tsfc_on_random_states() {
     let (c_dir, rs_dir) = (dir.path().join("c"), dir.path().join("rs"));
     codegen_cli(&res_path, "c", &c_dir, &[]);
     codegen_cli(&res_path, "rust", &rs_dir, &[]);
-    let (deps, libm) = deps_dir();
-    let extern_libm = format!("libm={}", libm.display());
-    let dep_path = format!("dependency={}", deps.display());
     let period: f64 = HOST_PERIOD.parse().unwrap();
     for (seed, name) in DESIGNS.iter().enumerate() {
         let d = res.designs.iter().find(|d| d.name == *name).unwrap();
@@ -284,72 +281,81 @@ fn generated_c_and_rust_match_tsfc_on_random_states() {
             outside > 100 && outside < VECTORS - 100,
             "{name}: {outside} of {VECTORS} outside"
         );
-        let want: Vec<Vec<f64>> = vs.iter().map(|v| reference(&law, v)).collect();
-        let input = input_text(&vs);
-        let id = ident(name);
-
-        // Rust: the module compiles as no_std, and the harness agrees.
-        let gen_file = rs_dir.join(format!("{id}.rs"));
-        let lib = rs_dir.join(format!("nostd_{id}.rs"));
-        std::fs::write(
-            &lib,
-            format!("#![no_std]\n#[path = \"{}\"]\npub mod ctrl;\n", gen_file.display()),
-        )
-        .unwrap();
-        rustc(
-            &[
-                "--edition",
-                "2021",
-                "--crate-type",
-                "rlib",
-                "-O",
-                "--extern",
-                &extern_libm,
-                "-L",
-                &dep_path,
-                lib.to_str().unwrap(),
-            ],
-            &rs_dir,
-        );
-        let main = rs_dir.join(format!("main_{id}.rs"));
-        std::fs::write(&main, RUST_HARNESS.replace("GEN", &gen_file.display().to_string())).unwrap();
-        let exe = rs_dir.join(format!("harness_{id}"));
-        rustc(
-            &[
-                "--edition",
-                "2021",
-                "-O",
-                "--extern",
-                &extern_libm,
-                "-L",
-                &dep_path,
-                "-o",
-                exe.to_str().unwrap(),
-                main.to_str().unwrap(),
-            ],
-            &rs_dir,
-        );
-        compare(&format!("{name} (Rust)"), &run_harness(&exe, &input), &want);
-
-        // C99 with the system compiler.
-        if !have_cc() {
-            eprintln!("SKIPPED the C half: no `cc` on this machine");
-            continue;
-        }
-        std::fs::write(c_dir.join(format!("main_{id}.c")), c_harness(&law)).unwrap();
-        let exe = c_dir.join(format!("harness_{id}"));
-        cc(
-            &[
-                "-o".into(),
-                exe.display().to_string(),
-                format!("main_{id}.c"),
-                format!("{id}.c"),
-                "-lm".into(),
-            ],
-            &c_dir,
-        );
-        compare(&format!("{name} (C)"), &run_harness(&exe, &input), &want);
+        compile_and_compare(name, &law, &vs, &rs_dir, &c_dir);
     }
+}
+
+/// Compiles the generated Rust (also as a `no_std` rlib) and C of design `name` with
+/// harnesses, runs them on `vs` and compares with tsfc's evaluation of the law.
+fn compile_and_compare(name: &str, law: &PdcLaw, vs: &[Vec<f64>], rs_dir: &Path, c_dir: &Path) {
+    let (deps, libm) = deps_dir();
+    let extern_libm = format!("libm={}", libm.display());
+    let dep_path = format!("dependency={}", deps.display());
+    let want: Vec<Vec<f64>> = vs.iter().map(|v| reference(law, v)).collect();
+    let input = input_text(vs);
+    let id = ident(name);
+
+    // Rust: the module compiles as no_std, and the harness agrees.
+    let gen_file = rs_dir.join(format!("{id}.rs"));
+    let lib = rs_dir.join(format!("nostd_{id}.rs"));
+    std::fs::write(
+        &lib,
+        format!("#![no_std]\n#[path = \"{}\"]\npub mod ctrl;\n", gen_file.display()),
+    )
+    .unwrap();
+    rustc(
+        &[
+            "--edition",
+            "2021",
+            "--crate-type",
+            "rlib",
+            "-O",
+            "--extern",
+            &extern_libm,
+            "-L",
+            &dep_path,
+            lib.to_str().unwrap(),
+        ],
+        rs_dir,
+    );
+    let main = rs_dir.join(format!("main_{id}.rs"));
+    std::fs::write(&main, RUST_HARNESS.replace("GEN", &gen_file.display().to_string())).unwrap();
+    let exe = rs_dir.join(format!("harness_{id}"));
+    rustc(
+        &[
+            "--edition",
+            "2021",
+            "-O",
+            "--extern",
+            &extern_libm,
+            "-L",
+            &dep_path,
+            "-o",
+            exe.to_str().unwrap(),
+            main.to_str().unwrap(),
+        ],
+        rs_dir,
+    );
+    compare(&format!("{name} (Rust)"), &run_harness(&exe, &input), &want);
+
+    // C99 with the system compiler.
+    if !have_cc() {
+        eprintln!("SKIPPED the C half: no `cc` on this machine");
+        return;
+    }
+    std::fs::write(c_dir.join(format!("main_{id}.c")), c_harness(law)).unwrap();
+    let exe = c_dir.join(format!("harness_{id}"));
+    cc(
+        &[
+            "-o".into(),
+            exe.display().to_string(),
+            format!("main_{id}.c"),
+            format!("{id}.c"),
+            "-lm".into(),
+        ],
+        c_dir,
+    );
+    compare(&format!("{name} (C)"), &run_harness(&exe, &input), &want);
 }
 
 #[test]
@@ -763,4 +769,57 @@ fn a_missing_gravity_feedforward_is_a_warning() {
     let own = dir.path().join("own");
     let stdout = String::from_utf8(run(&["--design", "altitude_fly", "--period", "0.01"], &own)).unwrap();
     assert!(!stdout.contains("warning"), "{stdout}");
+}
+
+/// A `sinc` premise (theory.md §12) is 1 at 0 in tsfc, in the generated C and in the Rust;
+/// a NaN premise input becomes the box midpoint in all three (the state counts it), so u
+/// stays finite instead of NaN.
+#[test]
+fn sinc_premises_and_nan_inputs_give_finite_laws() {
+    let src = r#"
+[signals]
+states = ["x1", "x2", "m"]
+inputs = ["u"]
+[subsystems.p]
+states = ["x1", "x2"]
+inputs = ["u"]
+premises = [{ name = "s", expr = "sinc(x1)*cos(m)", bounds = [0.6, 1] }]
+A = [[0, 1], ["9.8*s", 0]]
+B = [[0], [1]]
+[designs.tw]
+subsystem = "p"
+theorem = "tanaka-wang"
+"#;
+    let s = spec::parse(Path::new("inline.toml"), src).unwrap();
+    let r = synth::run(&s, &[], &ClarabelSolver::default()).unwrap();
+    assert!(r.designs[0].feasible);
+    let dir = tempfile::tempdir().unwrap();
+    let res_path = dir.path().join("r.json");
+    std::fs::write(&res_path, serde_json::to_string(&r).unwrap()).unwrap();
+    let (c_dir, rs_dir) = (dir.path().join("c"), dir.path().join("rs"));
+    codegen_cli(&res_path, "c", &c_dir, &["--design", "tw"]);
+    codegen_cli(&res_path, "rust", &rs_dir, &["--design", "tw"]);
+    let law = PdcLaw::from_result(&r.designs[0], &r.spec.parameters, &[], None).unwrap();
+    assert_eq!(law.premise_values(&[0.0, 0.0], &[], &[0.0]), [1.0]);
+    // (x1, x2, m, x_ref): m is a measured signal the premise reads (NaN: a sensor fault).
+    let mut vs = Vec::new();
+    for x1 in [0.0, 1e-9, -1e-5, 2e-4, 0.3, -1.2] {
+        for m in [0.0, 0.4, f64::NAN] {
+            vs.push(vec![x1, 0.5, m, 0.0, 0.0]);
+        }
+    }
+    for v in &vs {
+        let out = reference(&law, v);
+        assert!(out.iter().all(|u| u.is_finite()), "{v:?} -> {out:?}");
+    }
+    // A NaN premise gives the law at the box midpoint s = 0.8 (memberships 1/2 each).
+    assert!(law.weights(&[0.8]).iter().all(|w| (w - 0.5).abs() < 1e-12));
+    let x = [0.3, 0.5];
+    let (u_nan, _) = law.step(&x, &[], &[f64::NAN], &[0.0, 0.0], &mut []);
+    let h = law.weights(&[0.8]);
+    let u_mid: f64 = (0..2)
+        .map(|i| -h[i] * (law.gains[i][0][0] * x[0] + law.gains[i][0][1] * x[1]))
+        .sum();
+    assert!((u_nan[0] - u_mid).abs() < 1e-12, "{u_nan:?} vs {u_mid}");
+    compile_and_compare("tw", &law, &vs, &rs_dir, &c_dir);
 }

@@ -80,7 +80,8 @@ pub(super) enum Stmt {
     Real { name: &'static str, init: String },
     /// `lhs op rhs`.
     Set { lhs: String, op: &'static str, rhs: String },
-    /// `dst = src` clamped to `[lo, hi]` (comparisons, so a NaN passes through).
+    /// `dst = src` clamped to `[lo, hi]`; a NaN `src` (which comparisons would pass through)
+    /// becomes the box midpoint and is counted in the state's `nonfinite_premises`.
     Clamp {
         dst: String,
         src: String,
@@ -409,12 +410,18 @@ impl Target {
                 false => format!("{pad}{real} {name} = {init};\n"),
             },
             Stmt::Set { lhs, op, rhs } => format!("{pad}{lhs} {op} {rhs};\n"),
-            Stmt::Clamp { dst, src, lo, hi } => match rust {
-                true => format!(
-                    "{pad}{dst} = if {src} < {lo} {{ {lo} }} else if {src} > {hi} {{ {hi} }} else {{ {src} }};\n"
-                ),
-                false => format!("{pad}{dst} = {src} < {lo} ? {lo} : ({src} > {hi} ? {hi} : {src});\n"),
-            },
+            Stmt::Clamp { dst, src, lo, hi } => {
+                let count = self.state("nonfinite_premises");
+                let mid = format!("{} * ({lo} + {hi})", self.num(0.5));
+                match rust {
+                    true => format!(
+                        "{pad}if {src}.is_nan() {{\n{pad}    {dst} = {mid};\n{pad}    {count} += 1;\n{pad}}} else {{\n{pad}    {dst} = if {src} < {lo} {{ {lo} }} else if {src} > {hi} {{ {hi} }} else {{ {src} }};\n{pad}}}\n"
+                    ),
+                    false => format!(
+                        "{pad}if ({src} != {src}) {{\n{pad}    {dst} = {mid};\n{pad}    {count} += 1;\n{pad}}} else {{\n{pad}    {dst} = {src} < {lo} ? {lo} : ({src} > {hi} ? {hi} : {src});\n{pad}}}\n"
+                    ),
+                }
+            }
             Stmt::SideWeight { dst, i, j, hi, lo } => match rust {
                 true => format!("{pad}{dst} *= if SIDE_HI[{i}][{j}] {{ {hi} }} else {{ {lo} }};\n"),
                 false => format!("{pad}{dst} *= SIDE[{i}][{j}] > {} ? {hi} : {lo};\n", self.num(0.5)),

@@ -308,7 +308,14 @@ impl PdcLaw {
     /// One control step: returns `u` and whether a bound clipped it; advances the memory
     /// `xi = [û_a; ξ]`.
     pub fn step(&self, x: &[f64], w: &[f64], s: &[f64], r: &[f64], xi: &mut [f64]) -> (Vec<f64>, bool) {
-        let h = self.weights(&self.premise_values(x, w, s));
+        // A NaN premise becomes its box midpoint, as in the generated code (which counts it).
+        let z: Vec<f64> = self
+            .premise_values(x, w, s)
+            .iter()
+            .zip(&self.premises)
+            .map(|(v, p)| if v.is_nan() { 0.5 * (p.lo + p.hi) } else { *v })
+            .collect();
+        let h = self.weights(&z);
         let na = self.n_actuator();
         let mut e: Vec<f64> = x.iter().zip(r).map(|(a, b)| a - b).collect();
         if let Some(a) = self.actuator {

@@ -107,6 +107,14 @@ impl Target {
                 format!("{f}f")
             }
         };
+        // sinc has no libm function: the generated file defines it (`sinc_definition`).
+        if f == "sinc" {
+            return match (self.lang, self.prec) {
+                (Lang::C, Precision::F64) => "tsfc_sinc".into(),
+                (Lang::C, Precision::F32) => "tsfc_sincf".into(),
+                (Lang::Rust, _) => "sinc".into(),
+            };
+        }
         match (self.lang, self.prec) {
             (Lang::C, Precision::F64) => f.to_string(),
             (Lang::C, Precision::F32) => f32_name(f),
@@ -263,6 +271,25 @@ fn sides(law: &PdcLaw) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The definition of `sinc` when a premise calls it: `sin(x)/x`, its series `1 − x²/6` near 0
+/// (theory.md §12), the same formula as tsfc's own evaluation.
+fn sinc_definition(mathf: &[&str], t: &Target) -> String {
+    if !mathf.contains(&"sinc") {
+        return String::new();
+    }
+    let (abs, sin, real) = (t.call("fabs"), t.call("sin"), t.real());
+    let (below, one, six) = (t.num(crate::expr::tree::SINC_SERIES_BELOW), t.num(1.0), t.num(6.0));
+    let name = t.call("sinc");
+    match t.lang {
+        Lang::C => format!(
+            "/* sin(x)/x, 1 at 0 (removable singularity; the series 1 - x^2/6 below |x| < {below}). */\nstatic {real} {name}({real} x) {{ return {abs}(x) < {below} ? {one} - x * x / {six} : {sin}(x) / x; }}\n\n"
+        ),
+        Lang::Rust => format!(
+            "\n/// sin(x)/x, 1 at 0 (removable singularity; the series 1 - x^2/6 below |x| < {below}).\nfn sinc(x: Real) -> Real {{\n    if {abs}(x) < {below} {{ {one} - x * x / {six} }} else {{ {sin}(x) / x }}\n}}\n"
+        ),
+    }
+}
+
 /// The math functions the premises call (for the includes and the docs).
 fn math_functions(law: &PdcLaw) -> Vec<&'static str> {
     let mut mathf = Vec::new();
@@ -292,7 +319,15 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
         h,
         "/* Controller memory: the actuator estimates (when the actuator is in the design model),\n   then the integral states (one unused slot when there are none). */"
     );
-    let _ = writeln!(h, "typedef struct {{ {real} xi[{}]; }} {id}_state;\n", ni.max(1));
+    let _ = writeln!(
+        h,
+        "/* nonfinite_premises: premises that were NaN in the last call (each replaced by its box\n   midpoint, so u stays finite); nonzero means a sensor or model fault. */"
+    );
+    let _ = writeln!(
+        h,
+        "typedef struct {{ {real} xi[{}]; int nonfinite_premises; }} {id}_state;\n",
+        ni.max(1)
+    );
     let _ = writeln!(h, "void {id}_init({id}_state *st);");
     let _ = writeln!(
         h,
@@ -310,6 +345,7 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
         let _ = writeln!(c, "#include <math.h> /* {} */", mathf.join(", "));
     }
     c.push('\n');
+    c += &sinc_definition(&mathf, &t);
     for k in emit::constants(law, &t) {
         c += &t.constant(&k, law, &real);
     }
@@ -319,11 +355,12 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
     };
     let _ = writeln!(
         c,
-        "\nvoid {id}_init({id}_state *st) {{\n    int k;\n    for (k = 0; k < {}; ++k) st->xi[k] = {start};\n}}\n",
+        "\nvoid {id}_init({id}_state *st) {{\n    int k;\n    for (k = 0; k < {}; ++k) st->xi[k] = {start};\n    st->nonfinite_premises = 0;\n}}\n",
         ni.max(1),
     );
     let _ = writeln!(c, "{signature} {{");
     let _ = writeln!(c, "    int i, j, r, k, clipped = 0;");
+    let _ = writeln!(c, "    st->nonfinite_premises = 0;");
     let _ = writeln!(c, "    (void)w; (void)s; (void)st; (void)i; (void)j;");
     c += &t.statements(&emit::control_step(law, &t), law, &real, 1);
     let _ = writeln!(c, "    return clipped;\n}}");
@@ -374,9 +411,10 @@ fn gen_rust(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedF
     let mut m = doc.clone();
     m.push_str("#![allow(clippy::all, clippy::pedantic, dead_code, unused_variables, unused_mut)]\n\n");
     m.push_str(&consts);
+    m += &sinc_definition(&mathf, &t);
     let _ = writeln!(
         m,
-        "\n/// Controller memory: the actuator estimates (when the actuator is in the design model),\n/// then the integral states.\n#[derive(Debug, Clone, Copy, PartialEq)]\npub struct State {{\n    pub xi: [Real; NI],\n}}\n\nimpl State {{\n    pub const fn new() -> Self {{\n        State {{ xi: {} }}\n    }}\n}}\n\nimpl Default for State {{\n    fn default() -> Self {{\n        Self::new()\n    }}\n}}\n",
+        "\n/// Controller memory: the actuator estimates (when the actuator is in the design model),\n/// then the integral states.\n#[derive(Debug, Clone, Copy, PartialEq)]\npub struct State {{\n    pub xi: [Real; NI],\n    /// Premises that were NaN in the last call (each replaced by its box midpoint, so u\n    /// stays finite); nonzero means a sensor or model fault.\n    pub nonfinite_premises: u32,\n}}\n\nimpl State {{\n    pub const fn new() -> Self {{\n        State {{ xi: {}, nonfinite_premises: 0 }}\n    }}\n}}\n\nimpl Default for State {{\n    fn default() -> Self {{\n        Self::new()\n    }}\n}}\n",
         match law.actuator {
             Some(_) => "XI_INIT".to_string(),
             None => format!("[{}; NI]", t.num(0.0)),
@@ -387,6 +425,7 @@ fn gen_rust(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedF
         "/// One control step: the input and whether an input bound clipped it.\npub fn control(x: &[Real; NX], w: &[Real; NW], s: &[Real; NS], x_ref: &[Real; NX], st: &mut State) -> ([Real; NU], bool) {{"
     );
     let _ = writeln!(m, "    let mut clipped = false;");
+    let _ = writeln!(m, "    st.nonfinite_premises = 0;");
     m += &t.statements(&emit::control_step(law, &t), law, "Real", 1);
     let _ = writeln!(m, "    (u, clipped)\n}}");
     let mut g = doc;

@@ -176,6 +176,24 @@ impl Interval {
         Self::out_fn(lo, hi, -1.0, 1.0)
     }
 
+    /// `sin(x)/x`: even, decreasing in |x| on [0, π] from 1 to 0, and within
+    /// [−0.2172336282112216, 1] everywhere (its minimum is at |x| ≈ 4.4934).
+    fn sinc(self) -> Self {
+        const MIN: f64 = -0.217_233_628_211_221_7;
+        let far = self.lo.abs().max(self.hi.abs());
+        let near = if self.lo <= 0.0 && self.hi >= 0.0 {
+            0.0
+        } else {
+            self.lo.abs().min(self.hi.abs())
+        };
+        if far <= std::f64::consts::PI {
+            let f = super::tree::sinc;
+            Self::out_fn(f(far), f(near), MIN, 1.0)
+        } else {
+            Self::new(MIN - 1e-12, 1.0)
+        }
+    }
+
     /// An increasing function on its domain `[dmin, dmax]`, range `[rmin, rmax]`.
     fn increasing(self, f: fn(f64) -> f64, domain: (f64, f64), range: (f64, f64), name: &str) -> Result<Self, String> {
         if self.lo < domain.0 || self.hi > domain.1 {
@@ -238,6 +256,7 @@ impl Interval {
                 };
                 Ok(Self::new(lo, self.lo.abs().max(self.hi.abs())))
             }
+            "sinc" => Ok(self.sinc()),
             "floor" => Ok(Self::new(self.lo.floor(), self.hi.floor())),
             "ceil" => Ok(Self::new(self.lo.ceil(), self.hi.ceil())),
             _ => Ok(Self::new(self.lo.trunc(), self.hi.trunc())),
@@ -316,6 +335,12 @@ mod tests {
         encloses("2*x - 1", &[("x", 0.0, 1.0)], -1.0, 1.0);
         encloses("x^2", &[("x", -1.0, 2.0)], 0.0, 4.0);
         encloses("exp(-x)", &[("x", 0.0, 1.0)], (-1f64).exp(), 1.0);
+        // sinc: 1 at 0 inside the range, decreasing in |x| up to π.
+        let sinc = crate::expr::tree::sinc;
+        encloses("sinc(x)", &[("x", -1.0, 2.0)], sinc(2.0), 1.0);
+        encloses("sinc(x)", &[("x", 0.5, 3.0)], sinc(3.0), sinc(0.5));
+        let wide = range("sinc(x)", &[("x", -10.0, 10.0)]).unwrap();
+        assert!(wide.lo <= -0.2172336 && wide.hi >= 1.0);
         // cos(phi) cos(theta) on |phi|, |theta| <= m: exactly [cos² m, 1].
         let r = range("cos(phi)*cos(theta)", &[("phi", -m, m), ("theta", -m, m)]).unwrap();
         assert!(r.lo <= m.cos().powi(2) && r.lo > m.cos().powi(2) - 1e-12 && r.hi >= 1.0);

@@ -43,6 +43,8 @@ const FUNCTIONS: &[(&str, &str)] = &[
     ("floor", "floor"),
     ("ceil", "ceil"),
     ("trunc", "trunc"),
+    // sin(x)/x with its removable singularity removed (1 at 0; theory.md §12).
+    ("sinc", "sinc"),
 ];
 
 struct Parser<'a> {
@@ -201,7 +203,21 @@ pub fn function(c_name: &str) -> fn(f64) -> f64 {
         "fabs" => f64::abs,
         "floor" => f64::floor,
         "ceil" => f64::ceil,
+        "sinc" => sinc,
         _ => f64::trunc,
+    }
+}
+
+/// Below this |x|, `sinc` uses its series `1 − x²/6` (error below x⁴/120 < 1e-18).
+pub const SINC_SERIES_BELOW: f64 = 1e-4;
+
+/// `sin(x)/x`, 1 at 0 (the removable singularity of sector premises; theory.md §12). The
+/// generated C and Rust use the same formula.
+pub fn sinc(x: f64) -> f64 {
+    if x.abs() < SINC_SERIES_BELOW {
+        1.0 - x * x / 6.0
+    } else {
+        x.sin() / x
     }
 }
 
@@ -383,6 +399,17 @@ mod tests {
         assert_eq!(e.tree(), &parse("a1*dpsi - a2*Omega_r + cos(phi)^2").unwrap());
         let v = e.eval_with(|n| Some(if n == "phi" { 0.0 } else { 2.0 })).unwrap();
         assert_eq!(v, 2.0 * 2.0 - 2.0 * 2.0 + 1.0);
+    }
+
+    #[test]
+    fn sinc_is_one_at_zero_and_sin_x_over_x_elsewhere() {
+        assert_eq!(sinc(0.0), 1.0);
+        for x in [1e-9, -3e-5, 9.9e-5, 1e-4, 0.5, -2.0, 7.0] {
+            let want = if x == 0.0 { 1.0 } else { f64::sin(x) / x };
+            assert!((sinc(x) - want).abs() < 1e-15, "sinc({x})");
+        }
+        assert_eq!(function("sinc")(0.0), 1.0);
+        assert!(parse("sinc(x)").is_ok());
     }
 
     #[test]

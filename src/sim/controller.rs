@@ -48,6 +48,8 @@ pub struct Controller {
     pub theorem: crate::spec::Theorem,
     /// Its sampling period (null: continuous).
     pub period: Option<f64>,
+    /// Its subsystem (for messages that name a premise's key).
+    pub subsystem: String,
     /// Environment indices of the design model's plant states.
     states: Vec<usize>,
     /// Reference index (into the scenario's references) per design state.
@@ -207,6 +209,7 @@ impl Controller {
         Ok(Controller {
             certified: None,
             design: design.name.clone(),
+            subsystem: sub.name.clone(),
             theorem: design.theorem.id(),
             period: model.time.period(),
             states,
@@ -404,6 +407,15 @@ impl Controller {
             }
         }
         out
+    }
+
+    /// The first premise that is not a number at `env` (index, value): a point where the
+    /// spec's premise expression is undefined (e.g. `sin(x)/x` at 0; theory.md §12).
+    pub fn nonfinite_premise(&self, env: &[f64]) -> Option<(usize, &str)> {
+        self.premises
+            .iter()
+            .position(|p| p.eval(env).is_nan())
+            .map(|j| (j, self.premises[j].text()))
     }
 
     /// Whether the design solves MPC online.

@@ -600,6 +600,37 @@ impl<'a> Loop<'a> {
         }
     }
 
+    /// A premise that is not a number at the current state is an error naming it (not a
+    /// divergence): the spec's expression is undefined where the run went (theory.md §12).
+    /// Only at a finite state: a state that overflowed makes every premise NaN, and that is
+    /// a divergence.
+    fn check_premises(&mut self, spec: &Spec, t: f64, y: &[f64]) -> Result<()> {
+        if y[..self.n_x].iter().any(|v| !v.is_finite()) {
+            return Ok(());
+        }
+        self.fill_env(y);
+        for c in &self.ctrls {
+            if let Some((j, text)) = c.nonfinite_premise(&self.env) {
+                let l = &self.plant.layout;
+                let at: Vec<String> = (0..l.n_states)
+                    .map(|i| format!("{} = {:.6}", l.names[i], self.env[i]))
+                    .collect();
+                return Err(TsfcError::Spec {
+                    file: spec.file.clone(),
+                    key: format!("subsystems.{}.premises.{}", c.subsystem, c.premise_names[j]),
+                    location: None,
+                    message: format!(
+                        "premise '{}' = {text} of design '{}' is not a number at t = {t} s ({}): the expression is undefined where the run went; write a removable singularity such as sin(x)/x as sinc(x)",
+                        c.premise_names[j],
+                        c.design,
+                        at.join(", ")
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Discrete controllers due at `t` sample, compute and hold (ZOH); then their ξ advances
     /// (unless anti-windup holds it). Returns whether an online MPC step fell back.
     fn sample_due(&mut self, t: f64, y: &[f64], sampling: &mut Sampling) -> bool {
@@ -784,6 +815,7 @@ pub fn run_loop(
         if t == 0.0 || ref_times.iter().any(|&s| (s - t).abs() < TIME_EPS) {
             lp.log_entries(t, &y, &mut log);
         }
+        lp.check_premises(spec, t, &y)?;
         let fallback_now = lp.sample_due(t, &y, &mut sampling);
         if (k_out as f64 * scenario.output_step - t).abs() < TIME_EPS || t >= duration - TIME_EPS {
             let snap = lp.snapshot(&y);

@@ -206,6 +206,7 @@ impl Ctx<'_> {
                 ));
             }
             let state_box = self.state_box(&pk, rp, &expr, (lo, hi), params)?;
+            self.check_defined(&pk, span, pname, &expr, params, state_box.as_ref())?;
             premises.push(Premise {
                 name: pname.clone(),
                 expr,
@@ -215,6 +216,71 @@ impl Ctx<'_> {
             });
         }
         Ok(premises)
+    }
+
+    /// A premise must be a number where the design works (theory.md §12): at the corners and
+    /// the center of its declared box, else at the operating point (every signal 0). A NaN
+    /// there (`sin(x)/x` at 0) would pass through the membership clamps.
+    fn check_defined(
+        &self,
+        pk: &str,
+        span: std::ops::Range<usize>,
+        pname: &str,
+        expr: &Expr,
+        params: &IndexMap<String, f64>,
+        state_box: Option<&IndexMap<String, [f64; 2]>>,
+    ) -> Result<()> {
+        let mut points: Vec<Vec<(String, f64)>> = Vec::new();
+        match state_box {
+            Some(b) if b.len() <= 10 => {
+                let names: Vec<&String> = b.keys().collect();
+                for corner in 0..1usize << names.len() {
+                    points.push(
+                        names
+                            .iter()
+                            .enumerate()
+                            .map(|(i, n)| ((*n).clone(), b[*n][(corner >> i) & 1]))
+                            .collect(),
+                    );
+                }
+                points.push(
+                    names
+                        .iter()
+                        .map(|n| ((*n).clone(), 0.5 * (b[*n][0] + b[*n][1])))
+                        .collect(),
+                );
+            }
+            Some(_) => {}
+            None => points.push(Vec::new()),
+        }
+        for pt in points {
+            let at = |n: &str| {
+                params
+                    .get(n)
+                    .copied()
+                    .or_else(|| Some(pt.iter().find(|(m, _)| m == n).map_or(0.0, |x| x.1)))
+            };
+            let v = expr.eval_with(at).unwrap_or(f64::NAN);
+            if !v.is_finite() {
+                let where_ = if pt.is_empty() {
+                    "the operating point (every signal 0)".to_string()
+                } else {
+                    pt.iter()
+                        .map(|(n, x)| format!("{n} = {x}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                };
+                return Err(self.err(
+                    format!("{pk}.expr"),
+                    Some(span),
+                    format!(
+                        "premise '{pname}' = {} is {v} at {where_}: a premise must be a number wherever the design works (a removable singularity such as sin(x)/x is written sinc(x))",
+                        expr.text()
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// A premise's declared box (`box = { phi = [-0.6, 0.6], ... }`), proved: every signal

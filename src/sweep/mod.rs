@@ -282,6 +282,15 @@ fn evaluate_point(
     }
     point.rho_local = Some(rho_local);
     point.rho_cross = Some(if r > 1 { rho_cross } else { rho_local });
+    if rho_local >= 1.0 {
+        // A vertex loop x+ = G_ii x is unstable: no common or parameter-dependent Lyapunov
+        // function of the blend can exist, so the LMI analyses (the cost of a point) are
+        // skipped and reported as not needed.
+        point.cqlf = Some(AnalysisVerdict::NotNeeded);
+        point.pdlf = Some(AnalysisVerdict::NotNeeded);
+        point.verdict = PointVerdict::Unstable;
+        return Ok(point);
+    }
     let cq: AnalysisOutcome = analysis::cqlf(&g, solver)?;
     let common_b = verts.windows(2).all(|w| (&w[0].1 - &w[1].1).norm_max() == 0.0);
     let pd = if cq.verdict == AnalysisVerdict::Certified {

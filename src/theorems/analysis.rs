@@ -26,6 +26,9 @@ pub enum AnalysisVerdict {
     Infeasible,
     /// No verified certificate and no infeasibility certificate.
     Inconclusive,
+    /// Not run: a vertex loop is unstable (local spectral radius ≥ 1), so no Lyapunov
+    /// function of the blended loop exists and the point's verdict is already decided.
+    NotNeeded,
 }
 
 impl AnalysisVerdict {
@@ -35,6 +38,7 @@ impl AnalysisVerdict {
             AnalysisVerdict::Certified => "certified",
             AnalysisVerdict::Infeasible => "infeasible",
             AnalysisVerdict::Inconclusive => "inconclusive",
+            AnalysisVerdict::NotNeeded => "not-needed",
         }
     }
 }
