@@ -115,15 +115,19 @@ fn build_common(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> (MpcVars,
     let ye: Vec<AffineMat> = ys.iter().map(|y| p.var(*y)).collect();
     let ge = p.var(gamma);
     let mut lmis = 0;
-    // The cost block of (b) (j == l) and (c) (j < l): averaged closed-loop terms.
-    let cost_block = |j: usize, l: usize| -> AffineMat {
+    // (G_jl + G_lj) X / 2 (G_jj X when j == l): the closed loop of a rule or the pair average,
+    // the vertices of the blend Σ h_i h_j G_ij.
+    let averaged_loop = |j: usize, l: usize| -> AffineMat {
         let (vj, vl) = (&model.rules[j], &model.rules[l]);
-        let g21 = xe
-            .lmul(&vj.a)
+        xe.lmul(&vj.a)
             .plus(&ye[l].lmul(&vj.b))
             .plus(&xe.lmul(&vl.a))
             .plus(&ye[j].lmul(&vl.b))
-            .scale_by(0.5);
+            .scale_by(0.5)
+    };
+    // The cost block of (b) (j == l) and (c) (j < l): averaged closed-loop terms.
+    let cost_block = |j: usize, l: usize| -> AffineMat {
+        let g21 = averaged_loop(j, l);
         let g41 = ye[j].plus(&ye[l]).scale_by(0.5).lmul(&mpc.r_half);
         let g31 = xe.lmul(&mpc.q_half);
         let z_nn = AffineMat::zeros(n, n);
@@ -169,14 +173,7 @@ fn build_common(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> (MpcVars,
         // vertices of the blend (theory.md §7; as the cost block's pairs).
         for j in 0..r {
             for l in j..r {
-                let (vj, vl) = (&model.rules[j], &model.rules[l]);
-                let next = xe
-                    .lmul(&vj.a)
-                    .plus(&ye[l].lmul(&vj.b))
-                    .plus(&xe.lmul(&vl.a))
-                    .plus(&ye[j].lmul(&vl.b))
-                    .scale_by(0.5);
-                let cx = next.lmul(&c);
+                let cx = averaged_loop(j, l).lmul(&c);
                 let which = if j == l {
                     format!("rule {}", j + 1)
                 } else {
