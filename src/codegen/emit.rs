@@ -153,20 +153,10 @@ pub(super) fn constants(law: &PdcLaw, t: &Target) -> Vec<Const> {
         });
     }
     out.push(real("", "U_FF", vec![Dim::Inputs], t.array(&law.feedforward)));
-    if let Some(a) = law.actuator {
-        let mut reference = vec![0.0; law.n_memory()];
-        for (k, f) in law.feedforward.iter().enumerate() {
-            reference[k] = a.gain * f;
-        }
+    if law.actuator.is_some() {
         out.push(real(
-            "Memory at the equilibrium: actuator outputs g u_ff (theory.md §11), integral states 0.",
+            "Memory at the equilibrium: actuator outputs g u_ff (theory.md §11), integral states 0; also the start.",
             "XI_REF",
-            vec![Dim::Memory],
-            t.array(&reference),
-        ));
-        out.push(real(
-            "Memory at start: the actuator at the feedforward's steady state.",
-            "XI_INIT",
             vec![Dim::Memory],
             t.array(&law.initial_memory()),
         ));

@@ -350,7 +350,7 @@ fn gen_c(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedFile
         c += &t.constant(&k, law, &real);
     }
     let start = match law.actuator {
-        Some(_) => "XI_INIT[k]".to_string(),
+        Some(_) => "XI_REF[k]".to_string(),
         None => t.num(0.0),
     };
     let _ = writeln!(
@@ -416,7 +416,7 @@ fn gen_rust(results: &ResultsFile, law: &PdcLaw, prec: Precision) -> (GeneratedF
         m,
         "\n/// Controller memory: the actuator estimates (when the actuator is in the design model),\n/// then the integral states.\n#[derive(Debug, Clone, Copy, PartialEq)]\npub struct State {{\n    pub xi: [Real; NI],\n    /// Premises that were NaN in the last call (each replaced by its box midpoint, so u\n    /// stays finite); nonzero means a sensor or model fault.\n    pub nonfinite_premises: u32,\n}}\n\nimpl State {{\n    pub const fn new() -> Self {{\n        State {{ xi: {}, nonfinite_premises: 0 }}\n    }}\n}}\n\nimpl Default for State {{\n    fn default() -> Self {{\n        Self::new()\n    }}\n}}\n",
         match law.actuator {
-            Some(_) => "XI_INIT".to_string(),
+            Some(_) => "XI_REF".to_string(),
             None => format!("[{}; NI]", t.num(0.0)),
         }
     );

@@ -258,12 +258,15 @@ impl Controller {
     pub fn error_state(&self, env: &[f64], refs: &[f64], state: &[f64]) -> Vec<f64> {
         let ff = match self.actuator {
             None => Vec::new(),
-            Some(_) => {
-                let z: Vec<f64> = self.premises.iter().map(|p| p.eval(env)).collect();
-                self.feedforward(&memberships(&self.bounds, &z), &self.references(refs))
-            }
+            Some(_) => self.feedforward_at(env, refs),
         };
         self.error_with(env, refs, state, &ff)
+    }
+
+    /// The command feedforward at the current signals and references.
+    fn feedforward_at(&self, env: &[f64], refs: &[f64]) -> Vec<f64> {
+        let z: Vec<f64> = self.premises.iter().map(|p| p.eval(env)).collect();
+        self.feedforward(&memberships(&self.bounds, &z), &self.references(refs))
     }
 
     /// As [`Controller::error_state`], with the command feedforward already computed: at the
@@ -337,9 +340,7 @@ impl Controller {
     /// Actuator estimates at the equilibrium of the current references, `û_a = g u_ff`.
     pub fn reference_estimates(&self, env: &[f64], refs: &[f64], state: &mut [f64]) {
         let Some(act) = self.actuator else { return };
-        let z: Vec<f64> = self.premises.iter().map(|p| p.eval(env)).collect();
-        let ff = self.feedforward(&memberships(&self.bounds, &z), &self.references(refs));
-        for (k, f) in ff.iter().enumerate() {
+        for (k, f) in self.feedforward_at(env, refs).iter().enumerate() {
             state[k] = actuator::steady_output(act, *f);
         }
     }
