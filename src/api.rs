@@ -34,11 +34,11 @@ pub fn synthesize(spec: &Spec, designs: &[String], solver: &dyn SdpSolver) -> Re
 pub fn simulate(
     spec: &Spec,
     scenario: Option<&str>,
-    runs: &[String],
+    options: &SimulateOptions,
     solver: &(dyn SdpSolver + Sync),
 ) -> Result<SimReport> {
     let mut scenario = crate::sim::find_scenario(spec, scenario)?.clone();
-    for l in runs {
+    for l in &options.runs {
         if !scenario.runs.iter().any(|r| &r.label == l) {
             let known: Vec<&str> = scenario.runs.iter().map(|r| r.label.as_str()).collect();
             return Err(TsfcError::Usage(format!(
@@ -48,10 +48,48 @@ pub fn simulate(
             )));
         }
     }
-    if !runs.is_empty() {
-        scenario.runs.retain(|r| runs.contains(&r.label));
+    if !options.runs.is_empty() {
+        scenario.runs.retain(|r| options.runs.contains(&r.label));
     }
+    options.apply(&mut scenario.integration)?;
     crate::sim::simulate(spec, &scenario, solver)
+}
+
+/// What a caller may choose for a simulation besides the spec's scenario.
+#[derive(Debug, Clone, Default)]
+pub struct SimulateOptions {
+    /// Only these runs (by label); empty: all.
+    pub runs: Vec<String>,
+    /// Another integrator than the scenario's.
+    pub integrator: Option<crate::spec::IntegratorChoice>,
+    /// Another relative tolerance.
+    pub rtol: Option<f64>,
+    /// Another absolute tolerance.
+    pub atol: Option<f64>,
+}
+
+impl SimulateOptions {
+    fn apply(&self, integration: &mut crate::spec::Integration) -> Result<()> {
+        if let Some(m) = self.integrator {
+            integration.method = m;
+        }
+        for (flag, value, target) in [
+            ("--rtol", self.rtol, &mut integration.rtol),
+            ("--atol", self.atol, &mut integration.atol),
+        ] {
+            if let Some(v) = value {
+                if !(crate::spec::MIN_TOLERANCE..=crate::spec::MAX_TOLERANCE).contains(&v) {
+                    return Err(TsfcError::Usage(format!(
+                        "{flag}: expected a tolerance in [{:e}, {:e}], got {v:e}",
+                        crate::spec::MIN_TOLERANCE,
+                        crate::spec::MAX_TOLERANCE
+                    )));
+                }
+                *target = v;
+            }
+        }
+        Ok(())
+    }
 }
 
 /// The sampling-time sweep of one discrete design (`shard = (k, N)`: slice k of N only),

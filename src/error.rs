@@ -62,6 +62,19 @@ pub enum TsfcError {
     /// is not verified feasible): exit 1, like an infeasible synth.
     #[error("{0}")]
     Refused(String),
+    /// The ODE integrator could not cross an interval (its step collapsed, Newton failed):
+    /// a numerical failure, not a verdict on the loop (exit 3).
+    #[error(
+        "the {method} integrator failed at t = {time:.6} s: {message} (try a looser rtol, or integrator = \"esdirk34\" for a stiff loop)"
+    )]
+    Integration {
+        /// The method.
+        method: String,
+        /// Start of the interval it could not cross (s).
+        time: f64,
+        /// The integrator's message.
+        message: String,
+    },
     /// A failure inside tsfc or a library it uses (a bug, or a numerical breakdown).
     #[error("internal error: {0}")]
     Internal(String),

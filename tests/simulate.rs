@@ -69,22 +69,36 @@ periods = { d = 1.2 }
 "#;
 
 #[test]
-fn rk4_matches_the_closed_form_solution() {
+fn every_integrator_matches_the_closed_form_solution_to_its_tolerance() {
     // y' = −2y + 1, y(0) = 3: y = 1/2 + (5/2) e^{−2t} (decoupled from the loop on x).
+    use tsfc::spec::IntegratorChoice::*;
     let spec = load(SCALAR);
-    let sc = sim::find_scenario(&spec, Some("closed_form")).unwrap();
-    let r = sim::simulate(&spec, sc, &ClarabelSolver::default()).unwrap();
-    let run = &r.runs[0];
-    let (t, y) = (col(run, "t"), col(run, "y"));
-    assert_eq!(t.len(), 41);
-    let worst = t
-        .iter()
-        .zip(&y)
-        .map(|(t, y)| (y - (0.5 + 2.5 * (-2.0 * t).exp())).abs())
-        .fold(0.0, f64::max);
-    assert!(worst < 1e-11, "max error {worst:e}");
-    assert!(run.integration.max_local_error < 1e-12);
-    assert!(run.diverged_at.is_none());
+    let base = sim::find_scenario(&spec, Some("closed_form")).unwrap();
+    for (method, rtol, bound) in [
+        (Rk4, 1e-6, 1e-11),
+        (Tsit45, 1e-6, 1e-5),
+        (Tsit45, 1e-10, 1e-9),
+        (Esdirk34, 1e-8, 1e-6),
+        (Esdirk34, 1e-10, 1e-8),
+    ] {
+        let mut sc = base.clone();
+        sc.integration.method = method;
+        sc.integration.rtol = rtol;
+        sc.integration.atol = rtol * 1e-3;
+        let r = sim::simulate(&spec, &sc, &ClarabelSolver::default()).unwrap();
+        let run = &r.runs[0];
+        let (t, y) = (col(run, "t"), col(run, "y"));
+        assert_eq!(t.len(), 41);
+        let worst = t
+            .iter()
+            .zip(&y)
+            .map(|(t, y)| (y - (0.5 + 2.5 * (-2.0 * t).exp())).abs())
+            .fold(0.0, f64::max);
+        assert!(worst < bound, "{method:?} rtol {rtol:e}: max error {worst:e}");
+        assert_eq!(run.integration.method.name(), format!("{method:?}").to_lowercase());
+        assert_eq!(run.integration.max_local_error.is_some(), method == Rk4);
+        assert!(run.diverged_at.is_none());
+    }
 }
 
 #[test]
@@ -555,4 +569,37 @@ fn a_run_started_inside_the_certified_set_stays_in_the_box_and_one_far_outside_i
     let trace = &report.runs[0].certificate[0];
     assert!(!trace.entries[0].inside, "{trace:?}");
     assert!(trace.left_box_after_certified_entry.is_none() && trace.flag.is_none());
+}
+
+/// The pendulum's Tanaka–Wang gains (~5e5) make a stiff loop: `auto` integrates it with the
+/// implicit method, the run is bounded, and it matches a tight-tolerance reference (the fixed
+/// step RK4 of tsfc < 0.4 blew up at 10 ms and called that a divergence).
+#[test]
+fn the_stiff_pendulum_loop_is_bounded_and_matches_a_tight_reference() {
+    let spec = tsfc::spec::load(std::path::Path::new("examples/pendulum.toml")).unwrap();
+    let mut sc = sim::find_scenario(&spec, Some("from_60deg")).unwrap().clone();
+    sc.runs.retain(|r| r.label == "tanaka-wang");
+    let run = |rtol: f64| {
+        let mut s = sc.clone();
+        s.integration.rtol = rtol;
+        s.integration.atol = rtol * 1e-2;
+        sim::simulate(&spec, &s, &ClarabelSolver::default())
+            .unwrap()
+            .runs
+            .remove(0)
+    };
+    let (normal, tight) = (run(1e-6), run(1e-11));
+    assert_eq!(
+        normal.integration.method,
+        sim::integrator::Method::Esdirk34,
+        "{}",
+        normal.integration.chosen
+    );
+    assert!(normal.diverged_at.is_none());
+    let (a, b) = (col(&normal, "x1"), col(&tight, "x1"));
+    let worst = a.iter().zip(&b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);
+    assert!(worst < 1e-6, "differs from the reference by {worst:e}");
+    // It comes up on the slow closed-loop pole: 1.047 rad to about 0.195 rad in 5 s.
+    let end = *a.last().unwrap();
+    assert!((0.18..0.21).contains(&end), "x1(5 s) = {end}");
 }

@@ -177,6 +177,7 @@ mod tests {
             input_limits: vec![],
             feedforward: vec![],
             step: 1e-3,
+            integration: Default::default(),
             output_step: 0.01,
             divergence: 1e3,
             anti_windup: false,

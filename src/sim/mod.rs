@@ -5,6 +5,7 @@
 pub mod actuator;
 pub mod certificate;
 pub mod controller;
+pub mod integrator;
 pub mod metrics;
 pub mod output;
 pub mod plant;
@@ -20,13 +21,10 @@ use plant::Plant;
 use serde::Serialize;
 use std::time::Instant;
 
+pub use integrator::{IntegrationInfo, rk4_step};
+
 /// Event times closer than this are the same instant (periods are decimal fractions).
 const TIME_EPS: f64 = 1e-9;
-/// Accepted step-doubling estimate of the local RK4 error (relative to 1 + |y|).
-const LOCAL_TOLERANCE: f64 = 1e-9;
-/// At most this many halvings of the scenario's step per interval.
-const REFINE: u32 = 8;
-
 /// One run of a scenario: its time series and summary.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunOutput {
@@ -59,22 +57,6 @@ pub struct RunOutput {
     pub requirements: Vec<requirements::RequirementCheck>,
     /// Wall time of the run (s).
     pub wall_time_s: f64,
-}
-
-/// How the run was integrated.
-#[derive(Debug, Clone, Serialize)]
-pub struct IntegrationInfo {
-    /// The method, in words.
-    pub method: String,
-    /// The scenario's step (s).
-    pub max_step: f64,
-    /// Smallest step the error check refined to.
-    pub min_step: f64,
-    /// Steps taken.
-    pub steps: usize,
-    /// Largest step-doubling estimate of the local RK4 error (first step of every interval),
-    /// relative to 1 + |state|.
-    pub max_local_error: f64,
 }
 
 /// One controller of a run.
@@ -301,33 +283,6 @@ impl Loop<'_> {
             clamped_rotors,
         }
     }
-
-    fn rk4(&mut self, y: &mut [f64], h: f64, k: &mut [Vec<f64>; 5]) {
-        rk4_step(&mut |y, dy| self.rhs(y, dy), y, h, k);
-    }
-}
-
-/// One classical Runge–Kutta step of `y' = f(y)` in place; `k` is scratch (five vectors of
-/// `y.len()`).
-pub fn rk4_step(f: &mut dyn FnMut(&[f64], &mut [f64]), y: &mut [f64], h: f64, k: &mut [Vec<f64>; 5]) {
-    let n = y.len();
-    let [k1, k2, k3, k4, tmp] = k;
-    f(y, k1);
-    for i in 0..n {
-        tmp[i] = y[i] + 0.5 * h * k1[i];
-    }
-    f(tmp, k2);
-    for i in 0..n {
-        tmp[i] = y[i] + 0.5 * h * k2[i];
-    }
-    f(tmp, k3);
-    for i in 0..n {
-        tmp[i] = y[i] + h * k3[i];
-    }
-    f(tmp, k4);
-    for i in 0..n {
-        y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-    }
 }
 
 /// Synthesizes the run's designs and simulates the scenario; runs are independent and run in
@@ -451,39 +406,6 @@ struct Sampling {
     next: Vec<Option<(usize, f64)>>,
     count: Vec<usize>,
     last_eval: Vec<Option<Evaluation>>,
-}
-
-/// What the integrator did over the run.
-struct Integration {
-    steps: usize,
-    min_step: f64,
-    max_local_error: f64,
-    k: [Vec<f64>; 5],
-    y_half: Vec<f64>,
-    y_full: Vec<f64>,
-}
-
-impl Integration {
-    fn info(&self, max_step: f64) -> IntegrationInfo {
-        IntegrationInfo {
-            method: "rk4, step halved per interval until the step-doubling estimate is below 1e-9".into(),
-            max_step,
-            min_step: self.min_step,
-            steps: self.steps,
-            max_local_error: self.max_local_error,
-        }
-    }
-
-    fn new(step: f64, n: usize) -> Self {
-        Integration {
-            steps: 0,
-            min_step: step,
-            max_local_error: 0.0,
-            k: std::array::from_fn(|_| vec![0.0; n]),
-            y_half: vec![0.0; n],
-            y_full: vec![0.0; n],
-        }
-    }
 }
 
 impl<'a> Loop<'a> {
@@ -722,42 +644,6 @@ impl<'a> Loop<'a> {
         );
         s.end_row();
     }
-
-    /// Integrates from `t` over `dt`. Step doubling on the first step of the interval,
-    /// `|y_h − y_{h/2,h/2}| / 15`: while it exceeds `LOCAL_TOLERANCE` the interval's step is
-    /// halved (down to step / 2^REFINE), so a stiff closed loop (large gains) is integrated
-    /// stably instead of blowing up.
-    fn integrate(&mut self, y: &mut [f64], dt: f64, step: f64, ig: &mut Integration) {
-        let mut n = (dt / step - 1e-9).ceil().max(1.0) as usize;
-        let mut refinements = 0;
-        let h = loop {
-            let h = dt / n as f64;
-            ig.y_full.copy_from_slice(y);
-            self.rk4(&mut ig.y_full, h, &mut ig.k);
-            ig.y_half.copy_from_slice(y);
-            self.rk4(&mut ig.y_half, 0.5 * h, &mut ig.k);
-            self.rk4(&mut ig.y_half, 0.5 * h, &mut ig.k);
-            let err = ig
-                .y_full
-                .iter()
-                .zip(&ig.y_half)
-                .map(|(a, b)| (a - b).abs() / 15.0 / (1.0 + b.abs()))
-                .fold(0.0, f64::max);
-            if err <= LOCAL_TOLERANCE || refinements == REFINE {
-                ig.max_local_error = ig.max_local_error.max(err);
-                ig.min_step = ig.min_step.min(h);
-                break h;
-            }
-            n *= 2;
-            refinements += 1;
-        };
-        y.copy_from_slice(&ig.y_half);
-        ig.steps += 1;
-        for _ in 1..n {
-            self.rk4(y, h, &mut ig.k);
-            ig.steps += 1;
-        }
-    }
 }
 
 /// The next event after `t`: a discrete sample, a reference step, an output time or the end.
@@ -789,65 +675,28 @@ pub fn run_loop(
     lp.init_estimates(&mut y, false);
     lp.settle_rotors(&mut y);
     lp.init_estimates(&mut y, true);
-    let duration = scenario.duration;
-    let n_ctrls = lp.ctrls.len();
-    let mut sampling = Sampling {
-        next: lp.ctrls.iter().map(|c| c.period.map(|p| (0, p))).collect(),
-        count: vec![0; n_ctrls],
-        last_eval: vec![None; n_ctrls],
-    };
-    let ref_times: Vec<f64> = scenario
-        .references
-        .iter()
-        .flat_map(|r| r.steps.iter().map(|s| s.0))
-        .filter(|&t| t > 0.0 && t < duration)
-        .collect();
-    let mut ig = Integration::new(scenario.step, y.len());
-    let mut series = Series::new();
-    let (mut k_out, mut t, mut diverged_at) = (0usize, 0.0, None);
-    let mut log = certificate::EntryLog {
-        entries: vec![Vec::new(); n_ctrls],
-    };
-    loop {
-        for (r, v) in scenario.references.iter().zip(lp.refs.iter_mut()) {
-            *v = r.value(t + TIME_EPS);
-        }
-        if t == 0.0 || ref_times.iter().any(|&s| (s - t).abs() < TIME_EPS) {
-            lp.log_entries(t, &y, &mut log);
-        }
-        lp.check_premises(spec, t, &y)?;
-        let fallback_now = lp.sample_due(t, &y, &mut sampling);
-        if (k_out as f64 * scenario.output_step - t).abs() < TIME_EPS || t >= duration - TIME_EPS {
-            let snap = lp.snapshot(&y);
-            let row = RowInput {
-                t,
-                y: &y,
-                snap,
-                last_eval: &sampling.last_eval,
-                fallback_now,
-            };
-            lp.record(spec, scenario, &mut series, row);
-            k_out += 1;
-        }
-        if t >= duration - TIME_EPS || diverged_at.is_some() {
-            break;
-        }
-        let t_next = next_event(t, duration, k_out as f64 * scenario.output_step, &sampling, &ref_times);
-        lp.integrate(&mut y, t_next - t, scenario.step, &mut ig);
-        t = t_next;
-        if y[..lp.n_x]
-            .iter()
-            .any(|v| !v.is_finite() || v.abs() > scenario.divergence)
-        {
-            diverged_at = Some(t);
-        }
-    }
+    let lp = std::cell::RefCell::new(lp);
+    let f = |y: &[f64], dy: &mut [f64]| lp.borrow_mut().rhs(y, dy);
+    let y0 = y.clone();
+    let (trace, integration) = integrator::with_integrator(&f, &y0, &scenario.integration, scenario.step, |adv| {
+        let trace = events(spec, scenario, &lp, &mut y, adv);
+        (trace, adv.info())
+    })
+    .map_err(integration_error)?;
+    let trace = trace?;
+    let lp = lp.into_inner();
     let controllers = lp
         .ctrls
         .iter()
-        .zip(&sampling.count)
+        .zip(&trace.sampling.count)
         .map(|(c, &s)| summary(c, s))
         .collect();
+    let Trace {
+        series,
+        log,
+        diverged_at,
+        ..
+    } = trace;
     let certificate = certificate::traces(log, &lp.ctrls, &series.columns, &series.rows);
     let metrics = metrics::compute(
         &series.columns,
@@ -865,11 +714,109 @@ pub fn run_loop(
         columns: series.columns,
         rows: series.rows,
         diverged_at,
-        integration: ig.info(scenario.step),
+        integration,
         controllers,
         metrics,
         certificate,
         wall_time_s: wall.elapsed().as_secs_f64(),
+    })
+}
+
+/// The integrator's own failure: an error naming the method and the time, not a divergence.
+fn integration_error(f: integrator::Failure) -> TsfcError {
+    TsfcError::Integration {
+        method: f.method.name().to_string(),
+        time: f.t,
+        message: f.message,
+    }
+}
+
+/// What a run recorded between its events.
+struct Trace {
+    series: Series,
+    log: certificate::EntryLog,
+    sampling: Sampling,
+    diverged_at: Option<f64>,
+}
+
+/// Runs the loop from event to event (samples, reference steps, output times), recording at
+/// output times and integrating in between; stops at the end or at a divergence.
+// Length: one pass over the event sequence; each event's work is a call.
+fn events(
+    spec: &Spec,
+    scenario: &Scenario,
+    lp: &std::cell::RefCell<Loop<'_>>,
+    y: &mut [f64],
+    adv: &mut dyn integrator::Advance,
+) -> Result<Trace> {
+    let duration = scenario.duration;
+    let (n_ctrls, n_x) = {
+        let lp = lp.borrow();
+        (lp.ctrls.len(), lp.n_x)
+    };
+    let mut sampling = Sampling {
+        next: lp.borrow().ctrls.iter().map(|c| c.period.map(|p| (0, p))).collect(),
+        count: vec![0; n_ctrls],
+        last_eval: vec![None; n_ctrls],
+    };
+    let ref_times: Vec<f64> = scenario
+        .references
+        .iter()
+        .flat_map(|r| r.steps.iter().map(|s| s.0))
+        .filter(|&t| t > 0.0 && t < duration)
+        .collect();
+    let mut series = Series::new();
+    let (mut k_out, mut t, mut diverged_at) = (0usize, 0.0, None);
+    let mut log = certificate::EntryLog {
+        entries: vec![Vec::new(); n_ctrls],
+    };
+    loop {
+        {
+            let mut lp = lp.borrow_mut();
+            for (r, v) in scenario.references.iter().zip(lp.refs.iter_mut()) {
+                *v = r.value(t + TIME_EPS);
+            }
+            if t == 0.0 || ref_times.iter().any(|&s| (s - t).abs() < TIME_EPS) {
+                lp.log_entries(t, y, &mut log);
+            }
+            lp.check_premises(spec, t, y)?;
+            let fallback_now = lp.sample_due(t, y, &mut sampling);
+            if (k_out as f64 * scenario.output_step - t).abs() < TIME_EPS || t >= duration - TIME_EPS {
+                let snap = lp.snapshot(y);
+                let row = RowInput {
+                    t,
+                    y,
+                    snap,
+                    last_eval: &sampling.last_eval,
+                    fallback_now,
+                };
+                lp.record(spec, scenario, &mut series, row);
+                k_out += 1;
+            }
+        }
+        if t >= duration - TIME_EPS || diverged_at.is_some() {
+            break;
+        }
+        let t_next = next_event(t, duration, k_out as f64 * scenario.output_step, &sampling, &ref_times);
+        if let Err(failure) = adv.advance(y, t, t_next) {
+            // `y` holds the last state the integrator reached: past the divergence limit the
+            // loop diverged; within it, the integrator failed on its own.
+            if y[..n_x].iter().any(|v| !v.is_finite() || v.abs() > scenario.divergence) {
+                diverged_at = Some(failure.t);
+                break;
+            }
+            return Err(integration_error(failure));
+        }
+        t = t_next;
+        if y[..n_x].iter().any(|v| !v.is_finite() || v.abs() > scenario.divergence) {
+            diverged_at = Some(t);
+        }
+    }
+    Ok(Trace {
+        series,
+        log,
+        sampling,
+        diverged_at,
     })
 }
 

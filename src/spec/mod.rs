@@ -12,7 +12,10 @@ mod subsystem;
 pub use constraints::{BoxFace, Constraints, InputBound};
 pub use design::{Decay, MpcSpec, Relaxation, Theorem, TheoremSpec};
 pub use requirements::Requirements;
-pub use scenario::{OnlineSolver, PlantChoice, PlantModel, Reference, RotorChain, Run, Scenario};
+pub use scenario::{
+    Integration, IntegratorChoice, MAX_TOLERANCE, MIN_TOLERANCE, OnlineSolver, PlantChoice, PlantModel, Reference,
+    RotorChain, Run, Scenario,
+};
 
 use crate::error::{Result, TsfcError};
 use crate::expr::{BoundExpr, Expr};

@@ -57,6 +57,9 @@ pub struct RawScenario {
     pub step: Option<SValue>,
     pub output_step: Option<SValue>,
     pub divergence: Option<SValue>,
+    pub integrator: Option<Spanned<String>>,
+    pub rtol: Option<SValue>,
+    pub atol: Option<SValue>,
     pub anti_windup: Option<bool>,
     #[serde(default)]
     pub tolerances: IndexMap<String, SValue>,
@@ -158,6 +161,51 @@ pub enum OnlineSolver {
     Clarabel,
 }
 
+/// How `simulate` and `validate` integrate a scenario (`integrator` key).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum IntegratorChoice {
+    /// `tsit45`, unless the closed loop at the start is stiff for it: then `esdirk34`
+    /// (the test and the method that ran are in the run's `integration` record).
+    #[default]
+    Auto,
+    /// Classical Runge–Kutta at the scenario's `step`, halved per interval while a
+    /// step-doubling estimate exceeds `rtol` (tsfc's integrator before 0.4; kept for
+    /// comparison).
+    Rk4,
+    /// Tsitouras 5(4), explicit, error-controlled (diffsol).
+    Tsit45,
+    /// ESDIRK 3(4), L-stable implicit, error-controlled (diffsol): for stiff loops.
+    Esdirk34,
+}
+
+/// Integrator settings of a scenario.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Integration {
+    /// The method.
+    pub method: IntegratorChoice,
+    /// Relative tolerance of the local error.
+    pub rtol: f64,
+    /// Absolute tolerance of the local error.
+    pub atol: f64,
+}
+
+/// Integrator tolerances must lie in this range (below it, rounding dominates the local
+/// error; above it, the error control controls nothing).
+pub const MIN_TOLERANCE: f64 = 1e-14;
+/// The loosest integrator tolerance accepted.
+pub const MAX_TOLERANCE: f64 = 0.1;
+
+impl Default for Integration {
+    fn default() -> Self {
+        Integration {
+            method: IntegratorChoice::Auto,
+            rtol: 1e-6,
+            atol: 1e-9,
+        }
+    }
+}
+
 /// One run of a scenario.
 #[derive(Debug, Clone)]
 pub struct Run {
@@ -197,8 +245,10 @@ pub struct Scenario {
     pub input_limits: Vec<(usize, f64, f64)>,
     /// Constant feedforward per input, replacing the equilibrium feedforward.
     pub feedforward: Vec<(usize, f64)>,
-    /// Maximum integration step (RK4), s.
+    /// Integration step of `rk4`, and the first step tried by the adaptive methods, s.
     pub step: f64,
+    /// The integrator and its tolerances.
+    pub integration: Integration,
     /// Interval of the recorded time series, s.
     pub output_step: f64,
     /// A run is declared diverged when any plant state exceeds this in magnitude.
@@ -477,6 +527,7 @@ impl Ctx<'_> {
             input_limits: sc.input_limits(rs)?,
             feedforward: sc.feedforward(rs)?,
             step,
+            integration: sc.integration(rs)?,
             output_step,
             divergence,
             anti_windup: rs.anti_windup.unwrap_or(false),
@@ -789,6 +840,47 @@ impl ScenarioParser<'_> {
             ));
         }
         Ok((step, output_step, divergence))
+    }
+
+    /// `integrator`, `rtol`, `atol` (defaults auto, 1e-6, 1e-9).
+    fn integration(&self, rs: &RawScenario) -> Result<Integration> {
+        let method = match &rs.integrator {
+            None => IntegratorChoice::default(),
+            Some(v) => match v.get_ref().as_str() {
+                "auto" => IntegratorChoice::Auto,
+                "rk4" => IntegratorChoice::Rk4,
+                "tsit45" => IntegratorChoice::Tsit45,
+                "esdirk34" => IntegratorChoice::Esdirk34,
+                other => {
+                    return Err(self.ctx.err(
+                        format!("{}.integrator", self.key),
+                        Some(v.span()),
+                        format!(
+                            "unknown integrator '{other}' (expected \"auto\", \"rk4\", \"tsit45\" or \"esdirk34\")"
+                        ),
+                    ));
+                }
+            },
+        };
+        let tolerance = |v: &Option<SValue>, name: &str, default: f64| -> Result<f64> {
+            let Some(v) = v else { return Ok(default) };
+            let key = format!("{}.{name}", self.key);
+            let x = self.positive(&key, v, "the tolerance")?;
+            if !(MIN_TOLERANCE..=MAX_TOLERANCE).contains(&x) {
+                return Err(self.ctx.err(
+                    key,
+                    Some(v.span()),
+                    format!("{x:e} is outside [{MIN_TOLERANCE:e}, {MAX_TOLERANCE:e}]: tighter than the arithmetic can meet, or too loose to mean anything"),
+                ));
+            }
+            Ok(x)
+        };
+        let default = Integration::default();
+        Ok(Integration {
+            method,
+            rtol: tolerance(&rs.rtol, "rtol", default.rtol)?,
+            atol: tolerance(&rs.atol, "atol", default.atol)?,
+        })
     }
 
     /// The runs: a unique label, designs that drive disjoint inputs, period overrides for

@@ -55,6 +55,25 @@ pub enum Command {
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum IntegratorArg {
+    Auto,
+    Rk4,
+    Tsit45,
+    Esdirk34,
+}
+
+impl From<IntegratorArg> for tsfc::spec::IntegratorChoice {
+    fn from(a: IntegratorArg) -> Self {
+        match a {
+            IntegratorArg::Auto => Self::Auto,
+            IntegratorArg::Rk4 => Self::Rk4,
+            IntegratorArg::Tsit45 => Self::Tsit45,
+            IntegratorArg::Esdirk34 => Self::Esdirk34,
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum LangArg {
     Rust,
     C,
@@ -112,6 +131,16 @@ pub struct SimulateArgs {
     /// Print summary.json to stdout instead of the metrics table.
     #[arg(long)]
     pub json: bool,
+    /// Integrator, instead of the scenario's `integrator` (auto: tsit45, or esdirk34 for a
+    /// loop that is stiff at the start).
+    #[arg(long, value_enum)]
+    pub integrator: Option<IntegratorArg>,
+    /// Relative tolerance of the adaptive integrators, instead of the scenario's `rtol`.
+    #[arg(long)]
+    pub rtol: Option<f64>,
+    /// Absolute tolerance of the adaptive integrators, instead of the scenario's `atol`.
+    #[arg(long)]
+    pub atol: Option<f64>,
     /// Require |OUTPUT - ref| <= TOL at the end of every reference segment (repeatable; adds
     /// to the scenario's `tolerances`); a run that misses it exits 1.
     #[arg(long = "tolerance", value_name = "OUTPUT=TOL", value_parser = parse_tolerance)]

@@ -98,7 +98,13 @@ fn controllability(a: ModelArgs) -> Result<u8> {
 
 fn simulate(a: SimulateArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
-    let mut report = tsfc::simulate(&spec, a.scenario.as_deref(), &a.runs, &ClarabelSolver::default())?;
+    let options = tsfc::SimulateOptions {
+        runs: a.runs.clone(),
+        integrator: a.integrator.map(Into::into),
+        rtol: a.rtol,
+        atol: a.atol,
+    };
+    let mut report = tsfc::simulate(&spec, a.scenario.as_deref(), &options, &ClarabelSolver::default())?;
     let extra = tsfc::spec::Requirements {
         tolerances: a.tolerances.clone(),
         settle: a.settle,

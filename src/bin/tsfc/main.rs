@@ -20,6 +20,8 @@ pub mod exit {
     pub const NEGATIVE: u8 = 1;
     /// Bad input (spec, arguments) or an internal failure.
     pub const BAD_INPUT: u8 = 2;
+    /// The ODE integrator failed (a numerical failure, not a verdict on the loop).
+    pub const INTEGRATOR: u8 = 3;
 }
 
 /// Runs the CLI; never panics outward (a panic is reported as an internal error, exit 2).
@@ -46,6 +48,7 @@ fn main() -> ExitCode {
             eprintln!("error: {e}");
             ExitCode::from(match e {
                 TsfcError::Refused(_) => exit::NEGATIVE,
+                TsfcError::Integration { .. } => exit::INTEGRATOR,
                 _ => exit::BAD_INPUT,
             })
         }

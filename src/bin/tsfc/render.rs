@@ -443,11 +443,18 @@ pub fn simulation(report: &SimReport) -> String {
         let i = &run.integration;
         let _ = writeln!(
             s,
-            "{}: {} RK4 steps ({:.1e} to {} s), max local error estimate {:.1e}, wall {:.3} s",
-            run.label, i.steps, i.min_step, i.max_step, i.max_local_error, run.wall_time_s
+            "{}: {} ({}), {} steps ({} rejected, {} f evaluations), smallest {:.1e} s, wall {:.3} s",
+            run.label,
+            i.method.name(),
+            i.chosen,
+            i.steps,
+            i.rejected,
+            i.rhs_evaluations,
+            i.min_step,
+            run.wall_time_s
         );
-        if i.max_local_error > 1e-6 {
-            s += "  warning: the integration error estimate is large even at the smallest step: the closed loop is too stiff or not smooth for this step; results are unreliable (reduce the scenario's step)\n";
+        if i.max_local_error.is_some_and(|e| e > 1e-6) {
+            s += "  warning: the RK4 error estimate is large even at the smallest step: the closed loop is too stiff or not smooth for this step; results are unreliable (use integrator = \"esdirk34\" or \"auto\")\n";
         }
         for c in &run.certificate {
             s += &certificate_line(c);
