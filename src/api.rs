@@ -52,7 +52,47 @@ pub fn simulate(
         scenario.runs.retain(|r| options.runs.contains(&r.label));
     }
     options.apply(&mut scenario.integration)?;
+    check_work(spec, &scenario, options)?;
     crate::sim::simulate(spec, &scenario, solver)
+}
+
+/// Refuses a scenario whose recorded rows or integration intervals exceed the caps before
+/// anything runs (docs/spec.md "Limits"), naming the key, the estimate and the flag.
+fn check_work(spec: &Spec, sc: &crate::spec::Scenario, options: &SimulateOptions) -> Result<()> {
+    let key = format!("scenarios.{}", sc.name);
+    let max_rows = options.max_rows.unwrap_or(crate::limits::MAX_ROWS);
+    let max_steps = options.max_steps.unwrap_or(crate::limits::MAX_STEPS);
+    let rows = sc.duration / sc.output_step;
+    if rows > max_rows {
+        return Err(TsfcError::Usage(format!(
+            "{key}.output_step: {} s / {} s = {rows:.3e} recorded rows per run, beyond the cap of {max_rows:e}; raise it with --max-rows",
+            sc.duration, sc.output_step
+        )));
+    }
+    // Every sample of a discrete controller starts an interval of at least one step.
+    let shortest_period = sc
+        .runs
+        .iter()
+        .flat_map(|r| r.designs.iter())
+        .filter_map(|&d| match spec.subsystems[spec.designs[d].subsystem].time {
+            crate::spec::TimeDomain::Discrete { period, .. } => Some(period),
+            crate::spec::TimeDomain::Continuous => None,
+        })
+        .chain(sc.runs.iter().flat_map(|r| r.periods.iter().map(|p| p.1)))
+        .fold(f64::INFINITY, f64::min);
+    let (what, step) = if sc.integration.method == crate::spec::IntegratorChoice::Rk4 {
+        ("step", sc.step.min(shortest_period))
+    } else {
+        ("output_step", sc.output_step.min(shortest_period))
+    };
+    let steps = sc.duration / step;
+    if steps > max_steps {
+        return Err(TsfcError::Usage(format!(
+            "{key}.{what}: {} s at steps of at most {step} s is at least {steps:.3e} integration steps per run, beyond the cap of {max_steps:e}; raise it with --max-steps",
+            sc.duration
+        )));
+    }
+    Ok(())
 }
 
 /// What a caller may choose for a simulation besides the spec's scenario.
@@ -66,6 +106,10 @@ pub struct SimulateOptions {
     pub rtol: Option<f64>,
     /// Another absolute tolerance.
     pub atol: Option<f64>,
+    /// Cap on recorded rows per run (default [`crate::limits::MAX_ROWS`]).
+    pub max_rows: Option<f64>,
+    /// Cap on integration steps per run (default [`crate::limits::MAX_STEPS`]).
+    pub max_steps: Option<f64>,
 }
 
 impl SimulateOptions {

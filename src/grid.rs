@@ -17,6 +17,9 @@ pub fn parse_range(text: &str, positive: bool) -> std::result::Result<Vec<f64>, 
                 if positive { "positive and " } else { "" }
             ));
         }
+        if let Some(problem) = crate::limits::magnitude_problem(v) {
+            return Err(problem);
+        }
         Ok(v)
     };
     let parts: Vec<&str> = text.split(':').collect();

@@ -38,7 +38,7 @@
 //!
 //! # Layers
 //!
-//! [`expr`] → [`spec`] → [`model`] → [`lmi`] → [`certificate`] → [`theorems`] → [`verify`] →
+//! [`limits`] (constants only) → [`expr`] → [`spec`] → [`model`] → [`lmi`] → [`certificate`] → [`theorems`] → [`verify`] →
 //! [`results`] → [`synth`] → [`sim`], [`codegen`], [`mod@sweep`], [`mod@map`] → [`api`]; no module
 //! reaches upwards (`tests/architecture.rs` checks it).
 #![forbid(unsafe_code)]
@@ -56,6 +56,7 @@ pub mod expr;
 pub mod grid;
 pub mod io;
 pub mod json;
+pub mod limits;
 pub mod linalg;
 pub mod lmi;
 pub mod map;

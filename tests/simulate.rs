@@ -277,7 +277,6 @@ fn validate_agrees_to_round_off_inside_the_bounds_and_flags_leaving_them() {
     let r = validate::validate(&spec, &[], &o).unwrap();
     assert!(!r.subsystems.is_empty());
     for v in &r.subsystems {
-        assert!(v.passed, "{}: {:e}", v.subsystem, v.max_error_inside);
         assert!(v.max_error_inside < 1e-12, "{}: {:e}", v.subsystem, v.max_error_inside);
     }
     // The thesis's small continuous box is left quickly; after that the TS model differs.
@@ -285,6 +284,18 @@ fn validate_agrees_to_round_off_inside_the_bounds_and_flags_leaving_them() {
     let (_, t) = att.left_bounds.as_ref().expect("leaves the box");
     assert!(*t < 2.0 && att.time_inside > 0.0);
     assert!(att.max_error_after.unwrap() > 1e-9);
+    // It left before the minimum compared time (0.2 s): round-off agreement over 0.197 s is
+    // not enough to pass; every other subsystem stayed inside.
+    assert!(!att.passed && att.reason.as_deref().unwrap().contains("compared inside the bounds"));
+    assert!(
+        r.subsystems
+            .iter()
+            .filter(|v| v.subsystem != "attitude")
+            .all(|v| v.passed)
+    );
+    let shorter = validate::ValidateOptions { min_time: 0.1, ..o };
+    let r = validate::validate(&spec, &["attitude".to_string()], &shorter).unwrap();
+    assert!(r.subsystems[0].passed, "{:?}", r.subsystems[0].reason);
 }
 
 const NOT_AFFINE: &str = r#"

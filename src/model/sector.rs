@@ -231,11 +231,11 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
         let z = corner_z(i);
         for e in &entries {
             let v = e.expr.eval(&z);
-            if !v.is_finite() {
+            if let Some(problem) = crate::limits::magnitude_problem(v) {
                 return Err(spec_err(
                     e,
                     format!(
-                        "'{}' evaluates to {v} at the corner {}; expected a finite number",
+                        "'{}' at the corner {}: {problem}",
                         e.expr.text(),
                         fmt_point(&premises, &z)
                     ),

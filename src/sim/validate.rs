@@ -29,6 +29,12 @@ pub struct ValidateOptions {
     pub tolerance: f64,
     /// Random seed (the same seed gives the same run).
     pub seed: u64,
+    /// A comparison with less time than this inside the premise box (from t = 0) compared
+    /// too little to pass (s; steps for discrete subsystems).
+    pub min_time: f64,
+    /// Also compare the TS model with this `[plants.*]` ODE (continuous subsystems whose
+    /// states it has): the modeling error of an approximate TS model, reported.
+    pub plant: Option<String>,
 }
 
 impl Default for ValidateOptions {
@@ -41,6 +47,8 @@ impl Default for ValidateOptions {
             signal_amp: 0.5,
             tolerance: 1e-9,
             seed: 1,
+            min_time: 0.2,
+            plant: None,
         }
     }
 }
@@ -62,8 +70,28 @@ pub struct SubsystemValidation {
     pub left_bounds: Option<(String, f64)>,
     /// The same error measure after leaving (the TS model no longer interpolates).
     pub max_error_after: Option<f64>,
-    /// Whether the error inside the box stayed below the tolerance.
+    /// The TS model against the `[plants.*]` ODE, when one was named.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub plant: Option<PlantComparison>,
+    /// Whether the error inside the box stayed below the tolerance over at least the
+    /// minimum compared time.
     pub passed: bool,
+    /// Why it did not pass.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+}
+
+/// The TS model against an explicit plant ODE from the same state under the same drive.
+#[derive(Debug, Clone, Serialize)]
+pub struct PlantComparison {
+    /// The `[plants.*]` name.
+    pub plant: String,
+    /// max |x_plant − x_ts|∞ / (1 + |x_plant|∞) while every premise is inside its bounds
+    /// (the TS model's modeling error there; not gated: an interpolated TS model is
+    /// approximate by design).
+    pub max_error_inside: f64,
+    /// The same after a premise left its bounds.
+    pub max_error_after: Option<f64>,
 }
 
 /// What `tsfc validate` found.
@@ -146,8 +174,8 @@ impl Models {
     }
 }
 
-// Length: one stepping loop over shared state (the random drive, both models, the inside/outside
-// bookkeeping); it is to be restructured when validate also compares against `[plants.*]` ODEs.
+// Length: one stepping loop over shared state (the random drive, both models and the plant, the
+// inside/outside bookkeeping).
 fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<SubsystemValidation> {
     let n = sub.states.len();
     let m = sub.inputs.len();
@@ -233,8 +261,20 @@ fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<Sub
             !(b.lo..=b.hi).contains(&v)
         })
     };
+    let mut plant = match &o.plant {
+        Some(name) if !discrete => Some(PlantTrajectory::new(spec, name, sub, &names)?),
+        Some(name) => {
+            return Err(crate::TsfcError::Usage(format!(
+                "--plant {name}: subsystems.{} is written in discrete form; a plant ODE compares with continuous subsystems only",
+                sub.name
+            )));
+        }
+        None => None,
+    };
     let mut max_in: f64 = 0.0;
     let mut max_after: Option<f64> = None;
+    let mut plant_in: f64 = 0.0;
+    let mut plant_after: Option<f64> = None;
     let mut left: Option<(String, f64)> = None;
     let mut env = vec![0.0; n + m + exo.len()];
     let advance = |x: &mut Vec<f64>, drive: &[f64], ts: bool| {
@@ -253,6 +293,13 @@ fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<Sub
             super::rk4_step(&mut f, x, step, &mut k);
         }
     };
+    let relative = |a: &[f64], b: &[f64]| {
+        let scale = 1.0 + a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        (
+            a.iter().zip(b).fold(0.0f64, |m, (p, q)| m.max((p - q).abs())) / scale,
+            scale,
+        )
+    };
     let mut time_inside = 0.0;
     for s in 0..steps {
         if s % hold_steps == 0 {
@@ -267,25 +314,32 @@ fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<Sub
         }
         advance(&mut x_nl, &drive, false);
         advance(&mut x_ts, &drive, true);
-        let scale = 1.0 + x_nl.iter().fold(0.0f64, |a, v| a.max(v.abs()));
-        let err = x_nl.iter().zip(&x_ts).fold(0.0f64, |a, (p, q)| a.max((p - q).abs())) / scale;
+        let (err, scale) = relative(&x_nl, &x_ts);
+        let plant_err = plant.as_mut().map(|p| {
+            p.advance(&drive, step);
+            relative(&p.states(), &x_ts).0
+        });
         // The step is inside when its start and end both are.
         env[..n].copy_from_slice(&x_nl);
-        let end_inside = inside(&env).is_none();
-        if left.is_none() && end_inside {
+        env[n..].copy_from_slice(&drive);
+        let end_outside = inside(&env);
+        if left.is_none() && end_outside.is_none() {
             max_in = max_in.max(err);
+            plant_in = plant_in.max(plant_err.unwrap_or(0.0));
             time_inside = (s + 1) as f64 * step;
         } else {
             if left.is_none() {
-                let j = inside(&env).expect("outside");
+                let j = end_outside.expect("outside");
                 left = Some((sub.premises[j].name.clone(), (s + 1) as f64 * step));
             }
             max_after = Some(max_after.unwrap_or(0.0).max(err));
+            plant_after = plant_err.map(|e| plant_after.unwrap_or(0.0).max(e));
         }
         if !err.is_finite() || scale > 1e12 {
             break;
         }
     }
+    let reason = verdict_reason(max_in, time_inside, left.as_ref(), o, discrete);
     Ok(SubsystemValidation {
         subsystem: sub.name.clone(),
         compared: if discrete {
@@ -298,8 +352,123 @@ fn validate_one(spec: &Spec, sub: &Subsystem, o: &ValidateOptions) -> Result<Sub
         time_inside,
         left_bounds: left,
         max_error_after: max_after,
-        passed: max_in <= o.tolerance,
+        plant: plant.map(|pt| PlantComparison {
+            plant: pt.name,
+            max_error_inside: plant_in,
+            max_error_after: plant_after,
+        }),
+        passed: reason.is_none(),
+        reason,
     })
+}
+
+/// Why a comparison does not pass: a mismatch inside the box, a start outside it, or too
+/// little time compared inside it.
+fn verdict_reason(
+    max_in: f64,
+    time_inside: f64,
+    left: Option<&(String, f64)>,
+    o: &ValidateOptions,
+    discrete: bool,
+) -> Option<String> {
+    let unit = if discrete { " steps" } else { " s" };
+    match left {
+        Some((premise, t)) if *t == 0.0 => {
+            return Some(format!(
+                "premise '{premise}' is outside its bounds at the start: nothing was compared"
+            ));
+        }
+        _ => {}
+    }
+    if max_in > o.tolerance {
+        Some(format!(
+            "MISMATCH: error {max_in:.2e} inside the bounds exceeds the tolerance {:.0e}",
+            o.tolerance
+        ))
+    } else if time_inside < o.min_time {
+        Some(format!(
+            "only {time_inside:.3}{unit} compared inside the bounds (at least {}{unit} required, --min-time)",
+            o.min_time
+        ))
+    } else {
+        None
+    }
+}
+
+/// A `[plants.*]` ODE driven like the two models, from the same (zero) state.
+struct PlantTrajectory {
+    name: String,
+    plant: super::plant::Plant,
+    env: Vec<f64>,
+    /// Environment index of each subsystem state.
+    states: Vec<usize>,
+    /// Environment index of each drive entry (inputs, exogenous signals) the plant reads.
+    drive: Vec<Option<usize>>,
+}
+
+impl PlantTrajectory {
+    /// `names` is the validation environment: subsystem states, then the drive.
+    fn new(spec: &Spec, name: &str, sub: &Subsystem, names: &[String]) -> Result<Self> {
+        let idx = spec.plants.iter().position(|p| p.name == name).ok_or_else(|| {
+            let known: Vec<&str> = spec.plants.iter().map(|p| p.name.as_str()).collect();
+            crate::TsfcError::Usage(format!(
+                "--plant {name}: the spec has no such plant (plants: {})",
+                if known.is_empty() {
+                    "none".to_string()
+                } else {
+                    known.join(", ")
+                }
+            ))
+        })?;
+        let plant = super::plant::Plant::new(spec, &crate::spec::PlantChoice::Model(idx))?;
+        let states = sub
+            .states
+            .iter()
+            .map(|s| {
+                plant.layout.index(s).filter(|&i| i < plant.n_states()).ok_or_else(|| {
+                    crate::TsfcError::Usage(format!(
+                        "--plant {name}: it has no state '{s}' of subsystems.{}",
+                        sub.name
+                    ))
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let drive = names[sub.states.len()..]
+            .iter()
+            .map(|n| plant.layout.index(n))
+            .collect();
+        Ok(PlantTrajectory {
+            name: name.to_string(),
+            env: vec![0.0; plant.layout.len()],
+            plant,
+            states,
+            drive,
+        })
+    }
+
+    fn advance(&mut self, drive: &[f64], step: f64) {
+        for (v, i) in drive.iter().zip(&self.drive) {
+            if let Some(i) = *i {
+                self.env[i] = *v;
+            }
+        }
+        let ns = self.plant.n_states();
+        let mut x = self.env[..ns].to_vec();
+        let (plant, env) = (&self.plant, &mut self.env);
+        let mut f = |xx: &[f64], out: &mut [f64]| {
+            env[..ns].copy_from_slice(xx);
+            plant.derive(env);
+            plant.deriv(env, out);
+        };
+        let mut k: [Vec<f64>; 5] = std::array::from_fn(|_| vec![0.0; ns]);
+        super::rk4_step(&mut f, &mut x, step, &mut k);
+        self.env[..ns].copy_from_slice(&x);
+        self.plant.derive(&mut self.env);
+    }
+
+    fn states(&self) -> Vec<f64> {
+        self.states.iter().map(|&i| self.env[i]).collect()
+    }
 }
 
 /// Validates every named subsystem (all with a state-dependent model when `names` is empty).
@@ -363,20 +532,34 @@ pub fn table(r: &ValidationReport) -> String {
     for (n, why) in &r.skipped {
         s.push_str(&format!("{n}: skipped ({why})\n"));
     }
-    let failed: Vec<&str> = r
-        .subsystems
-        .iter()
-        .filter(|v| !v.passed)
-        .map(|v| v.subsystem.as_str())
-        .collect();
-    if failed.is_empty() {
-        s.push_str(&format!("all agree to {:.0e} inside the premise bounds\n", r.tolerance));
-    } else {
+    for v in &r.subsystems {
+        if let Some(pc) = &v.plant {
+            s.push_str(&format!(
+                "{}: TS model vs plant '{}': modeling error {:.2e} inside the bounds{}\n",
+                v.subsystem,
+                pc.plant,
+                pc.max_error_inside,
+                pc.max_error_after.map_or(String::new(), |e| format!(", {e:.2e} after"))
+            ));
+        }
+    }
+    let failed: Vec<&SubsystemValidation> = r.subsystems.iter().filter(|v| !v.passed).collect();
+    if r.subsystems.is_empty() {
+        s.push_str("FAILED: no subsystem was compared\n");
+    } else if failed.is_empty() {
         s.push_str(&format!(
-            "MISMATCH inside the bounds (> {:.0e}): {}\n",
+            "all agree to {:.0e} inside the premise bounds (compared {} subsystem(s))\n",
             r.tolerance,
-            failed.join(", ")
+            r.subsystems.len()
         ));
+    } else {
+        for v in failed {
+            s.push_str(&format!(
+                "FAILED {}: {}\n",
+                v.subsystem,
+                v.reason.as_deref().unwrap_or("")
+            ));
+        }
     }
     s
 }

@@ -456,12 +456,8 @@ impl Ctx<'_> {
             let v = e
                 .eval_ordered(&vals)
                 .map_err(|m| ctx.err(&key, Some(span.clone()), m))?;
-            if !v.is_finite() {
-                return Err(ctx.err(
-                    &key,
-                    Some(span),
-                    format!("'{}' evaluates to {v}; expected a finite number", e.text()),
-                ));
+            if let Some(problem) = crate::limits::magnitude_problem(v) {
+                return Err(ctx.err(&key, Some(span), format!("'{}': {problem}", e.text())));
             }
             done.insert(name, v);
             Ok(v)
@@ -476,10 +472,9 @@ impl Ctx<'_> {
     }
 
     fn finite(&self, key: &str, span: Range<usize>, x: f64) -> Result<f64> {
-        if x.is_finite() {
-            Ok(x)
-        } else {
-            Err(self.err(key, Some(span), format!("{x} is not a finite number")))
+        match crate::limits::magnitude_problem(x) {
+            None => Ok(x),
+            Some(m) => Err(self.err(key, Some(span), m)),
         }
     }
 

@@ -448,6 +448,7 @@ pub fn run(
             )));
         }
     }
+    check_periods(sub, &spec.file, cfg)?;
     let method = cfg.evaluation;
     let actuator = cfg.actuator.map(|a| Actuator {
         lag: a.lag,
@@ -487,6 +488,40 @@ pub fn run(
         grid_points,
         points,
     ))
+}
+
+/// Refuses periods at which `exp(A T)` overflows: `‖A‖∞ T` beyond [`MAX_EXPONENT`] at some
+/// vertex (with the actuator lag's `1/τ` counted), naming the flag.
+///
+/// [`MAX_EXPONENT`]: crate::limits::MAX_EXPONENT
+fn check_periods(sub: &Subsystem, file: &std::path::Path, cfg: &SweepConfig) -> Result<()> {
+    let mut cont = sub.clone();
+    cont.time = TimeDomain::Continuous;
+    cont.integral = Vec::new();
+    cont.actuator = None;
+    let model = sector::build(&cont, file)?;
+    let row_sum = |a: &Mat<f64>| {
+        (0..a.nrows())
+            .map(|i| (0..a.ncols()).map(|j| a[(i, j)].abs()).sum::<f64>())
+            .fold(0.0, f64::max)
+    };
+    let lag_rate = cfg.actuator.map_or(0.0, |a| 1.0 / a.lag);
+    let norm = model.rules.iter().map(|r| row_sum(&r.a)).fold(lag_rate, f64::max);
+    let limit = crate::limits::MAX_EXPONENT;
+    for (flag, periods) in [
+        ("--design-periods", &cfg.design_periods),
+        ("--actual-periods", &cfg.actual_periods),
+    ] {
+        if let Some(&t) = periods.iter().find(|&&t| norm * t > limit) {
+            return Err(TsfcError::Usage(format!(
+                "{flag}: T = {t:e} s gives |A| T = {:.3e} > {limit} for subsystems.{}: exp(A T) overflows a double; use periods below {:.3e} s",
+                norm * t,
+                sub.name,
+                limit / norm
+            )));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -12,10 +12,11 @@ const AFTER_HELP: &str = "Exit codes:
   1  some design is infeasible, inconclusive or failed verification (also when simulate or
      codegen is asked to use it; verify: a claimed design fails, or none is claimed); or
      some vertex is uncontrollable; or a simulated run diverged or contradicted its
-     certificate; or validate found a mismatch; or (sweep-ts/merge --fail-on-unstable)
-     some point is unstable or its simulation diverged
-  2  bad input (malformed spec or results file, unknown key or name, wrong dimensions, ...)
-     or an internal failure";
+     certificate; or validate found a mismatch or compared nothing; or (sweep-ts/merge
+     --fail-on-unstable) some point is unstable or its simulation diverged
+  2  bad input (malformed spec or results file, unknown key or name, wrong dimensions,
+     numbers beyond 1e15, work beyond --max-rows/--max-steps, ...) or an internal failure
+  3  simulate: the ODE integrator itself failed (not a verdict on the loop)";
 
 #[derive(Debug, Parser)]
 #[command(name = "tsfc", version, about = "Takagi–Sugeno fuzzy controller design by LMIs", after_help = AFTER_HELP)]
@@ -141,6 +142,13 @@ pub struct SimulateArgs {
     /// Absolute tolerance of the adaptive integrators, instead of the scenario's `atol`.
     #[arg(long)]
     pub atol: Option<f64>,
+    /// Refuse a run that would record more rows than this (duration / output_step).
+    #[arg(long, value_name = "N", default_value_t = tsfc::limits::MAX_ROWS)]
+    pub max_rows: f64,
+    /// Refuse a run that needs more integration steps than this (duration / step for rk4,
+    /// duration / min(output_step, sampling period) otherwise).
+    #[arg(long, value_name = "N", default_value_t = tsfc::limits::MAX_STEPS)]
+    pub max_steps: f64,
     /// Require |OUTPUT - ref| <= TOL at the end of every reference segment (repeatable; adds
     /// to the scenario's `tolerances`); a run that misses it exits 1.
     #[arg(long = "tolerance", value_name = "OUTPUT=TOL", value_parser = parse_tolerance)]
@@ -190,6 +198,16 @@ pub struct ValidateArgs {
     /// Largest relative error accepted inside the premise bounds.
     #[arg(long, default_value_t = 1e-9)]
     pub tolerance: f64,
+    /// Refuse a comparison that needs more RK4 steps than this (duration / step).
+    #[arg(long, value_name = "N", default_value_t = tsfc::limits::MAX_STEPS)]
+    pub max_steps: f64,
+    /// A subsystem compared for less time than this inside its premise bounds fails (s;
+    /// steps for subsystems written in discrete form).
+    #[arg(long, default_value_t = 0.2)]
+    pub min_time: f64,
+    /// Also compare each TS model with this `[plants.*]` ODE (its modeling error is reported).
+    #[arg(long, value_name = "NAME")]
+    pub plant: Option<String>,
     /// Seed of the random inputs and signals (the same seed gives the same run).
     #[arg(long, default_value_t = 1)]
     pub seed: u64,

@@ -103,6 +103,8 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
         integrator: a.integrator.map(Into::into),
         rtol: a.rtol,
         atol: a.atol,
+        max_rows: Some(a.max_rows),
+        max_steps: Some(a.max_steps),
     };
     let mut report = tsfc::simulate(&spec, a.scenario.as_deref(), &options, &ClarabelSolver::default())?;
     let extra = tsfc::spec::Requirements {
@@ -164,10 +166,21 @@ fn validate(a: ValidateArgs) -> Result<u8> {
         ("--input-amp", a.input_amp),
         ("--signal-amp", a.signal_amp),
         ("--tolerance", a.tolerance),
+        ("--min-time", a.min_time),
     ] {
         if !(v.is_finite() && v >= 0.0) {
             return Err(usage(format!("{name} must be a non-negative number, got {v}")));
         }
+        if let Some(problem) = tsfc::limits::magnitude_problem(v) {
+            return Err(usage(format!("{name}: {problem}")));
+        }
+    }
+    let steps = a.duration / a.step;
+    if steps > a.max_steps {
+        return Err(usage(format!(
+            "--duration {} / --step {} = {steps:.3e} RK4 steps, beyond the cap of {:e}; raise it with --max-steps",
+            a.duration, a.step, a.max_steps
+        )));
     }
     let opts = tsfc::ValidateOptions {
         duration: a.duration,
@@ -177,10 +190,15 @@ fn validate(a: ValidateArgs) -> Result<u8> {
         signal_amp: a.signal_amp,
         tolerance: a.tolerance,
         seed: a.seed,
+        min_time: a.min_time,
+        plant: a.plant.clone(),
     };
     let report = tsfc::validate(&spec, &a.subsystems, &opts)?;
     print_result(&report, a.json, tsfc::sim::validate::table)?;
-    Ok(exit_if_all(report.subsystems.iter().all(|v| v.passed)))
+    // A validation that compared nothing is a failure, not "all agree".
+    Ok(exit_if_all(
+        !report.subsystems.is_empty() && report.subsystems.iter().all(|v| v.passed),
+    ))
 }
 
 fn verify(a: VerifyArgs) -> Result<u8> {
