@@ -466,7 +466,7 @@ fn anti_windup_holds_the_integrator_while_saturated() {
             .remove(0)
     };
     let (plain, aw) = (run("plain"), run("aw"));
-    let os = |r: &sim::RunOutput| r.metrics.steps[0].overshoot_pct;
+    let os = |r: &sim::RunOutput| r.metrics.steps[0].overshoot_pct.expect("a step from rest");
     assert!(plain.metrics.saturation_time > 5.0, "the rise is saturated");
     assert!(
         os(&plain) > 2.0 * os(&aw) + 5.0,

@@ -231,3 +231,39 @@ designs = ["tw"]
         .stderr(predicate::str::contains("tsit45 integrator failed at t = 2.0"))
         .stdout(predicate::str::contains("DIVERGED").not());
 }
+
+#[test]
+fn an_output_folder_is_written_as_a_set_and_never_over_someone_elses_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sim");
+    let run = |out: &Path| {
+        let mut c = tsfc();
+        c.args([
+            "simulate",
+            "examples/pendulum.toml",
+            "--scenario",
+            "from_60deg_bounded",
+            "-o",
+        ])
+        .arg(out);
+        c
+    };
+    run(&out).assert().code(0);
+    assert!(out.join(".tsfc-output").exists() && out.join("summary.json").exists());
+    // A second run replaces the set (the folder is a previous tsfc output).
+    run(&out).assert().code(0);
+    let names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, vec!["sim".to_string()], "no temporary folder is left");
+    // A folder with files tsfc did not write is refused and left alone.
+    let mine = dir.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), "keep").unwrap();
+    run(&mine)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("did not write"));
+    assert_eq!(std::fs::read_to_string(mine.join("notes.txt")).unwrap(), "keep");
+}

@@ -15,10 +15,15 @@ pub struct StepMetrics {
     pub from: f64,
     /// Reference after the step.
     pub to: f64,
-    /// 10 % → 90 % of the step; `None` if 90 % is never reached before the next step.
+    /// Whether the output was within 2 % of the step of its previous reference when the
+    /// step came; rise time and overshoot are only defined for a step from a settled output.
+    pub settled_before: bool,
+    /// 10 % → 90 % of the step; `None` if 90 % is never reached before the next step, or
+    /// the output had not settled before the step.
     pub rise_time: Option<f64>,
-    /// Peak beyond the target in the step's direction, % of the step size (0 if none).
-    pub overshoot_pct: f64,
+    /// Peak beyond the target in the step's direction, % of the step size (0 if none);
+    /// `None` if the output had not settled before the step.
+    pub overshoot_pct: Option<f64>,
     /// Time after the step from which |y − r| stays within 2 % of the step; `None` if not
     /// settled before the next step (or the end).
     pub settling_time: Option<f64>,
@@ -55,6 +60,7 @@ pub struct RunMetrics {
 }
 
 /// Metrics of a run from its time series.
+// Length: one pass per metric over the same columns; the step metrics need the whole segment.
 pub fn compute(
     columns: &[String],
     rows: &[Vec<f64>],
@@ -97,14 +103,19 @@ pub fn compute(
                 continue;
             }
             let progress = |i: usize| (y[i] - from) / delta;
+            let band = 0.02 * delta.abs();
+            // A step taken while the output still moves has no rise time or overshoot: the
+            // 10 % crossing may have happened before the step.
+            let before = (0..n).rev().find(|&i| t[i] < ts - 1e-12).unwrap_or(idx[0]);
+            let settled_before = (y[before] - from).abs() <= band;
             let t10 = idx.iter().find(|&&i| progress(i) >= 0.1).map(|&i| t[i]);
             let t90 = idx.iter().find(|&&i| progress(i) >= 0.9).map(|&i| t[i]);
             let rise_time = match (t10, t90) {
-                (Some(a), Some(b)) => Some(b - a),
+                (Some(a), Some(b)) if settled_before => Some(b - a),
                 _ => None,
             };
-            let overshoot_pct = idx.iter().map(|&i| (progress(i) - 1.0) * 100.0).fold(0.0, f64::max);
-            let band = 0.02 * delta.abs();
+            let overshoot_pct =
+                settled_before.then(|| idx.iter().map(|&i| (progress(i) - 1.0) * 100.0).fold(0.0, f64::max));
             let last_out = idx.iter().rposition(|&i| (y[i] - to).abs() > band);
             let settling_time = match last_out {
                 None => Some(0.0),
@@ -117,6 +128,7 @@ pub fn compute(
                 t_step: ts,
                 from,
                 to,
+                settled_before,
                 rise_time,
                 overshoot_pct,
                 settling_time,
@@ -201,7 +213,8 @@ mod tests {
         let m = compute(&cols, &rows, &scenario(vec![(0.0, 1.0)]), &[], None);
         let s = &m.steps[0];
         assert!((s.rise_time.unwrap() - tau * 9f64.ln()).abs() < 2e-3);
-        assert_eq!(s.overshoot_pct, 0.0);
+        assert_eq!(s.overshoot_pct, Some(0.0));
+        assert!(s.settled_before);
         assert!((s.settling_time.unwrap() - tau * 50f64.ln()).abs() < 2e-3);
         assert!((m.iae["y"] - tau).abs() < 2e-3);
         assert!(s.final_error.abs() < 1e-8);
@@ -224,8 +237,33 @@ mod tests {
             .collect();
         let m = compute(&cols, &rows, &scenario(vec![(1.0, -2.0)]), &[], None);
         let s = &m.steps[0];
-        assert!((s.overshoot_pct - 30.0).abs() < 0.1, "{}", s.overshoot_pct);
+        let os = s.overshoot_pct.unwrap();
+        assert!((os - 30.0).abs() < 0.1, "{os}");
         assert!(s.settling_time.is_none());
         assert_eq!(s.rise_time, Some(0.0));
+    }
+
+    #[test]
+    fn a_step_from_an_output_that_has_not_settled_has_no_rise_time_or_overshoot() {
+        // Unit step at 0, second step to 2 at t = 0.3 while y = 1 − e^{−t/0.5} is at 0.45.
+        let cols: Vec<String> = ["t", "y", "ref.y"].iter().map(|s| s.to_string()).collect();
+        let rows: Vec<Vec<f64>> = (0..=3000)
+            .map(|i| {
+                let t = i as f64 * 1e-3;
+                let y = if t < 0.3 {
+                    1.0 - (-t / 0.5).exp()
+                } else {
+                    2.0 - (2.0 - (1.0 - (-0.6f64).exp())) * (-(t - 0.3) / 0.5).exp()
+                };
+                vec![t, y, if t < 0.3 { 1.0 } else { 2.0 }]
+            })
+            .collect();
+        let m = compute(&cols, &rows, &scenario(vec![(0.0, 1.0), (0.3, 2.0)]), &[], None);
+        let second = &m.steps[1];
+        assert!(!second.settled_before);
+        assert_eq!((second.rise_time, second.overshoot_pct), (None, None));
+        // Settling to the new target is still defined.
+        assert!(second.settling_time.is_some());
+        assert!(m.steps[0].settled_before);
     }
 }

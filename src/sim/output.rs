@@ -2,7 +2,7 @@
 //! SVG plots (tracking with references, inputs, rotor speeds, memberships; runs overlaid).
 use super::{RunOutput, SimReport};
 use crate::error::{Result, TsfcError};
-use crate::io::write_atomic;
+use crate::io::write_files_atomic;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -41,22 +41,35 @@ pub fn metrics_table(r: &SimReport) -> String {
         "{:<14} {:<8} {:>6} {:>8} {:>8} {:>9} {:>9} {:>10} {:>10}",
         "run", "output", "t_step", "step_to", "rise_s", "overshoot", "settle_s", "final_err", "IAE"
     );
+    let mut unsettled = false;
     for run in &r.runs {
         for st in &run.metrics.steps {
+            unsettled |= !st.settled_before;
+            let (rise, overshoot) = if st.settled_before {
+                (
+                    fmt_opt(st.rise_time, 3),
+                    st.overshoot_pct.map_or("-".into(), |o| format!("{o:.1}%")),
+                )
+            } else {
+                ("*".to_string(), "*".to_string())
+            };
             let _ = writeln!(
                 s,
-                "{:<14} {:<8} {:>6.2} {:>8.3} {:>8} {:>8.1}% {:>9} {:>10.2e} {:>10.4}",
+                "{:<14} {:<8} {:>6.2} {:>8.3} {:>8} {:>9} {:>9} {:>10.2e} {:>10.4}",
                 run.label,
                 st.signal,
                 st.t_step,
                 st.to,
-                fmt_opt(st.rise_time, 3),
-                st.overshoot_pct,
+                rise,
+                overshoot,
                 fmt_opt(st.settling_time, 3),
                 st.final_error,
                 run.metrics.iae.get(&st.signal).copied().unwrap_or(f64::NAN)
             );
         }
+    }
+    if unsettled {
+        s += "* not settled before the step (output not within 2 % of the step of its previous reference): no rise time or overshoot\n";
     }
     for run in &r.runs {
         s += &run_lines(r, run);
@@ -142,20 +155,23 @@ fn run_lines(r: &SimReport, run: &super::RunOutput) -> String {
 
 /// The metrics of every run as CSV.
 pub fn metrics_csv(r: &SimReport) -> String {
-    let mut s = String::from("run,output,t_step,from,to,rise_time,overshoot_pct,settling_time,final_error,iae\n");
+    let mut s = String::from(
+        "run,output,t_step,from,to,settled_before,rise_time,overshoot_pct,settling_time,final_error,iae\n",
+    );
     for run in &r.runs {
         for st in &run.metrics.steps {
             let o = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x}"));
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{}",
+                "{},{},{},{},{},{},{},{},{},{},{}",
                 run.label,
                 st.signal,
                 st.t_step,
                 st.from,
                 st.to,
+                st.settled_before,
                 o(st.rise_time),
-                st.overshoot_pct,
+                o(st.overshoot_pct),
                 o(st.settling_time),
                 st.final_error,
                 run.metrics.iae.get(&st.signal).copied().unwrap_or(f64::NAN)
@@ -323,17 +339,11 @@ fn safe(label: &str) -> String {
         .collect()
 }
 
-/// Writes everything into `dir` (created if missing); returns the files written.
+/// Writes everything into `dir` as one set (`io::write_files_atomic`); returns the files.
 pub fn write_all(r: &SimReport, dir: &Path) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).map_err(|source| TsfcError::Write {
-        file: dir.to_path_buf(),
-        source,
-    })?;
-    let mut files = Vec::new();
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     let mut put = |name: String, bytes: &[u8]| -> Result<()> {
-        let p = dir.join(name);
-        write_atomic(&p, bytes)?;
-        files.push(p);
+        files.push((name, bytes.to_vec()));
         Ok(())
     };
     for run in &r.runs {
@@ -383,5 +393,7 @@ pub fn write_all(r: &SimReport, dir: &Path) -> Result<Vec<PathBuf>> {
             memberships_svg(r, run)?.as_bytes(),
         )?;
     }
-    Ok(files)
+    let set: Vec<(&str, &[u8])> = files.iter().map(|(n, b)| (n.as_str(), b.as_slice())).collect();
+    write_files_atomic(dir, &set)?;
+    Ok(files.iter().map(|(n, _)| dir.join(n)).collect())
 }

@@ -402,12 +402,22 @@ fn write_grid(part: &GridPart, dir: Option<&Path>, json: bool) -> Result<()> {
         Some([k, n]) => format!("{kind}-shard-{k}-of-{n}"),
         None => kind.to_string(),
     };
+    if shard.is_some() {
+        // Shards of one grid share a folder (each run writes its own part), so a part is
+        // not a folder set: its CSV first, then its JSON (what merge reads) last.
+        std::fs::create_dir_all(dir).map_err(|source| tsfc::TsfcError::Write {
+            file: dir.to_path_buf(),
+            source,
+        })?;
+        io::write_atomic(&dir.join(format!("{stem}.csv")), csv.as_bytes())?;
+        io::write_atomic(&dir.join(format!("{stem}.json")), json_text.as_bytes())?;
+        return note_written(dir, json);
+    }
     let mut files = vec![
         (format!("{stem}.json"), json_text.into_bytes()),
         (format!("{stem}.csv"), csv.into_bytes()),
     ];
-    // A partial result gets no plot.
-    if shard.is_none() {
+    {
         let svg = match part {
             GridPart::Sweep(r) => tsfc::sweep::svg(r)?,
             GridPart::Map(r) => tsfc::map::svg(r)?,
@@ -421,6 +431,11 @@ fn write_grid(part: &GridPart, dir: Option<&Path>, json: bool) -> Result<()> {
             .map(|(n, b)| (n.as_str(), b.as_slice()))
             .collect::<Vec<_>>(),
     )?;
+    note_written(dir, json)
+}
+
+/// "written to DIR", on stderr when stdout carries JSON.
+fn note_written(dir: &Path, json: bool) -> Result<()> {
     let note = format!("written to {}", dir.display());
     if json {
         eprintln!("{note}");
