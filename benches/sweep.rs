@@ -35,5 +35,33 @@ fn sweep_100(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, sweep_100);
+/// One sweep point of `attitude_pdlf` at T_d = T_a = 0.035 s: stable without the actuator,
+/// unstable with the quad's motor lag (rho_local 1.015), where the Lyapunov analyses are not
+/// needed and are skipped (issue 14 item 5: the unstable point used to cost ~15 s and
+/// ~360 MB). Both include the design's synthesis at T_d.
+fn one_point(c: &mut Criterion) {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let cfg = |actuator| SweepConfig {
+        design: "attitude_pdlf".into(),
+        design_periods: vec![0.035],
+        actual_periods: vec![0.035],
+        evaluation: tsfc::spec::Discretization::Zoh,
+        actuator,
+        simulate: None,
+    };
+    let lag = sweep::ActuatorInfo {
+        lag: 0.178,
+        gain: 0.936,
+    };
+    let mut g = c.benchmark_group("sweep-ts/quad-attitude-pdlf-one-point");
+    g.sample_size(10);
+    for (name, cfg) in [("stable", cfg(None)), ("unstable-with-lag", cfg(Some(lag)))] {
+        g.bench_function(name, |b| {
+            b.iter(|| black_box(sweep::run(&s, &cfg, None, &ClarabelSolver::default(), &|| {}).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, sweep_100, one_point);
 criterion_main!(benches);

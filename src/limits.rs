@@ -19,6 +19,14 @@ pub const MAX_ROWS: f64 = 1e6;
 /// `--max-steps`.
 pub const MAX_STEPS: f64 = 1e8;
 
+/// Cap on the rules of a designed subsystem: the conditions pair every two rules, so the
+/// work grows with the square of the rules (64 rules: 2,082 LMIs, about 10 s; 256 rules:
+/// 32,896 pair LMIs).
+pub const MAX_DESIGN_RULES: usize = 256;
+
+/// Cap on the grid points one `map` run evaluates (`--shard k/N` splits a larger grid).
+pub const MAX_MAP_POINTS: usize = 1_000_000;
+
 /// `None` when `x` is a finite number within [`MAX_MAGNITUDE`], else what is wrong with it.
 pub fn magnitude_problem(x: f64) -> Option<String> {
     if !x.is_finite() {

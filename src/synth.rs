@@ -299,6 +299,21 @@ fn premise_info(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Vec<Premis
 /// §2; refused rather than ignored) and MPC weights that are not positive.
 fn refuse_unusable(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Result<()> {
     let sub = &spec.subsystems[design.subsystem];
+    let rules = model.rules.len();
+    if rules > crate::limits::MAX_DESIGN_RULES {
+        let cap = crate::limits::MAX_DESIGN_RULES;
+        return Err(TsfcError::Spec {
+            file: spec.file.clone(),
+            key: format!("designs.{}", design.name),
+            location: None,
+            message: format!(
+                "subsystems.{} has {rules} rules: the design conditions pair every two rules, {} LMIs, beyond the cap of {cap} rules ({} pair LMIs); fewer premises make fewer rules (`tsfc rules` shows the redundant ones)",
+                sub.name,
+                rules * (rules + 1) / 2,
+                cap * (cap + 1) / 2
+            ),
+        });
+    }
     if let Some(c) = &model.compensation
         && let Some(rule) = c.unmatched_rule
     {

@@ -267,3 +267,35 @@ fn an_output_folder_is_written_as_a_set_and_never_over_someone_elses_files() {
         .stderr(predicate::str::contains("did not write"));
     assert_eq!(std::fs::read_to_string(mine.join("notes.txt")).unwrap(), "keep");
 }
+
+#[test]
+fn designs_and_maps_beyond_their_size_caps_are_refused_before_any_solve() {
+    let dir = tempfile::tempdir().unwrap();
+    // Ten premises: 1024 rules, 524,800 rule-pair LMIs.
+    let premises: Vec<String> = (0..9)
+        .map(|i| format!("{{ name = \"q{i}\", expr = \"x1^2\", bounds = [0, {}] }}", 4 + i))
+        .collect();
+    let many = minimal_with(
+        dir.path(),
+        "many.toml",
+        "bounds = [0, 4] }]",
+        &format!("bounds = [0, 4] }}, {}]", premises.join(", ")),
+    );
+    let src = std::fs::read_to_string(&many).unwrap().replace(
+        "\"mu*(1 - x1sq)\"",
+        "\"mu*(1 - x1sq) + 0*(q0 + q1 + q2 + q3 + q4 + q5 + q6 + q7 + q8)\"",
+    );
+    std::fs::write(&many, src).unwrap();
+    refused(
+        tsfc().args(["synth"]).arg(&many),
+        "designs.tw: subsystems.oscillator has 1024 rules",
+    );
+    // Two 2000-point axes: 4e6 points in one run.
+    let two = minimal_with(dir.path(), "two.toml", "mu = 1.0", "mu = 1.0\nk = 1.0");
+    refused(
+        tsfc()
+            .args(["map", "--param", "mu=0.001:2:0.001", "--param", "k=0.001:2:0.001"])
+            .arg(&two),
+        "split it with --shard k/N (N >= 4)",
+    );
+}

@@ -111,20 +111,13 @@ impl MapResult {
     }
 }
 
-fn grid_points(cfg: &MapConfig) -> Vec<(usize, Vec<f64>)> {
-    let mut out = Vec::new();
+/// The axis values of point `i` of the grid (first axis outer).
+fn grid_values(cfg: &MapConfig, i: usize) -> Vec<f64> {
     match cfg.axes.as_slice() {
-        [a] => out.extend(a.values.iter().map(|&x| vec![x])),
-        [a, b] => {
-            for &x in &a.values {
-                for &y in &b.values {
-                    out.push(vec![x, y]);
-                }
-            }
-        }
+        [a] => vec![a.values[i]],
+        [a, b] => vec![a.values[i / b.values.len()], b.values[i % b.values.len()]],
         _ => unreachable!("validated: one or two axes"),
     }
-    out.into_iter().enumerate().collect()
 }
 
 fn cell_of(v: Verdict) -> Cell {
@@ -216,9 +209,26 @@ pub fn run(
         }
     }
     synth::select(&base, &cfg.designs)?;
-    let all = grid_points(cfg);
-    let total = all.len();
-    let mine: Vec<(usize, Vec<f64>)> = all.into_iter().filter(|(i, _)| grid::in_shard(*i, shard)).collect();
+    let total: usize = cfg.axes.iter().map(|a| a.values.len()).product();
+    let (first, stride) = shard.map_or((0, 1), |(k, n)| (k - 1, n));
+    let count = total.saturating_sub(first).div_ceil(stride);
+    if count > crate::limits::MAX_MAP_POINTS {
+        return Err(TsfcError::Usage(format!(
+            "--param: the grid has {total} points ({}), {count} of them in this run, beyond the cap of {} points per run; split it with --shard k/N (N >= {})",
+            cfg.axes
+                .iter()
+                .map(|a| a.values.len().to_string())
+                .collect::<Vec<_>>()
+                .join(" x "),
+            crate::limits::MAX_MAP_POINTS,
+            total.div_ceil(crate::limits::MAX_MAP_POINTS)
+        )));
+    }
+    // Points are built for this shard only: the full grid may be far larger than one run.
+    let mine: Vec<(usize, Vec<f64>)> = (first..total)
+        .step_by(stride)
+        .map(|i| (i, grid_values(cfg, i)))
+        .collect();
     let points = mine
         .into_par_iter()
         .map(|(i, v)| {

@@ -104,8 +104,13 @@ pub struct SimReport {
     pub duration: f64,
     /// The referenced signals.
     pub references: Vec<String>,
+    /// The plant's states.
+    pub states: Vec<String>,
     /// What every run must achieve (the scenario's, plus any added by the caller).
     pub requirements: crate::spec::Requirements,
+    /// The clamps on the commanded inputs, `[lo, hi]` per input name (the scenario's
+    /// `input_limits`, or its rotor chain's `limits`).
+    pub input_limits: indexmap::IndexMap<String, [f64; 2]>,
     /// The reference steps (for re-checking requirements).
     #[serde(skip)]
     pub reference_steps: Vec<crate::spec::Reference>,
@@ -330,10 +335,24 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
         plant: plant.name.clone(),
         duration: scenario.duration,
         references: ref_names,
+        states: plant.layout.names[..plant.n_states()].to_vec(),
         requirements: scenario.requirements.clone(),
+        input_limits: input_limits(spec, scenario),
         reference_steps: scenario.references.clone(),
         runs,
     })
+}
+
+/// The scenario's input clamps by input name.
+fn input_limits(spec: &Spec, scenario: &Scenario) -> indexmap::IndexMap<String, [f64; 2]> {
+    let limits = match scenario.actuator {
+        Some(a) => &spec.actuators[a].limits,
+        None => &scenario.input_limits,
+    };
+    limits
+        .iter()
+        .map(|&(i, lo, hi)| (spec.inputs[i].clone(), [lo, hi]))
+        .collect()
 }
 
 /// A verified design's certified set and whether it is conditional on assumptions.

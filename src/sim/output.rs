@@ -200,6 +200,11 @@ struct Panel {
     line_width: u32,
     /// Width of the y tick labels (fixed-range panels have short ones).
     y_label_area: u32,
+    /// Series drawn thin and dashed in the colour of the solid series of the same index
+    /// (applied next to commanded inputs).
+    dashed: Vec<(String, Vec<(f64, f64)>)>,
+    /// Horizontal limit lines (input clamps), drawn dotted in grey.
+    limits: Vec<f64>,
 }
 
 /// `(t, value)` of a time-series column, non-finite samples left out.
@@ -260,6 +265,30 @@ fn stacked_svg(title: &str, duration: f64, panels: &[Panel]) -> Result<String> {
                     .label("reference")
                     .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
             }
+            let grey = RGBColor(120, 120, 120);
+            for (k, &l) in panel.limits.iter().enumerate() {
+                let series = chart
+                    .draw_series(DashedLineSeries::new(
+                        [(0.0, l), (duration, l)],
+                        2,
+                        3,
+                        grey.stroke_width(1),
+                    ))
+                    .map_err(|e| err(e.to_string()))?;
+                if k == 0 {
+                    series
+                        .label("limit")
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey));
+                }
+            }
+            for (i, (label, pts)) in panel.dashed.iter().enumerate() {
+                let color = COLORS[i % COLORS.len()];
+                chart
+                    .draw_series(DashedLineSeries::new(pts.iter().copied(), 5, 3, color.stroke_width(1)))
+                    .map_err(|e| err(e.to_string()))?
+                    .label(label.as_str())
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], color));
+            }
             for (i, (label, pts)) in panel.series.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
                 chart
@@ -298,9 +327,43 @@ fn panels_svg(r: &SimReport, title: &str, panels: &[(String, String, Option<Stri
             y_range: None,
             line_width: 2,
             y_label_area: 60,
+            dashed: Vec::new(),
+            limits: Vec::new(),
         })
         .collect();
     stacked_svg(title, r.duration, &panels)
+}
+
+/// One panel per input: every run's commanded input (solid), its applied input after the
+/// limits and the rotor chain (dashed, same colour), and the scenario's limits (dotted).
+fn inputs_svg(r: &SimReport, inputs: &[&str]) -> Result<String> {
+    let panels: Vec<Panel> = inputs
+        .iter()
+        .map(|u| Panel {
+            caption: format!("{u}: commanded (solid), applied (dashed)"),
+            series: r
+                .runs
+                .iter()
+                .filter_map(|run| {
+                    Some((
+                        format!("{} commanded", run.label),
+                        column_points(run, &format!("cmd.{u}"))?,
+                    ))
+                })
+                .collect(),
+            reference: None,
+            y_range: None,
+            line_width: 2,
+            y_label_area: 60,
+            dashed: r
+                .runs
+                .iter()
+                .filter_map(|run| Some((format!("{} applied", run.label), column_points(run, u)?)))
+                .collect(),
+            limits: r.input_limits.get(*u).map_or(Vec::new(), |l| l.to_vec()),
+        })
+        .collect();
+    stacked_svg(&format!("{}: inputs", r.scenario), r.duration, &panels)
 }
 
 /// Memberships of every controller of one run (one panel per controller, one line per rule).
@@ -317,6 +380,8 @@ fn memberships_svg(r: &SimReport, run: &RunOutput) -> Result<String> {
             y_range: Some((-0.05, 1.05)),
             line_width: 1,
             y_label_area: 50,
+            dashed: Vec::new(),
+            limits: Vec::new(),
         })
         .collect();
     stacked_svg(
@@ -365,16 +430,17 @@ pub fn write_all(r: &SimReport, dir: &Path) -> Result<Vec<PathBuf>> {
             panels_svg(r, &format!("{}: tracking", r.scenario), &tracking)?.as_bytes(),
         )?;
     }
-    let inputs: Vec<(String, String, Option<String>)> = first
-        .columns
-        .iter()
-        .filter_map(|c| c.strip_prefix("cmd."))
-        .map(|u| (format!("{u} commanded"), format!("cmd.{u}"), None))
-        .collect();
-    put(
-        "inputs.svg".into(),
-        panels_svg(r, &format!("{}: commanded inputs", r.scenario), &inputs)?.as_bytes(),
-    )?;
+    if tracking.is_empty() {
+        // A regulation scenario (no references): the plant states instead.
+        let states: Vec<(String, String, Option<String>)> =
+            r.states.iter().map(|x| (x.clone(), x.clone(), None)).collect();
+        put(
+            "states.svg".into(),
+            panels_svg(r, &format!("{}: states", r.scenario), &states)?.as_bytes(),
+        )?;
+    }
+    let inputs: Vec<&str> = first.columns.iter().filter_map(|c| c.strip_prefix("cmd.")).collect();
+    put("inputs.svg".into(), inputs_svg(r, &inputs)?.as_bytes())?;
     let rotors: Vec<(String, String, Option<String>)> = first
         .columns
         .iter()
