@@ -338,22 +338,12 @@ impl<'f, 'g> Rk4<'f, 'g> {
             y_full: vec![0.0; n],
         }
     }
-
-    fn step(&mut self, which: Target, h: f64) {
-        let f = self.f;
-        let y = match which {
-            Target::Full => &mut self.y_full,
-            Target::Half => &mut self.y_half,
-        };
-        rk4_step(&mut |y, dy| f(y, dy), y, h, &mut self.k);
-        self.info.rhs_evaluations += 4;
-    }
 }
 
-#[derive(Clone, Copy)]
-enum Target {
-    Full,
-    Half,
+/// One RK4 step of `f`, counted in `evals`.
+fn counted_rk4(f: &Rhs<'_>, y: &mut [f64], h: f64, k: &mut [Vec<f64>; 5], evals: &mut usize) {
+    rk4_step(&mut |y, dy| f(y, dy), y, h, k);
+    *evals += 4;
 }
 
 impl Advance for Rk4<'_, '_> {
@@ -363,11 +353,12 @@ impl Advance for Rk4<'_, '_> {
         let mut refinements = 0;
         let h = loop {
             let h = dt / n as f64;
+            let evals = &mut self.info.rhs_evaluations;
             self.y_full.copy_from_slice(y);
-            self.step(Target::Full, h);
+            counted_rk4(self.f, &mut self.y_full, h, &mut self.k, evals);
             self.y_half.copy_from_slice(y);
-            self.step(Target::Half, 0.5 * h);
-            self.step(Target::Half, 0.5 * h);
+            counted_rk4(self.f, &mut self.y_half, 0.5 * h, &mut self.k, evals);
+            counted_rk4(self.f, &mut self.y_half, 0.5 * h, &mut self.k, evals);
             let err = self
                 .y_full
                 .iter()
@@ -385,9 +376,7 @@ impl Advance for Rk4<'_, '_> {
         y.copy_from_slice(&self.y_half);
         self.info.steps += 1;
         for _ in 1..n {
-            let f = self.f;
-            rk4_step(&mut |y, dy| f(y, dy), y, h, &mut self.k);
-            self.info.rhs_evaluations += 4;
+            counted_rk4(self.f, y, h, &mut self.k, &mut self.info.rhs_evaluations);
             self.info.steps += 1;
         }
         Ok(())
