@@ -16,6 +16,8 @@ use std::path::Path;
 pub use crate::codegen::{CodegenOptions, Generated, GeneratedFile, Lang, Precision};
 pub use crate::json::to_json;
 pub use crate::lmi::clarabel::ClarabelSolver;
+pub use crate::model::PremiseBounds;
+pub use crate::model::sector::memberships;
 pub use crate::report::{
     ControllabilityReport, ModelReport, RulesReport, controllability_reports, model_reports, rules_reports,
 };
@@ -27,6 +29,38 @@ pub use crate::spec::{load as load_spec, parse as parse_spec};
 /// not errors.
 pub fn synthesize(spec: &Spec, designs: &[String], solver: &dyn SdpSolver) -> Result<ResultsFile> {
     crate::synth::run(spec, designs, solver)
+}
+
+/// Every SDP the solver was given for one design, in order (a decay search solves several).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DesignSdps {
+    /// The design.
+    pub design: String,
+    /// The spec file.
+    pub spec: String,
+    /// The problems and tsfc's solves of them.
+    pub solves: Vec<crate::lmi::export::SdpExport>,
+}
+
+/// The SDPs of the named designs (all when empty), each design synthesized on its own with a
+/// solver that records what it is given: the input of the peer benchmark (`benches/peer/`).
+pub fn design_sdps(spec: &Spec, designs: &[String], solver: &dyn SdpSolver) -> Result<Vec<DesignSdps>> {
+    let names: Vec<String> = crate::synth::select(spec, designs)?
+        .iter()
+        .map(|d| d.name.clone())
+        .collect();
+    let recording = crate::lmi::export::Recording::new(solver);
+    names
+        .into_iter()
+        .map(|design| {
+            crate::synth::run(spec, std::slice::from_ref(&design), &recording)?;
+            Ok(DesignSdps {
+                design,
+                spec: spec.file.display().to_string(),
+                solves: recording.take(),
+            })
+        })
+        .collect()
 }
 
 /// Simulates a scenario (the only one when `scenario` is `None`) with the runs named in
@@ -136,6 +170,62 @@ impl SimulateOptions {
     }
 }
 
+/// What a sampling-time sweep is asked to do, before it is checked against the spec.
+#[derive(Debug, Clone)]
+pub struct SweepRequest {
+    /// The design (a discrete one).
+    pub design: String,
+    /// Design periods T_d (s).
+    pub design_periods: Vec<f64>,
+    /// Actual periods T_a (s); `None`: the subsystem's own period.
+    pub actual_periods: Option<Vec<f64>>,
+    /// How the true plant is sampled at T_a.
+    pub evaluation: crate::spec::Discretization,
+    /// Put the subsystem's declared actuator lag in the loop.
+    pub actuator: bool,
+    /// Also simulate this scenario at every point.
+    pub simulate: Option<String>,
+}
+
+/// The sweep configuration of a request: the design must exist and be discrete, and
+/// `actuator` needs the subsystem's declared lag; every error names the flag it is about.
+pub fn sweep_config(spec: &Spec, request: &SweepRequest) -> Result<SweepConfig> {
+    let design = crate::synth::select(spec, std::slice::from_ref(&request.design))?[0];
+    let sub = &spec.subsystems[design.subsystem];
+    let actual_periods = match &request.actual_periods {
+        Some(p) => p.clone(),
+        None => vec![sub.time.period().ok_or_else(|| {
+            TsfcError::Usage(format!(
+                "design '{}' is continuous-time; sweep-ts judges discrete designs",
+                request.design
+            ))
+        })?],
+    };
+    let actuator = match request.actuator {
+        false => None,
+        true => {
+            let act = sub.actuator.ok_or_else(|| {
+                TsfcError::Usage(format!(
+                    "--actuator: subsystems.{} declares no actuator (add actuator = {{ lag = ..., gain = ... }})",
+                    sub.name
+                ))
+            })?;
+            Some(crate::sweep::ActuatorInfo {
+                lag: act.lag,
+                gain: act.gain,
+            })
+        }
+    };
+    Ok(SweepConfig {
+        design: request.design.clone(),
+        design_periods: request.design_periods.clone(),
+        actual_periods,
+        evaluation: request.evaluation,
+        actuator,
+        simulate: request.simulate.clone(),
+    })
+}
+
 /// The sampling-time sweep of one discrete design (`shard = (k, N)`: slice k of N only),
 /// in parallel on the current rayon pool; `tick` is called once per finished point.
 pub fn sweep(
@@ -174,7 +264,12 @@ pub fn generate_code(
 /// A results file written by `tsfc synth`, with its schema version, every matrix's shape
 /// and every number checked ([`crate::results::check`]).
 pub fn read_results(path: &Path) -> Result<ResultsFile> {
-    let results: ResultsFile = read_json(path, "results file")?;
+    parse_results(path, &crate::io::read_text(path, "results file")?)
+}
+
+/// Results file text, checked as [`read_results`] checks a file (`path` is used in messages).
+pub fn parse_results(path: &Path, text: &str) -> Result<ResultsFile> {
+    let results: ResultsFile = parse_json(path, text, "results file")?;
     if results.schema_version != SCHEMA_VERSION {
         return Err(TsfcError::Results {
             file: path.to_path_buf(),
@@ -275,9 +370,13 @@ pub fn merge_parts(parts: Vec<GridPart>) -> Result<GridPart> {
 
 /// A JSON file parsed as `T`; `what` names the kind of file in every error.
 fn read_json<T: DeserializeOwned>(path: &Path, what: &'static str) -> Result<T> {
-    let text = crate::io::read_text(path, what)?;
+    parse_json(path, &crate::io::read_text(path, what)?, what)
+}
+
+/// JSON text parsed as `T`; errors name `path`, the kind of file and the offending value.
+fn parse_json<T: DeserializeOwned>(path: &Path, text: &str, what: &'static str) -> Result<T> {
     // The path of the offending value ("designs[0].rules[0].K[0][0]") names the matrix.
-    let de = &mut serde_json::Deserializer::from_str(&text);
+    let de = &mut serde_json::Deserializer::from_str(text);
     serde_path_to_error::deserialize(de).map_err(|e| TsfcError::Results {
         file: path.to_path_buf(),
         message: format!("not a tsfc {what}: at {}: {}", e.path(), e.inner()),

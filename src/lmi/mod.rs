@@ -2,6 +2,7 @@
 //! a linear objective. Theorem code builds an [`LmiProblem`]; a [`SdpSolver`] (the Clarabel
 //! adapter in [`clarabel`]) solves it. Nothing here names solver types.
 pub mod clarabel;
+pub mod export;
 mod expr;
 pub mod ipm;
 pub mod svec;

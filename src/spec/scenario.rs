@@ -179,6 +179,22 @@ pub enum IntegratorChoice {
     Esdirk34,
 }
 
+impl std::str::FromStr for IntegratorChoice {
+    type Err = String;
+    /// The spec's and the command line's names (`auto`, `rk4`, `tsit45`, `esdirk34`).
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "auto" => Ok(IntegratorChoice::Auto),
+            "rk4" => Ok(IntegratorChoice::Rk4),
+            "tsit45" => Ok(IntegratorChoice::Tsit45),
+            "esdirk34" => Ok(IntegratorChoice::Esdirk34),
+            other => Err(format!(
+                "unknown integrator '{other}' (expected \"auto\", \"rk4\", \"tsit45\" or \"esdirk34\")"
+            )),
+        }
+    }
+}
+
 /// Integrator settings of a scenario.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct Integration {
@@ -846,21 +862,10 @@ impl ScenarioParser<'_> {
     fn integration(&self, rs: &RawScenario) -> Result<Integration> {
         let method = match &rs.integrator {
             None => IntegratorChoice::default(),
-            Some(v) => match v.get_ref().as_str() {
-                "auto" => IntegratorChoice::Auto,
-                "rk4" => IntegratorChoice::Rk4,
-                "tsit45" => IntegratorChoice::Tsit45,
-                "esdirk34" => IntegratorChoice::Esdirk34,
-                other => {
-                    return Err(self.ctx.err(
-                        format!("{}.integrator", self.key),
-                        Some(v.span()),
-                        format!(
-                            "unknown integrator '{other}' (expected \"auto\", \"rk4\", \"tsit45\" or \"esdirk34\")"
-                        ),
-                    ));
-                }
-            },
+            Some(v) => v
+                .get_ref()
+                .parse()
+                .map_err(|m| self.ctx.err(format!("{}.integrator", self.key), Some(v.span()), m))?,
         };
         let tolerance = |v: &Option<SValue>, name: &str, default: f64| -> Result<f64> {
             let Some(v) = v else { return Ok(default) };

@@ -313,6 +313,10 @@ pub struct SynthArgs {
     /// Show Clarabel's iteration log (on stderr).
     #[arg(long)]
     pub solver_log: bool,
+    /// Also write every SDP solved, per design (DESIGN.sdp.json), into this folder, for the
+    /// peer benchmark (each design is solved once more on its own for it).
+    #[arg(long, value_name = "DIR")]
+    pub export_sdp: Option<PathBuf>,
 }
 
 #[derive(Debug, clap::Args)]

@@ -63,6 +63,15 @@ fn synth(a: SynthArgs) -> Result<u8> {
     if let Some(out) = &a.output {
         io::write_atomic(out, text.as_bytes())?;
     }
+    if let Some(dir) = &a.export_sdp {
+        let exports = tsfc::design_sdps(&spec, &a.designs, &solver)?;
+        let files = exports
+            .iter()
+            .map(|e| Ok((format!("{}.sdp.json", e.design), to_json(e)?)))
+            .collect::<Result<Vec<_>>>()?;
+        let refs: Vec<(&str, &[u8])> = files.iter().map(|(n, t)| (n.as_str(), t.as_bytes())).collect();
+        io::write_files_atomic(dir, &refs)?;
+    }
     if a.json {
         print!("{text}");
     } else {
@@ -292,37 +301,15 @@ fn parse_shard(shard: Option<&str>) -> Result<Option<(usize, usize)>> {
 
 fn sweep(a: SweepArgs) -> Result<u8> {
     use tsfc::spec::Discretization;
-    use tsfc::sweep::{ActuatorInfo, SweepConfig, parse_grid};
+    use tsfc::sweep::parse_grid;
     let spec = tsfc::load_spec(&a.spec)?;
     let design_periods = parse_grid(&a.design_periods).map_err(|m| usage(format!("--design-periods: {m}")))?;
-    let design = tsfc::synth::select(&spec, std::slice::from_ref(&a.design))?[0];
-    let sub = &spec.subsystems[design.subsystem];
     let actual_periods = match &a.actual_periods {
-        Some(g) => parse_grid(g).map_err(|m| usage(format!("--actual-periods: {m}")))?,
-        None => vec![sub.time.period().ok_or_else(|| {
-            usage(format!(
-                "design '{}' is continuous-time; sweep-ts judges discrete designs",
-                a.design
-            ))
-        })?],
-    };
-    let actuator = match a.actuator {
-        false => None,
-        true => {
-            let act = sub.actuator.ok_or_else(|| {
-                usage(format!(
-                    "--actuator: subsystems.{} declares no actuator (add actuator = {{ lag = ..., gain = ... }})",
-                    sub.name
-                ))
-            })?;
-            Some(ActuatorInfo {
-                lag: act.lag,
-                gain: act.gain,
-            })
-        }
+        Some(g) => Some(parse_grid(g).map_err(|m| usage(format!("--actual-periods: {m}")))?),
+        None => None,
     };
     let shard = parse_shard(a.grid.shard.as_deref())?;
-    let cfg = SweepConfig {
+    let request = tsfc::SweepRequest {
         design: a.design.clone(),
         design_periods,
         actual_periods,
@@ -330,9 +317,10 @@ fn sweep(a: SweepArgs) -> Result<u8> {
             EvalArg::Zoh => Discretization::Zoh,
             EvalArg::Euler => Discretization::Euler,
         },
-        actuator,
+        actuator: a.actuator,
         simulate: a.simulate.clone(),
     };
+    let cfg = tsfc::sweep_config(&spec, &request)?;
     let total = cfg.design_periods.len() * cfg.actual_periods.len();
     let bar = progress((0..total).filter(|i| tsfc::grid::in_shard(*i, shard)).count());
     let tick = || bar.inc(1);

@@ -1,0 +1,198 @@
+"""The peer benchmark: tsfc's own SDPs solved by cvxpy + Clarabel, the stack a user would
+otherwise run, on identical problems (same variables, normalization, objective, margins).
+
+Not part of CI. Setup (once):
+
+    python3 -m venv /tmp/peer && /tmp/peer/bin/pip install cvxpy clarabel numpy scipy
+    cargo build --release
+
+Run:
+
+    /tmp/peer/bin/python benches/peer/peer.py specs/quad.toml:attitude_tw,attitude_pdlf
+    /tmp/peer/bin/python benches/peer/peer.py --scaling 2,4,8,16,32,64   # rule-count series
+
+For each design, `tsfc synth --export-sdp` writes every SDP tsfc solved (a decay search
+solves several; the last one is timed). The script rebuilds each as
+
+    min c'x  s.t.  F0_k + sum_j x_j F_jk >> 0
+
+in cvxpy and solves it with Clarabel (cvxpy's defaults), `--repeat` times. It prints, per
+problem: tsfc's Clarabel time (the solver's own, from the export), the peer's Clarabel time
+(solver_stats.solve_time) and wall time (cvxpy canonicalization included), both medians,
+the ratio, and both objectives (they must agree to the solvers' tolerance: the script exits 1
+when they do not). Add --markdown for the table in docs/benchmarks.md.
+"""
+import argparse
+import json
+import pathlib
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+def export(tsfc, spec, designs, folder):
+    args = [str(tsfc), "synth", str(spec), "--export-sdp", str(folder)]
+    for d in designs:
+        args += ["--design", d]
+    done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
+    if done.returncode not in (0, 1):
+        sys.exit(f"tsfc synth failed ({done.returncode}): {done.stderr}")
+    return [json.loads(p.read_text()) for p in sorted(pathlib.Path(folder).glob("*.sdp.json"))]
+
+
+def tsfc_times(tsfc, spec, design, repeat):
+    """tsfc's solver time of the design's last SDP, `repeat` runs (the export's own record)."""
+    times = []
+    for _ in range(repeat):
+        with tempfile.TemporaryDirectory() as d:
+            out = export(tsfc, spec, [design], pathlib.Path(d) / "sdp")
+            times.append(out[0]["solves"][-1]["tsfc"]["solve_time_s"])
+    return times
+
+
+def build(problem):
+    """The cvxpy problem of one export: one PSD constraint per LMI, symmetric by construction."""
+    import cvxpy as cp
+    import scipy.sparse as sp
+
+    n = problem["variables"]
+    x = cp.Variable(n)
+    constraints = []
+    for lmi in problem["constraints"]:
+        s = lmi["size"]
+        rows, cols, vals = [], [], []
+
+        def put(triplets, column):
+            for i, j, v in triplets:
+                for a, b in {(i, j), (j, i)}:
+                    rows.append(a * s + b)
+                    cols.append(column)
+                    vals.append(v)
+
+        put(lmi["constant"], n)
+        for j, triplets in lmi["terms"]:
+            put(triplets, j)
+        m = sp.csc_matrix((vals, (rows, cols)), shape=(s * s, n + 1))
+        affine = m[:, :n] @ x + np.asarray(m[:, n].todense()).ravel()
+        f = cp.reshape(affine, (s, s), order="C")
+        constraints.append((f + f.T) / 2 >> 0)
+    c = np.zeros(n)
+    for j, w in problem["objective"]:
+        c[j] += w
+    return cp.Problem(cp.Minimize(c @ x), constraints)
+
+
+def peer(problem, repeat):
+    import cvxpy as cp
+
+    solve, wall, objective, status = [], [], None, None
+    for _ in range(repeat):
+        start = time.perf_counter()
+        prob = build(problem)
+        prob.solve(solver=cp.CLARABEL)
+        wall.append(time.perf_counter() - start)
+        solve.append(prob.solver_stats.solve_time)
+        objective, status = prob.value, prob.status
+    return solve, wall, objective, status
+
+
+def random_vertex_spec(rules, seed, folder):
+    """The rule-scaling model: 6 states, 2 inputs, every vertex's A and B random around a
+    stabilizable nominal, so no pair condition is implied (B differs per rule)."""
+    rng = np.random.default_rng(seed)
+    n, m = 6, 2
+    vertices = []
+    for _ in range(rules):
+        a = 0.3 * rng.uniform(-1, 1, (n, n))
+        for i in range(0, n - 1, 2):
+            a[i, i + 1] += 1.0
+        b = 0.1 * rng.uniform(-1, 1, (n, m))
+        b[1, 0] += 1.0
+        b[3, 1] += 1.0
+        b[5, 1] += 0.5
+        vertices.append(
+            "  { A = %s, B = %s }," % (json.dumps(a.tolist()), json.dumps(b.tolist()))
+        )
+    text = "\n".join(
+        [
+            f'[spec]\nname = "random-{rules}"\n',
+            "[signals]",
+            'states = ["x1", "x2", "x3", "x4", "x5", "x6"]',
+            'inputs = ["u1", "u2"]\n',
+            "[subsystems.random]",
+            'states = ["x1", "x2", "x3", "x4", "x5", "x6"]',
+            'inputs = ["u1", "u2"]',
+            "vertices = [",
+            *vertices,
+            "]\n",
+            "[designs.tw]",
+            'subsystem = "random"',
+            'theorem = "tanaka-wang"',
+        ]
+    )
+    path = pathlib.Path(folder) / f"random-{rules}.toml"
+    path.write_text(text + "\n")
+    return path
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("targets", nargs="*", help="SPEC[:design,design...]")
+    ap.add_argument("--scaling", help="rule counts of the random Tanaka-Wang series, e.g. 2,4,8")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--tsfc", default=str(ROOT / "target/release/tsfc"))
+    ap.add_argument("--markdown", action="store_true")
+    args = ap.parse_args()
+
+    work = tempfile.TemporaryDirectory()
+    targets = [(t.split(":")[0], t.split(":")[1].split(",") if ":" in t else []) for t in args.targets]
+    if args.scaling:
+        for r in args.scaling.split(","):
+            targets.append((str(random_vertex_spec(int(r), 7, work.name)), ["tw"]))
+
+    rows, agree = [], True
+    for spec, designs in targets:
+        for e in export(args.tsfc, spec, designs, pathlib.Path(work.name) / "sdp"):
+            problem = e["solves"][-1]
+            ours = statistics.median(tsfc_times(args.tsfc, spec, e["design"], args.repeat))
+            solve, wall, objective, status = peer(problem, args.repeat)
+            theirs, their_wall = statistics.median(solve), statistics.median(wall)
+            obj = problem["tsfc"]["objective"]
+            ok = objective is not None and abs(objective - obj) <= 1e-5 * (1 + abs(obj))
+            agree &= ok
+            rows.append(
+                (
+                    f"{pathlib.Path(spec).stem}:{e['design']}",
+                    problem["variables"],
+                    len(problem["constraints"]),
+                    problem["tsfc"]["status"],
+                    ours,
+                    status,
+                    theirs,
+                    their_wall,
+                    theirs / ours,
+                    obj,
+                    objective,
+                    ok,
+                )
+            )
+    head = ("problem", "vars", "LMIs", "tsfc status", "tsfc solve s", "peer status",
+            "peer solve s", "peer wall s", "peer/tsfc", "tsfc objective", "peer objective", "agree")
+    if args.markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + " --- |" * len(head))
+    for r in rows:
+        cells = [r[0], r[1], r[2], r[3], f"{r[4]:.4f}", r[5], f"{r[6]:.4f}", f"{r[7]:.4f}",
+                 f"{r[8]:.2f}", f"{r[9]:.6g}", "-" if r[10] is None else f"{r[10]:.6g}", r[11]]
+        print(("| " + " | ".join(map(str, cells)) + " |") if args.markdown else "  ".join(map(str, cells)))
+    sys.exit(0 if agree else 1)
+
+
+if __name__ == "__main__":
+    main()

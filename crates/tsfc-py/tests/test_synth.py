@@ -1,0 +1,83 @@
+"""Synthesis from Python agrees with the CLI's results file, and verdicts are not exceptions."""
+import json
+
+import numpy as np
+import pytest
+
+import tsfc
+from conftest import without_timings
+
+
+@pytest.fixture(scope="module")
+def quad(root):
+    return tsfc.load("specs/quad.toml") if (root / "specs/quad.toml").exists() else None
+
+
+def test_results_json_equals_the_cli_results_file(root, cli, tmp_path, monkeypatch):
+    monkeypatch.chdir(root)
+    designs = ["attitude_tw", "altitude_dr", "attitude_pdlf", "altitude_mpc"]
+    out = tmp_path / "quad.results.json"
+    cli("synth", "specs/quad.toml", *[a for d in designs for a in ("--design", d)], "-o", out)
+    res = tsfc.synth(tsfc.load("specs/quad.toml"), designs=designs)
+    assert without_timings(json.loads(res.to_json())) == without_timings(json.loads(out.read_text()))
+    assert res.to_json().endswith("}\n")
+
+
+def test_design_result_arrays(root):
+    res = tsfc.synth(tsfc.load(root / "specs/quad.toml"), designs=["attitude_tw"])
+    d = res["attitude_tw"]
+    assert d.verdict == "feasible" and d.verified
+    assert d.K.shape == (8, 3, 6) and d.K.dtype == np.float64
+    assert set(d.lyapunov) >= {"X", "P"}
+    P = d.lyapunov["P"]
+    assert P.shape == (6, 6) and np.linalg.eigvalsh((P + P.T) / 2).min() > 0
+    # every local loop A_i - B_i K_i of a verified Theorem 1 design is stable
+    for i, poles in enumerate(d.local_poles):
+        assert poles.dtype == np.complex128
+        np.testing.assert_allclose(
+            np.sort_complex(poles), np.sort_complex(np.linalg.eigvals(d.A[i] - d.B[i] @ d.K[i])), atol=1e-8
+        )
+        assert poles.real.max() < 0
+    assert "stays in it" in d.certified_region["scope"]
+    assert d.solver["status"] in ("solved", "almost-solved")
+
+
+def test_infeasible_is_a_verdict_not_an_exception(root):
+    res = tsfc.synth(tsfc.load(root / "examples/input_flip_infeasible.toml"))
+    assert [d.verdict for d in res] and all(d.verdict != "feasible" for d in res)
+    assert all(not d.verified and d.K is None or not d.verified for d in res)
+
+
+def test_unknown_design_is_a_usage_error(root):
+    with pytest.raises(tsfc.UsageError, match="nope"):
+        tsfc.synth(tsfc.load(root / "specs/quad.toml"), designs=["nope"])
+
+
+def test_save_read_verify_and_codegen(root, tmp_path):
+    res = tsfc.synth(tsfc.load(root / "examples/minimal_discrete.toml"))
+    path = tmp_path / "r.json"
+    res.save(path)
+    assert path.read_text() == res.to_json()
+    again = tsfc.read_results(path)
+    assert [c["passed"] for c in again.verify()] == [True]
+    files = again.codegen(lang="c")
+    assert any(name.endswith(".c") for name in files) and any(name.endswith(".h") for name in files)
+
+
+def test_a_corrupted_results_file_is_refused(root, tmp_path):
+    res = tsfc.synth(tsfc.load(root / "examples/minimal_discrete.toml"))
+    data = json.loads(res.to_json())
+    data["designs"][0]["rules"][0]["K"] = [[1.0]]  # wrong shape
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(tsfc.ResultsError) as e:
+        tsfc.read_results(path)
+    assert e.value.file == str(path)
+
+
+def test_edited_gains_fail_reverification(root):
+    res = tsfc.synth(tsfc.load(root / "examples/minimal_continuous.toml"))
+    data = json.loads(res.to_json())
+    data["designs"][0]["rules"][0]["K"] = [[-50.0, -50.0]]  # destabilizing
+    checks = tsfc.Results(json.dumps(data)).verify()
+    assert checks and not checks[0]["passed"]
