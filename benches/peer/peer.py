@@ -19,7 +19,8 @@ solves several; the last one is timed). The script rebuilds each as
 in cvxpy and solves it with Clarabel (cvxpy's defaults), `--repeat` times. It prints, per
 problem: tsfc's Clarabel time (the solver's own, from the export), the peer's Clarabel time
 (solver_stats.solve_time) and wall time (cvxpy canonicalization included), both medians,
-the ratio, and both objectives (they must agree to the solvers' tolerance: the script exits 1
+the ratio, and both objectives with their relative difference (they must agree to the
+solvers' tolerance, 1e-6, or 1e-4 when either stopped at reduced accuracy: the script exits 1
 when they do not). Add --markdown for the table in docs/benchmarks.md.
 """
 import argparse
@@ -104,18 +105,19 @@ def peer(problem, repeat):
 
 def random_vertex_spec(rules, seed, folder):
     """The rule-scaling model: 6 states, 2 inputs, every vertex's A and B random around a
-    stabilizable nominal, so no pair condition is implied (B differs per rule)."""
+    controllable nominal (two chains of three integrators), so no pair condition is implied
+    (B differs per rule)."""
     rng = np.random.default_rng(seed)
     n, m = 6, 2
     vertices = []
     for _ in range(rules):
-        a = 0.3 * rng.uniform(-1, 1, (n, n))
-        for i in range(0, n - 1, 2):
+        # two chains of three integrators, u1 driving the first, u2 the second
+        a = 0.1 * rng.uniform(-1, 1, (n, n))
+        for i in (0, 1, 3, 4):
             a[i, i + 1] += 1.0
         b = 0.1 * rng.uniform(-1, 1, (n, m))
-        b[1, 0] += 1.0
-        b[3, 1] += 1.0
-        b[5, 1] += 0.5
+        b[2, 0] += 1.0
+        b[5, 1] += 1.0
         vertices.append(
             "  { A = %s, B = %s }," % (json.dumps(a.tolist()), json.dumps(b.tolist()))
         )
@@ -164,7 +166,18 @@ def main():
             solve, wall, objective, status = peer(problem, args.repeat)
             theirs, their_wall = statistics.median(solve), statistics.median(wall)
             obj = problem["tsfc"]["objective"]
-            ok = objective is not None and abs(objective - obj) <= 1e-5 * (1 + abs(obj))
+            # Clarabel's full accuracy (gap 1e-8) when both solved; its reduced accuracy
+            # (gap 5e-5) when either stopped at "almost solved" / "optimal_inaccurate".
+            reduced = problem["tsfc"]["status"] != "solved" or status != "optimal"
+            if objective is not None and not np.isfinite(objective):
+                objective = None
+            if obj is None or objective is None:
+                # no objective to compare: both must have found the problem infeasible
+                rel = float("nan")
+                ok = problem["tsfc"]["status"].endswith("infeasible") and status == "infeasible"
+            else:
+                rel = abs(objective - obj) / (1 + abs(obj))
+                ok = rel <= (1e-4 if reduced else 1e-6)
             agree &= ok
             rows.append(
                 (
@@ -179,17 +192,20 @@ def main():
                     theirs / ours,
                     obj,
                     objective,
+                    rel,
                     ok,
                 )
             )
     head = ("problem", "vars", "LMIs", "tsfc status", "tsfc solve s", "peer status",
-            "peer solve s", "peer wall s", "peer/tsfc", "tsfc objective", "peer objective", "agree")
+            "peer solve s", "peer wall s", "peer/tsfc", "tsfc objective", "peer objective",
+            "rel. diff", "agree")
     if args.markdown:
         print("| " + " | ".join(head) + " |")
         print("|" + " --- |" * len(head))
     for r in rows:
         cells = [r[0], r[1], r[2], r[3], f"{r[4]:.4f}", r[5], f"{r[6]:.4f}", f"{r[7]:.4f}",
-                 f"{r[8]:.2f}", f"{r[9]:.6g}", "-" if r[10] is None else f"{r[10]:.6g}", r[11]]
+                 f"{r[8]:.2f}", "-" if r[9] is None else f"{r[9]:.6g}", "-" if r[10] is None else f"{r[10]:.6g}",
+                 f"{r[11]:.1e}", r[12]]
         print(("| " + " | ".join(map(str, cells)) + " |") if args.markdown else "  ".join(map(str, cells)))
     sys.exit(0 if agree else 1)
 
