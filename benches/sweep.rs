@@ -63,5 +63,34 @@ fn one_point(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, sweep_100, one_point);
+/// Issue 16's sweep: 100 design periods 0.005..0.2 s of `attitude_pdlf` (Theorem 4, PDLF)
+/// at T_a = 0.05 s, on the default solver (tsfc-ipm, Clarabel as fallback), 1 and 2 threads.
+/// The same sweep on Clarabel alone took 15 s with 2 threads (issue 16).
+fn pdlf_sweep_100(c: &mut Criterion) {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let cfg = SweepConfig {
+        design: "attitude_pdlf".into(),
+        design_periods: (0..100).map(|i| 0.005 + i as f64 * (0.195 / 99.0)).collect(),
+        actual_periods: vec![0.05],
+        evaluation: tsfc::spec::Discretization::Zoh,
+        actuator: None,
+        simulate: None,
+    };
+    let mut g = c.benchmark_group("sweep-ts/quad-attitude-pdlf-100-points");
+    g.sample_size(10);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        g.bench_function(format!("auto/{threads}-threads"), |b| {
+            b.iter(|| {
+                black_box(
+                    pool.install(|| sweep::run(&s, &cfg, None, &tsfc::AutoSolver::default(), &|| {}))
+                        .unwrap(),
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, sweep_100, one_point, pdlf_sweep_100);
 criterion_main!(benches);

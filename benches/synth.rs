@@ -175,5 +175,49 @@ fn raw_solves(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, quad_designs, constrained_designs, online_mpc_step, raw_solves);
+/// The SDP alone (built once) of the quad's heavier designs, on Clarabel and on tsfc's dense
+/// interior-point method (the default solver's fast path; issue 16 item 2).
+fn offline_solvers(c: &mut Criterion) {
+    let spec = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let models = synth::models(&spec).unwrap();
+    let mut g = c.benchmark_group("solve/quad");
+    g.sample_size(20);
+    for name in [
+        "attitude_tw",
+        "attitude_dr",
+        "attitude_pdlf",
+        "attitude_fly",
+        "attitude_mpc",
+    ] {
+        let d = spec.designs.iter().find(|d| d.name == name).unwrap();
+        let model = &models[d.subsystem];
+        let built = tsfc::theorems::condition(&d.theorem, model).build(model);
+        let ipm = tsfc::lmi::ipm::InteriorPointSolver::default();
+        let clarabel = ClarabelSolver::default();
+        for (label, solver) in [("clarabel", &clarabel as &dyn SdpSolver), ("tsfc-ipm", &ipm)] {
+            let sol = solver.solve(&built.problem).unwrap();
+            eprintln!(
+                "{name} on {label}: {} variables, {} LMIs, status {}, {} iterations, objective {:.9}",
+                built.problem.n_scalars(),
+                built.lmis,
+                sol.status.as_str(),
+                sol.iterations,
+                sol.objective
+            );
+            g.bench_function(format!("{name}/{label}"), |b| {
+                b.iter(|| black_box(solver.solve(&built.problem).unwrap()))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(
+    benches,
+    quad_designs,
+    constrained_designs,
+    online_mpc_step,
+    raw_solves,
+    offline_solvers
+);
 criterion_main!(benches);

@@ -15,6 +15,7 @@ use std::path::Path;
 
 pub use crate::codegen::{CodegenOptions, Generated, GeneratedFile, Lang, Precision};
 pub use crate::json::to_json;
+pub use crate::lmi::auto::AutoSolver;
 pub use crate::lmi::clarabel::ClarabelSolver;
 pub use crate::model::PremiseBounds;
 pub use crate::model::sector::memberships;

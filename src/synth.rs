@@ -83,6 +83,10 @@ pub fn spec_info(spec: &Spec) -> SpecInfo {
 
 /// One solve + verification of a condition.
 pub struct Attempt {
+    /// The solver that produced it (a fallback's name when the fallback ran).
+    pub solver: String,
+    /// Its factorization.
+    pub kkt: crate::lmi::Factorization,
     /// The solver's status.
     pub status: SolverStatus,
     /// Its iterations.
@@ -116,13 +120,42 @@ impl Attempt {
 pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) -> Result<Attempt> {
     crate::linalg::sequential_kernels();
     let built = cond.build(model);
-    let sol = solver.solve(&built.problem)?;
-    let mut notes = Vec::new();
+    let solved = crate::lmi::auto::solve_or_fall_back(solver, &built.problem)?;
+    let first = attempt_of(model, cond, &built, solved)?;
+    // A converged answer that did not verify: the reference solver gets its own try.
+    match solver.fallback() {
+        Some(reference) if !first.verified() && first.solver == solver.name() => {
+            let why = format!(
+                "{}'s answer (status '{}') did not verify; re-solved by {}",
+                solver.name(),
+                first.status.as_str(),
+                reference.name()
+            );
+            let solved = crate::lmi::auto::Solved {
+                solution: reference.solve(&built.problem)?,
+                by: reference,
+                note: Some(why),
+            };
+            attempt_of(model, cond, &built, solved)
+        }
+        _ => Ok(first),
+    }
+}
+
+/// The certificate of one solve and its independent verification.
+fn attempt_of(
+    model: &TsModel,
+    cond: &dyn Condition,
+    built: &crate::theorems::BuiltProblem,
+    solved: crate::lmi::auto::Solved<'_>,
+) -> Result<Attempt> {
+    let sol = solved.solution;
+    let mut notes: Vec<String> = solved.note.into_iter().collect();
     // A candidate exists unless the solver certified infeasibility; verify it whatever the
     // status said (a verified candidate is a proof; "solved" alone is not).
     let mut cert = None;
     if !sol.status.claims_infeasible() && !sol.x.is_empty() && sol.x.iter().all(|v| v.is_finite()) {
-        cert = cond.certificate(&built, &sol.x);
+        cert = cond.certificate(built, &sol.x);
         if cert.is_none() {
             notes.push(
                 "the solver's Lyapunov matrix is not positive definite (or the slack is singular): no gains".into(),
@@ -134,6 +167,8 @@ pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) ->
         .map(|c| verify(&crate::theorems::claim(model, cond, c), Some(&cond.required(model, c))))
         .transpose()?;
     Ok(Attempt {
+        solver: solved.by.name().to_string(),
+        kkt: solved.by.factorization(),
         status: sol.status,
         iterations: sol.iterations,
         solve_time_s: sol.solve_time_s,
@@ -263,7 +298,7 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
         verification: att.verification,
         certified_region: None,
         solver: SolverInfo {
-            name: solver.name().to_string(),
+            name: att.solver.clone(),
             status: att.status,
             iterations: att.iterations,
             solve_time_s: att.solve_time_s,
@@ -271,7 +306,7 @@ pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dy
             variables: att.variables,
             lmis: att.lmis,
             pairs_dropped: att.pairs_dropped,
-            kkt: solver.factorization(),
+            kkt: att.kkt,
         },
         warnings,
     })

@@ -116,7 +116,9 @@ fn synth_quad_writes_results_and_exits_0() {
         v["local_poles"][0]["poles"][0].as_array().unwrap().len() == 2,
         "poles are [re, im]"
     );
-    assert_eq!(att["solver"]["name"], "clarabel");
+    // the default solver (auto) answers with tsfc's dense interior-point method
+    assert_eq!(att["solver"]["name"], "tsfc-ipm");
+    assert_eq!(att["solver"]["kkt"], "dense-schur");
     assert!(att["solver"]["status"].is_string() && att["solver"]["iterations"].as_u64().unwrap() > 0);
     assert_eq!(designs[2]["theorem"], "d-region");
     assert_eq!(designs[2]["settings"]["center"], -10.0);
@@ -684,7 +686,7 @@ fn simulate_takes_output_and_the_old_out_spelling() {
 #[test]
 fn synth_json_with_solver_log_keeps_stdout_parseable() {
     let out = tsfc()
-        .args(["synth", "examples/minimal_continuous.toml", "--json", "--solver-log"])
+        .args(["synth", "examples/minimal_continuous.toml", "--json", "--solver-log", "--solver", "clarabel"])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(0));

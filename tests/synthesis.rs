@@ -205,3 +205,68 @@ fn interior_point_solver_agrees_with_clarabel_on_the_quad_designs() {
     }
     assert!(compared >= 15, "only {compared} objectives compared");
 }
+
+/// A fast path whose "solved" answer is garbage (zero gains and Lyapunov matrix): the
+/// independent verification rejects it, Clarabel re-solves, and the result names Clarabel
+/// and says why.
+struct GarbageFirst {
+    reference: ClarabelSolver,
+}
+
+impl tsfc::lmi::SdpSolver for GarbageFirst {
+    fn name(&self) -> &str {
+        "garbage"
+    }
+    fn factorization(&self) -> tsfc::lmi::Factorization {
+        tsfc::lmi::Factorization::DenseSchur
+    }
+    fn solve(&self, p: &tsfc::lmi::LmiProblem) -> tsfc::Result<tsfc::lmi::SdpSolution> {
+        Ok(tsfc::lmi::SdpSolution {
+            status: SolverStatus::Solved,
+            x: vec![0.0; p.n_scalars()],
+            objective: 0.0,
+            iterations: 1,
+            solve_time_s: 0.0,
+        })
+    }
+    fn fallback(&self) -> Option<&dyn tsfc::lmi::SdpSolver> {
+        Some(&self.reference)
+    }
+}
+
+#[test]
+fn an_unverified_fast_answer_falls_back_to_clarabel_and_is_reported() {
+    let s = spec::load(Path::new("examples/minimal_continuous.toml")).unwrap();
+    let solver = GarbageFirst {
+        reference: ClarabelSolver::default(),
+    };
+    let d = &synth::run(&s, &[], &solver).unwrap().designs[0];
+    assert_eq!(d.verdict, tsfc::results::Verdict::Feasible);
+    assert_eq!(d.solver.name, "clarabel");
+    assert!(
+        d.warnings
+            .iter()
+            .any(|w| w.contains("garbage's answer") && w.contains("re-solved by clarabel")),
+        "{:?}",
+        d.warnings
+    );
+    // the default solver answers these itself, verified, without falling back
+    let auto = &synth::run(&s, &[], &tsfc::AutoSolver::default()).unwrap().designs[0];
+    assert_eq!(auto.verdict, tsfc::results::Verdict::Feasible);
+    assert_eq!(auto.solver.name, "tsfc-ipm");
+    assert!(!auto.warnings.iter().any(|w| w.contains("re-solved")));
+}
+
+#[test]
+fn the_default_solver_leaves_infeasibility_to_clarabel() {
+    let s = spec::load(Path::new("examples/input_flip_infeasible.toml")).unwrap();
+    for d in synth::run(&s, &[], &tsfc::AutoSolver::default()).unwrap().designs {
+        assert_eq!(d.verdict, tsfc::results::Verdict::Infeasible, "{}", d.name);
+        assert_eq!(d.solver.name, "clarabel", "{}", d.name);
+        assert!(
+            d.warnings.iter().any(|w| w.contains("re-solved by clarabel")),
+            "{:?}",
+            d.warnings
+        );
+    }
+}

@@ -1,6 +1,7 @@
 //! A small LMI builder: matrix variables, affine matrix expressions, `⪰ 0` constraints, and
 //! a linear objective. Theorem code builds an [`LmiProblem`]; a [`SdpSolver`] (the Clarabel
 //! adapter in [`clarabel`]) solves it. Nothing here names solver types.
+pub mod auto;
 pub mod clarabel;
 pub mod export;
 mod expr;
@@ -298,4 +299,9 @@ pub trait SdpSolver {
     fn factorization(&self) -> Factorization;
     /// Solves the problem; an infeasible or failed solve is a status, not an error.
     fn solve(&self, problem: &LmiProblem) -> crate::Result<SdpSolution>;
+    /// The solver to re-solve with when this one's answer is not usable (did not converge,
+    /// claims infeasibility, or did not verify); see [`auto::solve_or_fall_back`].
+    fn fallback(&self) -> Option<&dyn SdpSolver> {
+        None
+    }
 }

@@ -116,7 +116,7 @@ pub fn cqlf(g: &[Vec<Mat<f64>>], solver: &dyn SdpSolver) -> crate::Result<Analys
         );
     }
     p.minimize_scalar(t, 1.0);
-    let sol = solver.solve(&p)?;
+    let sol = crate::lmi::auto::solve_or_fall_back(solver, &p)?.solution;
     let checks = (!sol.status.claims_infeasible() && sol.x.iter().all(|v| v.is_finite())).then(|| {
         let pm = p.value(pv, &sol.x);
         let mut reqs = vec![RequiredLmi {
@@ -178,7 +178,7 @@ pub fn pdlf(g: &[Vec<Mat<f64>>], common_b: bool, solver: &dyn SdpSolver) -> crat
             p.require_nsd(format!("q {q} ({i}, {j})"), f.plus_const(&eye2));
         }
     }
-    let sol = solver.solve(&p)?;
+    let sol = crate::lmi::auto::solve_or_fall_back(solver, &p)?.solution;
     let checks = (!sol.status.claims_infeasible() && sol.x.iter().all(|v| v.is_finite())).then(|| {
         let qm: Vec<Mat<f64>> = qs.iter().map(|q| p.value(*q, &sol.x)).collect();
         let um = p.value(u, &sol.x);

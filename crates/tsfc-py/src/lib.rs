@@ -9,7 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyBytes;
 use std::path::PathBuf;
 use tsfc::spec::Spec;
-use tsfc::{ClarabelSolver, TsfcError};
+use tsfc::{AutoSolver, TsfcError};
 
 pyo3::create_exception!(
     _tsfc,
@@ -131,7 +131,7 @@ impl NativeSpec {
 
     /// Synthesizes and verifies the named designs (all when empty): the results file's JSON.
     fn synth(&self, py: Python<'_>, designs: Vec<String>) -> PyResult<String> {
-        let results = py.detach(|| tsfc::synthesize(&self.spec, &designs, &ClarabelSolver::default()));
+        let results = py.detach(|| tsfc::synthesize(&self.spec, &designs, &AutoSolver::default()));
         json(&results.map_err(to_py)?)
     }
 
@@ -162,7 +162,7 @@ impl NativeSpec {
             max_rows,
             max_steps,
         };
-        let solver = ClarabelSolver::default();
+        let solver = AutoSolver::default();
         let report = py
             .detach(|| tsfc::simulate(&self.spec, scenario.as_deref(), &options, &solver))
             .map_err(to_py)?;
@@ -207,7 +207,7 @@ impl NativeSpec {
             actuator,
             simulate,
         };
-        let solver = ClarabelSolver::default();
+        let solver = AutoSolver::default();
         let result = py.detach(|| {
             let config = tsfc::sweep_config(&self.spec, &request)?;
             tsfc::sweep(&self.spec, &config, None, &solver, &|| {})
@@ -229,7 +229,7 @@ impl NativeSpec {
                 .collect(),
             designs,
         };
-        let solver = ClarabelSolver::default();
+        let solver = AutoSolver::default();
         let result = py.detach(|| tsfc::map(&self.spec.file, &self.src, &config, None, &solver, &|| {}));
         json(&result.map_err(to_py)?)
     }

@@ -294,6 +294,19 @@ pub enum KktArg {
     Qdldl,
 }
 
+/// Which SDP solver designs use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SolverArg {
+    // tsfc's dense interior-point method, Clarabel when it does not converge, claims
+    // infeasibility or its answer does not verify (plain comments: variant docs would turn
+    // clap's help into the long layout)
+    Auto,
+    // Clarabel only
+    Clarabel,
+    // tsfc's dense interior-point method only
+    Ipm,
+}
+
 #[derive(Debug, clap::Args)]
 pub struct SynthArgs {
     /// Plant spec (TOML).
@@ -304,13 +317,16 @@ pub struct SynthArgs {
     /// Only these designs (repeatable); default: all.
     #[arg(long = "design", value_name = "NAME")]
     pub designs: Vec<String>,
+    /// SDP solver: auto (tsfc-ipm, Clarabel as fallback), clarabel or ipm.
+    #[arg(long, value_enum, default_value_t = SolverArg::Auto)]
+    pub solver: SolverArg,
     /// Sparse KKT factorization inside Clarabel.
     #[arg(long, value_enum, default_value_t = KktArg::Faer)]
     pub kkt: KktArg,
     /// Print the results JSON to stdout instead of the summary.
     #[arg(long)]
     pub json: bool,
-    /// Show Clarabel's iteration log (on stderr).
+    /// Show Clarabel's iteration log (on stderr) where Clarabel runs (--solver clarabel, or a fallback).
     #[arg(long)]
     pub solver_log: bool,
     /// Also write every SDP solved, per design (DESIGN.sdp.json), into this folder, for the

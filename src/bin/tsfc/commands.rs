@@ -50,7 +50,7 @@ fn print_result<T: serde::Serialize>(value: &T, json: bool, text: impl FnOnce(&T
 
 fn synth(a: SynthArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
-    let solver = ClarabelSolver {
+    let clarabel = ClarabelSolver {
         kkt: match a.kkt {
             KktArg::Faer => KktMethod::Faer,
             KktArg::Qdldl => KktMethod::Qdldl,
@@ -58,13 +58,23 @@ fn synth(a: SynthArgs) -> Result<u8> {
         verbose: a.solver_log,
         ..Default::default()
     };
-    let results = tsfc::synthesize(&spec, &a.designs, &solver)?;
+    let auto = tsfc::AutoSolver {
+        reference: clarabel.clone(),
+        ..Default::default()
+    };
+    let ipm = tsfc::lmi::ipm::InteriorPointSolver::default();
+    let solver: &dyn tsfc::lmi::SdpSolver = match a.solver {
+        SolverArg::Auto => &auto,
+        SolverArg::Clarabel => &clarabel,
+        SolverArg::Ipm => &ipm,
+    };
+    let results = tsfc::synthesize(&spec, &a.designs, solver)?;
     let text = to_json(&results)?;
     if let Some(out) = &a.output {
         io::write_atomic(out, text.as_bytes())?;
     }
     if let Some(dir) = &a.export_sdp {
-        let exports = tsfc::design_sdps(&spec, &a.designs, &solver)?;
+        let exports = tsfc::design_sdps(&spec, &a.designs, solver)?;
         let files = exports
             .iter()
             .map(|e| Ok((format!("{}.sdp.json", e.design), to_json(e)?)))
@@ -115,7 +125,7 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
         max_rows: Some(a.max_rows),
         max_steps: Some(a.max_steps),
     };
-    let mut report = tsfc::simulate(&spec, a.scenario.as_deref(), &options, &ClarabelSolver::default())?;
+    let mut report = tsfc::simulate(&spec, a.scenario.as_deref(), &options, &tsfc::AutoSolver::default())?;
     let extra = tsfc::spec::Requirements {
         tolerances: a.tolerances.clone(),
         settle: a.settle,
@@ -324,7 +334,7 @@ fn sweep(a: SweepArgs) -> Result<u8> {
     let total = cfg.design_periods.len() * cfg.actual_periods.len();
     let bar = progress((0..total).filter(|i| tsfc::grid::in_shard(*i, shard)).count());
     let tick = || bar.inc(1);
-    let solver = ClarabelSolver::default();
+    let solver = tsfc::AutoSolver::default();
     let result = thread_pool(a.grid.threads)?.install(|| tsfc::sweep(&spec, &cfg, shard, &solver, &tick))?;
     bar.finish_and_clear();
     let exit = sweep_exit(&result, a.fail_on_unstable);
@@ -353,7 +363,7 @@ fn map(a: MapArgs) -> Result<u8> {
     let total: usize = cfg.axes.iter().map(|x| x.values.len()).product();
     let bar = progress((0..total).filter(|i| tsfc::grid::in_shard(*i, shard)).count());
     let tick = || bar.inc(1);
-    let solver = ClarabelSolver::default();
+    let solver = tsfc::AutoSolver::default();
     let result = thread_pool(a.grid.threads)?.install(|| tsfc::map(&a.spec, &src, &cfg, shard, &solver, &tick))?;
     bar.finish_and_clear();
     write_grid(&GridPart::Map(result), a.grid.output.as_deref(), a.json)?;

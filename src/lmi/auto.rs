@@ -1,0 +1,105 @@
+//! The default offline solver: tsfc's dense interior-point method first, Clarabel when it
+//! does not deliver. The dense method solves tsfc's design SDPs 5–20× faster (benchmarks.md,
+//! issue 16) because it eliminates the PSD cones before factoring; Clarabel stays the
+//! reference: it decides every infeasibility verdict and re-solves any answer of the fast
+//! path that stopped early or did not verify. The results file records the solver that ran.
+use super::clarabel::ClarabelSolver;
+use super::ipm::InteriorPointSolver;
+use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
+
+/// tsfc-ipm, falling back to Clarabel ([`solve_or_fall_back`]).
+#[derive(Debug, Clone, Default)]
+pub struct AutoSolver {
+    /// The fast path.
+    pub fast: InteriorPointSolver,
+    /// The reference solver it falls back to.
+    pub reference: ClarabelSolver,
+}
+
+impl SdpSolver for AutoSolver {
+    fn name(&self) -> &str {
+        self.fast.name()
+    }
+    fn factorization(&self) -> Factorization {
+        self.fast.factorization()
+    }
+    fn solve(&self, problem: &LmiProblem) -> crate::Result<SdpSolution> {
+        self.fast.solve(problem)
+    }
+    fn fallback(&self) -> Option<&dyn SdpSolver> {
+        Some(&self.reference)
+    }
+}
+
+/// One solve, and the solver that produced it.
+pub struct Solved<'a> {
+    /// The answer.
+    pub solution: SdpSolution,
+    /// Who answered (the solver, or its fallback).
+    pub by: &'a dyn SdpSolver,
+    /// Why the fallback ran, when it did.
+    pub note: Option<String>,
+}
+
+/// Solves with `solver`; when it stopped without a converged answer (an infeasibility
+/// claim included: only the reference solver's certificate makes that verdict) and it has a
+/// fallback, solves again with the fallback.
+pub fn solve_or_fall_back<'a>(solver: &'a dyn SdpSolver, problem: &LmiProblem) -> crate::Result<Solved<'a>> {
+    let first = solver.solve(problem);
+    let converged = matches!(&first, Ok(s) if matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved));
+    match (converged, solver.fallback()) {
+        (false, Some(reference)) => {
+            let why = match &first {
+                Ok(s) => format!("stopped with status '{}'", s.status.as_str()),
+                Err(e) => format!("failed ({e})"),
+            };
+            Ok(Solved {
+                solution: reference.solve(problem)?,
+                by: reference,
+                note: Some(format!("{} {why}; re-solved by {}", solver.name(), reference.name())),
+            })
+        }
+        _ => Ok(Solved {
+            solution: first?,
+            by: solver,
+            note: None,
+        }),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fast_path_that_stops_early_falls_back_to_the_reference() {
+        let p = crate::lmi::test_problems::tiny();
+        let starved = AutoSolver {
+            fast: InteriorPointSolver {
+                max_iter: 1,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let solved = solve_or_fall_back(&starved, &p).unwrap();
+        assert_eq!(solved.by.name(), "clarabel");
+        assert_eq!(solved.solution.status, SolverStatus::Solved);
+        assert!(solved.note.unwrap().starts_with("tsfc-ipm stopped with status"));
+        let auto = AutoSolver::default();
+        let normal = solve_or_fall_back(&auto, &p).unwrap();
+        assert_eq!(normal.by.name(), "tsfc-ipm");
+        assert!(normal.note.is_none());
+        assert!((normal.solution.x[0] - solved.solution.x[0]).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_infeasibility_claim_is_the_reference_solvers() {
+        // the mirrored (unstable) chain: no Lyapunov function exists
+        let mirrored = crate::lmi::test_problems::stable_chain(3, 0.5) * faer::Scale(-1.0);
+        let (unstable, _) = crate::lmi::test_problems::lyapunov(&mirrored, true);
+        let auto = AutoSolver::default();
+        let solved = solve_or_fall_back(&auto, &unstable).unwrap();
+        assert!(solved.solution.status.claims_infeasible());
+        assert_eq!(solved.by.name(), "clarabel");
+    }
+}
