@@ -686,7 +686,14 @@ fn simulate_takes_output_and_the_old_out_spelling() {
 #[test]
 fn synth_json_with_solver_log_keeps_stdout_parseable() {
     let out = tsfc()
-        .args(["synth", "examples/minimal_continuous.toml", "--json", "--solver-log", "--solver", "clarabel"])
+        .args([
+            "synth",
+            "examples/minimal_continuous.toml",
+            "--json",
+            "--solver-log",
+            "--solver",
+            "clarabel",
+        ])
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(0));

@@ -11,7 +11,8 @@ Run:
     /tmp/peer/bin/python benches/peer/peer.py specs/quad.toml:attitude_tw,attitude_pdlf
     /tmp/peer/bin/python benches/peer/peer.py --scaling 2,4,8,16,32,64   # rule-count series
 
-For each design, `tsfc synth --export-sdp` writes every SDP tsfc solved (a decay search
+For each design, `tsfc synth --solver S --export-sdp` (S = --solver, default auto: tsfc's dense
+interior-point method) writes every SDP tsfc solved (a decay search
 solves several; the last one is timed). The script rebuilds each as
 
     min c'x  s.t.  F0_k + sum_j x_j F_jk >> 0
@@ -37,8 +38,11 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
+SOLVER = "auto"
+
+
 def export(tsfc, spec, designs, folder):
-    args = [str(tsfc), "synth", str(spec), "--export-sdp", str(folder)]
+    args = [str(tsfc), "synth", str(spec), "--solver", SOLVER, "--export-sdp", str(folder)]
     for d in designs:
         args += ["--design", d]
     done = subprocess.run(args, cwd=ROOT, capture_output=True, text=True)
@@ -150,7 +154,10 @@ def main():
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--tsfc", default=str(ROOT / "target/release/tsfc"))
     ap.add_argument("--markdown", action="store_true")
+    ap.add_argument("--solver", default="auto", help="tsfc's --solver: auto, clarabel or ipm")
     args = ap.parse_args()
+    global SOLVER
+    SOLVER = args.solver
 
     work = tempfile.TemporaryDirectory()
     targets = [(t.split(":")[0], t.split(":")[1].split(",") if ":" in t else []) for t in args.targets]

@@ -8,11 +8,6 @@ import tsfc
 from conftest import without_timings
 
 
-@pytest.fixture(scope="module")
-def quad(root):
-    return tsfc.load("specs/quad.toml") if (root / "specs/quad.toml").exists() else None
-
-
 def test_results_json_equals_the_cli_results_file(root, cli, tmp_path, monkeypatch):
     monkeypatch.chdir(root)
     designs = ["attitude_tw", "altitude_dr", "attitude_pdlf", "altitude_mpc"]
@@ -26,7 +21,7 @@ def test_results_json_equals_the_cli_results_file(root, cli, tmp_path, monkeypat
 def test_design_result_arrays(root):
     res = tsfc.synth(tsfc.load(root / "specs/quad.toml"), designs=["attitude_tw"])
     d = res["attitude_tw"]
-    assert d.verdict == "feasible" and d.verified
+    assert d.verdict is tsfc.Verdict.FEASIBLE and d.verified
     assert d.K.shape == (8, 3, 6) and d.K.dtype == np.float64
     assert set(d.lyapunov) >= {"X", "P"}
     P = d.lyapunov["P"]
@@ -40,12 +35,17 @@ def test_design_result_arrays(root):
         assert poles.real.max() < 0
     assert "stays in it" in d.certified_region["scope"]
     assert d.solver["status"] in ("solved", "almost-solved")
+    assert d.solver["name"] == "tsfc-ipm"
 
 
 def test_infeasible_is_a_verdict_not_an_exception(root):
     res = tsfc.synth(tsfc.load(root / "examples/input_flip_infeasible.toml"))
-    assert [d.verdict for d in res] and all(d.verdict != "feasible" for d in res)
-    assert all(not d.verified and d.K is None or not d.verified for d in res)
+    assert len(res) > 0
+    for d in res:
+        assert d.verdict is tsfc.Verdict.INFEASIBLE and d.verdict == "infeasible"
+        assert not d.verified and d.K is None
+        # an infeasibility verdict rests on Clarabel's certificate, whichever solver ran first
+        assert d.solver["name"] == "clarabel"
 
 
 def test_unknown_design_is_a_usage_error(root):

@@ -29,7 +29,7 @@ from ._errors import (
     WriteError,
 )
 from ._model import Model, TSModel
-from ._results import DesignResult, Results, read_results
+from ._results import DesignResult, Results, Verdict, read_results
 from ._simulate import Run, Simulation, simulate
 from ._spec import DesignInfo, Premise, ScenarioInfo, Spec, SubsystemInfo, from_dict, load, loads
 from ._studies import FeasibilityMap, Sweep, feasibility_map, sweep_ts
@@ -62,6 +62,7 @@ __all__ = [
     "TSModel",
     "TsfcError",
     "UsageError",
+    "Verdict",
     "WriteError",
     "d_region",
     "design",

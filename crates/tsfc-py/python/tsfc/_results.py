@@ -2,6 +2,7 @@
 results file out (``Results.to_json()`` is the text ``tsfc synth -o`` writes)."""
 from __future__ import annotations
 
+import enum
 import json
 import os
 import tempfile
@@ -11,6 +12,19 @@ import numpy as np
 
 from . import _tsfc
 from ._errors import UsageError, native
+
+
+class Verdict(str, enum.Enum):
+    """A design's outcome, decided by the independent verification (a ``str``: it compares
+    equal to the results file's strings, ``Verdict.FEASIBLE == "feasible"``)."""
+
+    FEASIBLE = "feasible"
+    INFEASIBLE = "infeasible"
+    NOT_VERIFIED = "not-verified"
+    INCONCLUSIVE = "inconclusive"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 class DesignResult:
@@ -41,7 +55,7 @@ class DesignResult:
         self.name: str = raw["name"]
         self.subsystem: str = raw["subsystem"]
         self.theorem: str = raw["theorem"]
-        self.verdict: str = raw["verdict"]
+        self.verdict: Verdict = Verdict(raw["verdict"])
         self.feasible: bool = raw["feasible"]
         verification = raw.get("verification") or {}
         self.verified: bool = self.verdict == "feasible" and bool(verification.get("passed"))
@@ -70,7 +84,7 @@ class DesignResult:
 
     def __repr__(self) -> str:
         return (
-            f"DesignResult({self.name!r}, theorem={self.theorem!r}, verdict={self.verdict!r}, "
+            f"DesignResult({self.name!r}, theorem={self.theorem!r}, verdict={self.verdict.value!r}, "
             f"rules={self.A.shape[0]})"
         )
 
