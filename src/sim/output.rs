@@ -193,6 +193,8 @@ const COLORS: [plotters::style::RGBColor; 6] = [
 /// One panel of a stacked plot: labelled lines, an optional reference drawn dashed in black.
 struct Panel {
     caption: String,
+    /// The y axis's label (the signal, or what the values are).
+    y_label: String,
     series: Vec<(String, Vec<(f64, f64)>)>,
     reference: Option<Vec<(f64, f64)>>,
     /// Fixed y range; `None`: fitted to the data with 5 % padding.
@@ -217,6 +219,32 @@ fn column_points(run: &RunOutput, column: &str) -> Option<Vec<(f64, f64)>> {
             .map(|row| (row[0], row[k]))
             .collect(),
     )
+}
+
+/// Pixels right of each panel's plot for its legend.
+const LEGEND_WIDTH: u32 = 190;
+
+/// The legend in the strip right of a panel's plot: a line sample (dashed or solid) and the
+/// label of each series.
+fn draw_legend<DB: plotters::prelude::DrawingBackend>(
+    area: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    entries: &[(String, plotters::style::RGBColor, bool)],
+) -> std::result::Result<(), plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>> {
+    use plotters::prelude::*;
+    let x0 = area.dim_in_pixel().0 as i32 - LEGEND_WIDTH as i32 + 12;
+    for (i, (label, color, dashed)) in entries.iter().enumerate() {
+        let y = 40 + 18 * i as i32;
+        let sample = if *dashed {
+            vec![((x0, y), (x0 + 8, y)), ((x0 + 14, y), (x0 + 22, y))]
+        } else {
+            vec![((x0, y), (x0 + 22, y))]
+        };
+        for (a, b) in sample {
+            area.draw(&PathElement::new(vec![a, b], color.stroke_width(2)))?;
+        }
+        area.draw(&Text::new(label.as_str(), (x0 + 28, y - 6), ("sans-serif", 12)))?;
+    }
+    Ok(())
 }
 
 /// The panels stacked under one title, sharing the time axis `0..duration`.
@@ -246,28 +274,32 @@ fn stacked_svg(title: &str, duration: f64, panels: &[Panel]) -> Result<String> {
                 };
                 (lo - pad, hi + pad)
             });
+            // The legend goes in a strip right of the plot, where it cannot hide data.
             let mut chart = ChartBuilder::on(area)
                 .caption(&panel.caption, ("sans-serif", 15))
                 .margin(8)
+                .margin_right(LEGEND_WIDTH)
                 .x_label_area_size(30)
-                .y_label_area_size(panel.y_label_area)
+                .y_label_area_size(panel.y_label_area + 18)
                 .build_cartesian_2d(0.0..duration, lo..hi)
                 .map_err(|e| err(e.to_string()))?;
             chart
                 .configure_mesh()
                 .x_desc("t [s]")
+                .y_desc(panel.y_label.as_str())
                 .draw()
                 .map_err(|e| err(e.to_string()))?;
+            // (label, colour, dashed) of every series, for the legend beside the plot
+            let mut legend: Vec<(String, RGBColor, bool)> = Vec::new();
             if let Some(rp) = &panel.reference {
                 chart
                     .draw_series(DashedLineSeries::new(rp.iter().copied(), 6, 4, BLACK.stroke_width(1)))
-                    .map_err(|e| err(e.to_string()))?
-                    .label("reference")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+                    .map_err(|e| err(e.to_string()))?;
+                legend.push(("reference".into(), BLACK, true));
             }
             let grey = RGBColor(120, 120, 120);
-            for (k, &l) in panel.limits.iter().enumerate() {
-                let series = chart
+            for &l in &panel.limits {
+                chart
                     .draw_series(DashedLineSeries::new(
                         [(0.0, l), (duration, l)],
                         2,
@@ -275,19 +307,16 @@ fn stacked_svg(title: &str, duration: f64, panels: &[Panel]) -> Result<String> {
                         grey.stroke_width(1),
                     ))
                     .map_err(|e| err(e.to_string()))?;
-                if k == 0 {
-                    series
-                        .label("limit")
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], grey));
-                }
+            }
+            if !panel.limits.is_empty() {
+                legend.push(("limit".into(), grey, true));
             }
             for (i, (label, pts)) in panel.dashed.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
                 chart
                     .draw_series(DashedLineSeries::new(pts.iter().copied(), 5, 3, color.stroke_width(1)))
-                    .map_err(|e| err(e.to_string()))?
-                    .label(label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], color));
+                    .map_err(|e| err(e.to_string()))?;
+                legend.push((label.clone(), color, true));
             }
             for (i, (label, pts)) in panel.series.iter().enumerate() {
                 let color = COLORS[i % COLORS.len()];
@@ -296,16 +325,10 @@ fn stacked_svg(title: &str, duration: f64, panels: &[Panel]) -> Result<String> {
                         pts.iter().copied(),
                         color.stroke_width(panel.line_width),
                     ))
-                    .map_err(|e| err(e.to_string()))?
-                    .label(label.as_str())
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+                    .map_err(|e| err(e.to_string()))?;
+                legend.push((label.clone(), color, false));
             }
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.8))
-                .border_style(BLACK)
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
+            draw_legend(area, &legend).map_err(|e| err(e.to_string()))?;
         }
         root.present().map_err(|e| err(e.to_string()))?;
     }
@@ -318,6 +341,7 @@ fn panels_svg(r: &SimReport, title: &str, panels: &[(String, String, Option<Stri
         .iter()
         .map(|(caption, column, reference)| Panel {
             caption: caption.clone(),
+            y_label: column.clone(),
             series: r
                 .runs
                 .iter()
@@ -341,6 +365,7 @@ fn inputs_svg(r: &SimReport, inputs: &[&str]) -> Result<String> {
         .iter()
         .map(|u| Panel {
             caption: format!("{u}: commanded (solid), applied (dashed)"),
+            y_label: u.to_string(),
             series: r
                 .runs
                 .iter()
@@ -373,6 +398,7 @@ fn memberships_svg(r: &SimReport, run: &RunOutput) -> Result<String> {
         .iter()
         .map(|c| Panel {
             caption: c.design.clone(),
+            y_label: "h_i".into(),
             series: (1..=c.rules)
                 .filter_map(|i| Some((format!("h{i}"), column_points(run, &format!("{}.h{i}", c.design))?)))
                 .collect(),
@@ -462,4 +488,46 @@ pub fn write_all(r: &SimReport, dir: &Path) -> Result<Vec<PathBuf>> {
     let set: Vec<(&str, &[u8])> = files.iter().map(|(n, b)| (n.as_str(), b.as_slice())).collect();
     write_files_atomic(dir, &set)?;
     Ok(files.iter().map(|(n, _)| dir.join(n)).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The y axis names its signal, and the legend sits in the strip right of the plot
+    /// (x beyond the plotting area), where it cannot hide data.
+    #[test]
+    fn panels_have_a_y_label_and_the_legend_beside_the_plot() {
+        let panel = Panel {
+            caption: "x1: angle".into(),
+            y_label: "x1 [rad]".into(),
+            series: vec![("run-a".into(), vec![(0.0, 0.0), (1.0, 1.0)])],
+            reference: None,
+            y_range: None,
+            line_width: 2,
+            y_label_area: 60,
+            dashed: Vec::new(),
+            limits: vec![0.5],
+        };
+        let svg = stacked_svg("title", 1.0, &[panel]).unwrap();
+        // the text element holding `label` (plotters writes the text on its own line)
+        let text_tag = |label: &str| -> &str {
+            let at = svg
+                .find(&format!(">\n{label}\n<"))
+                .unwrap_or_else(|| panic!("no text '{label}'"));
+            &svg[svg[..at].rfind("<text").unwrap()..at]
+        };
+        assert!(text_tag("x1 [rad]").contains("rotate(270"), "no vertical y label");
+        let legend_x = |label: &str| -> f64 {
+            let tag = text_tag(label);
+            let x = tag.split("x=\"").nth(1).unwrap().split('"').next().unwrap();
+            x.parse().unwrap()
+        };
+        for label in ["run-a", "limit"] {
+            assert!(
+                legend_x(label) > f64::from(1000 - LEGEND_WIDTH),
+                "{label} inside the plot"
+            );
+        }
+    }
 }

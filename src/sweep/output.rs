@@ -1,5 +1,5 @@
 //! A sweep as CSV, a text table and an SVG plot.
-use super::{SweepPoint, SweepResult};
+use super::{PointVerdict, SweepPoint, SweepResult};
 use crate::error::{Result, TsfcError};
 use crate::theorems::analysis::AnalysisVerdict;
 
@@ -72,8 +72,7 @@ pub fn table(r: &SweepResult) -> String {
     s
 }
 
-/// SVG: spectral radius vs T_d (one actual period) or a heatmap of rho_local over (T_d, T_a).
-// Length: two plotters chart builders (line plot or heatmap), each a straight sequence of calls.
+/// SVG: spectral radius vs T_d (one actual period) or a heatmap of the verdicts over (T_d, T_a).
 pub fn svg(r: &SweepResult) -> Result<String> {
     use plotters::prelude::*;
     let mut out = String::new();
@@ -145,54 +144,159 @@ pub fn svg(r: &SweepResult) -> Result<String> {
                 .draw()
                 .map_err(|e| err(e.to_string()))?;
         } else {
-            let (amin, amax) = (c.actual_periods[0], *c.actual_periods.last().expect("non-empty"));
-            let dx = if c.design_periods.len() > 1 {
-                c.design_periods[1] - c.design_periods[0]
-            } else {
-                pad * 2.0
-            };
-            let dy = if c.actual_periods.len() > 1 {
-                c.actual_periods[1] - c.actual_periods[0]
-            } else {
-                0.01 * amin
-            };
-            let mut chart = ChartBuilder::on(&root)
-                .caption(format!("{title}: rho_local (red: >= 1)"), ("sans-serif", 18))
-                .margin(15)
-                .x_label_area_size(40)
-                .y_label_area_size(55)
-                .build_cartesian_2d(
-                    (tmin - dx / 2.0)..(tmax + dx / 2.0),
-                    (amin - dy / 2.0)..(amax + dy / 2.0),
-                )
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .configure_mesh()
-                .x_desc("design period T_d [s]")
-                .y_desc("actual period T_a [s]")
-                .draw()
-                .map_err(|e| err(e.to_string()))?;
-            chart
-                .draw_series(r.points.iter().map(|p| {
-                    let color = match p.rho_local {
-                        None => RGBColor(200, 200, 200),
-                        Some(v) if v >= 1.0 => RGBColor(220, 40, 40),
-                        Some(v) => {
-                            let s = (v.clamp(0.0, 1.0) * 200.0) as u8;
-                            RGBColor(s, s, 255)
-                        }
-                    };
-                    Rectangle::new(
-                        [
-                            (p.t_design - dx / 2.0, p.t_actual - dy / 2.0),
-                            (p.t_design + dx / 2.0, p.t_actual + dy / 2.0),
-                        ],
-                        color.filled(),
-                    )
-                }))
-                .map_err(|e| err(e.to_string()))?;
+            heatmap(r, &root, &title, pad).map_err(err)?;
         }
         root.present().map_err(|e| err(e.to_string()))?;
     }
     Ok(out)
+}
+
+/// The colour of a heatmap cell: the verdict first (a stable point is never drawn like an
+/// inconclusive one), then, for stable points, rho_local on a blue scale (darker = smaller).
+fn cell_colour(p: &SweepPoint) -> plotters::style::RGBColor {
+    use plotters::style::RGBColor;
+    match (p.verdict, p.rho_local) {
+        (PointVerdict::Unstable, _) => RGBColor(220, 40, 40),
+        (PointVerdict::Inconclusive, _) => RGBColor(240, 170, 40),
+        (PointVerdict::NoDesign, _) | (_, None) => RGBColor(200, 200, 200),
+        (PointVerdict::Stable, Some(v)) => rho_blue(v),
+    }
+}
+
+/// rho in [0, 1] on the stable points' scale.
+fn rho_blue(v: f64) -> plotters::style::RGBColor {
+    let s = (v.clamp(0.0, 1.0) * 200.0) as u8;
+    plotters::style::RGBColor(s, s, 255)
+}
+
+/// The (T_d, T_a) heatmap beside its colour bar (rho_local of stable points) and the verdict
+/// legend.
+fn heatmap<DB: plotters::prelude::DrawingBackend>(
+    r: &SweepResult,
+    root: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+    title: &str,
+    pad: f64,
+) -> std::result::Result<(), String> {
+    use plotters::prelude::*;
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let c = &r.config;
+    let (tmin, tmax) = (c.design_periods[0], *c.design_periods.last().expect("non-empty"));
+    let (amin, amax) = (c.actual_periods[0], *c.actual_periods.last().expect("non-empty"));
+    let step = |v: &[f64], fallback: f64| if v.len() > 1 { v[1] - v[0] } else { fallback };
+    let (dx, dy) = (step(&c.design_periods, pad * 2.0), step(&c.actual_periods, 0.01 * amin));
+    let (plot, side) = root.split_horizontally(740);
+    let mut chart = ChartBuilder::on(&plot)
+        .caption(format!("{title}: verdict per point"), ("sans-serif", 18))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(60)
+        .build_cartesian_2d(
+            (tmin - dx / 2.0)..(tmax + dx / 2.0),
+            (amin - dy / 2.0)..(amax + dy / 2.0),
+        )
+        .map_err(e)?;
+    chart
+        .configure_mesh()
+        .x_desc("design period T_d [s]")
+        .y_desc("actual period T_a [s]")
+        .draw()
+        .map_err(e)?;
+    chart
+        .draw_series(r.points.iter().map(|p| {
+            let corners = [
+                (p.t_design - dx / 2.0, p.t_actual - dy / 2.0),
+                (p.t_design + dx / 2.0, p.t_actual + dy / 2.0),
+            ];
+            Rectangle::new(corners, cell_colour(p).filled())
+        }))
+        .map_err(e)?;
+    colour_bar(&side).map_err(e)
+}
+
+/// rho_local from 0 (bottom) to 1 (top) for stable points, then one box per other verdict.
+fn colour_bar<DB: plotters::prelude::DrawingBackend>(
+    side: &plotters::prelude::DrawingArea<DB, plotters::coord::Shift>,
+) -> std::result::Result<(), plotters::drawing::DrawingAreaErrorKind<DB::ErrorType>> {
+    use plotters::prelude::*;
+    let font = ("sans-serif", 13);
+    let (x0, top, height) = (10, 60, 260);
+    side.draw(&Text::new("stable: rho_local", (x0, top - 20), font))?;
+    for k in 0..height {
+        let v = 1.0 - k as f64 / height as f64;
+        side.draw(&Rectangle::new(
+            [(x0, top + k), (x0 + 24, top + k + 1)],
+            rho_blue(v).filled(),
+        ))?;
+    }
+    side.draw(&Rectangle::new([(x0, top), (x0 + 24, top + height)], BLACK))?;
+    for (v, label) in [(1.0, "1.0"), (0.5, "0.5"), (0.0, "0.0")] {
+        let y = top + ((1.0 - v) * height as f64) as i32;
+        side.draw(&Text::new(label, (x0 + 30, y - 6), font))?;
+    }
+    let others = [
+        (RGBColor(220, 40, 40), "unstable (rho >= 1)"),
+        (RGBColor(240, 170, 40), "inconclusive"),
+        (RGBColor(200, 200, 200), "no design"),
+    ];
+    for (i, (colour, label)) in others.iter().enumerate() {
+        let y = top + height + 30 + 24 * i as i32;
+        side.draw(&Rectangle::new([(x0, y), (x0 + 24, y + 16)], colour.filled()))?;
+        side.draw(&Text::new(*label, (x0 + 30, y + 2), font))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::results::Verdict;
+
+    fn point(index: usize, t_design: f64, t_actual: f64, verdict: PointVerdict, rho: Option<f64>) -> SweepPoint {
+        SweepPoint {
+            index,
+            t_design,
+            t_actual,
+            design_verdict: Verdict::Feasible,
+            rho_local: rho,
+            rho_cross: rho,
+            cqlf: None,
+            pdlf: None,
+            verdict,
+            simulation: None,
+        }
+    }
+
+    /// Each verdict has its own colour (an inconclusive point is never drawn as stable), and
+    /// the colour bar and verdict legend are drawn beside the map.
+    #[test]
+    fn the_heatmap_colours_each_verdict_and_has_a_colour_bar() {
+        let config = crate::sweep::SweepConfig {
+            design: "d".into(),
+            design_periods: vec![0.01, 0.02],
+            actual_periods: vec![0.01, 0.02],
+            evaluation: crate::spec::Discretization::Zoh,
+            actuator: None,
+            simulate: None,
+        };
+        let points = vec![
+            point(0, 0.01, 0.01, PointVerdict::Stable, Some(0.5)),
+            point(1, 0.01, 0.02, PointVerdict::Unstable, Some(1.2)),
+            point(2, 0.02, 0.01, PointVerdict::Inconclusive, Some(0.9)),
+            point(3, 0.02, 0.02, PointVerdict::NoDesign, None),
+        ];
+        let svg = svg(&SweepResult::new("s.toml".into(), config, None, 4, points)).unwrap();
+        let fill = |c: plotters::style::RGBColor| format!("fill=\"#{:02X}{:02X}{:02X}\"", c.0, c.1, c.2);
+        let stable = fill(rho_blue(0.5));
+        for colour in [&stable, "fill=\"#DC2828\"", "fill=\"#F0AA28\"", "fill=\"#C8C8C8\""] {
+            assert!(svg.contains(colour), "no cell or legend filled {colour}");
+        }
+        for label in [
+            "stable: rho_local",
+            "unstable (rho &gt;= 1)",
+            "inconclusive",
+            "no design",
+        ] {
+            assert!(svg.contains(label), "legend lacks '{label}'");
+        }
+    }
 }
