@@ -112,7 +112,7 @@ class TSModel(Model):
             conditions), or the premises and boxes, ``{"z1": (lo, hi), ...}`` or
             ``[("z1", lo, hi), ...]`` (``("z1", "expr", lo, hi)`` to give an expression of the
             states): then ``rules = 2**p`` in tsfc's order (first premise varies slowest,
-            upper bound first), and the model can be simulated and has memberships.
+            upper bound first), and the model has memberships.
         states, inputs: signal names (default ``x1..xn``, ``u1..um``).
         period: ``None`` for continuous time, or the sampling period (s) of a model already
             written in discrete form.
