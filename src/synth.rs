@@ -121,10 +121,11 @@ pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) ->
     crate::linalg::sequential_kernels();
     let built = cond.build(model);
     let solved = crate::lmi::auto::solve_or_fall_back(solver, &built.problem)?;
+    let reference_ran = solved.by_fallback();
     let first = attempt_of(model, cond, &built, solved)?;
     // A converged answer that did not verify: the reference solver gets its own try.
     match solver.fallback() {
-        Some(reference) if !first.verified() && first.solver == solver.name() => {
+        Some(reference) if !first.verified() && !reference_ran => {
             let why = format!(
                 "{}'s answer (status '{}') did not verify; re-solved by {}",
                 solver.name(),

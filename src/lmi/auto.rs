@@ -37,8 +37,15 @@ pub struct Solved<'a> {
     pub solution: SdpSolution,
     /// Who answered (the solver, or its fallback).
     pub by: &'a dyn SdpSolver,
-    /// Why the fallback ran, when it did.
+    /// Why the fallback ran; `Some` exactly when it did.
     pub note: Option<String>,
+}
+
+impl Solved<'_> {
+    /// Whether the fallback produced this answer.
+    pub fn by_fallback(&self) -> bool {
+        self.note.is_some()
+    }
 }
 
 /// Solves with `solver`; when it stopped without a converged answer (an infeasibility

@@ -4,7 +4,7 @@
 use super::{LmiProblem, SdpSolution, SdpSolver};
 use crate::lmi::Factorization;
 use serde::Serialize;
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 /// `min c'x` subject to `F0_k + Σ_j x_j F_jk ⪰ 0` for every constraint `k`.
 #[derive(Debug, Clone, Serialize)]
@@ -94,18 +94,26 @@ impl SdpExport {
     }
 }
 
-/// A solver that solves with `inner` and keeps every problem it was given, in order.
+/// A solver that solves with `inner` and keeps every problem it was given, in order. Its
+/// fallback is `inner`'s, recorded into the same list, so a recorded synthesis takes the same
+/// path as an unrecorded one.
 pub struct Recording<'a> {
     inner: &'a dyn SdpSolver,
-    solved: Mutex<Vec<SdpExport>>,
+    solved: Arc<Mutex<Vec<SdpExport>>>,
+    fallback: Option<Box<Recording<'a>>>,
 }
 
 impl<'a> Recording<'a> {
-    /// Records the solves of `inner`.
+    /// Records the solves of `inner` (and of its fallback).
     pub fn new(inner: &'a dyn SdpSolver) -> Self {
+        Self::into_list(inner, Arc::default())
+    }
+
+    fn into_list(inner: &'a dyn SdpSolver, solved: Arc<Mutex<Vec<SdpExport>>>) -> Self {
         Recording {
             inner,
-            solved: Mutex::new(Vec::new()),
+            fallback: inner.fallback().map(|f| Box::new(Self::into_list(f, solved.clone()))),
+            solved,
         }
     }
 
@@ -127,6 +135,9 @@ impl SdpSolver for Recording<'_> {
         let record = SdpExport::new(problem, &solution, self.inner);
         self.solved.lock().unwrap_or_else(|e| e.into_inner()).push(record);
         Ok(solution)
+    }
+    fn fallback(&self) -> Option<&dyn SdpSolver> {
+        self.fallback.as_deref().map(|r| r as &dyn SdpSolver)
     }
 }
 
@@ -164,5 +175,22 @@ mod tests {
             }
         }
         assert_eq!(e.tsfc.status, sol.status.as_str());
+    }
+
+    /// A recorded solver keeps its fallback, and the fallback's solves are recorded too.
+    #[test]
+    fn the_fallback_is_kept_and_recorded() {
+        let starved = crate::lmi::auto::AutoSolver {
+            fast: crate::lmi::ipm::InteriorPointSolver {
+                max_iter: 1,
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let rec = Recording::new(&starved);
+        let solved = crate::lmi::auto::solve_or_fall_back(&rec, &crate::lmi::test_problems::tiny()).unwrap();
+        assert_eq!(solved.by.name(), "clarabel");
+        let solvers: Vec<String> = rec.take().into_iter().map(|e| e.tsfc.solver).collect();
+        assert_eq!(solvers, ["tsfc-ipm", "clarabel"]);
     }
 }

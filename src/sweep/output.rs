@@ -151,14 +151,18 @@ pub fn svg(r: &SweepResult) -> Result<String> {
     Ok(out)
 }
 
+/// Heatmap colours of the verdicts other than stable (stable points use [`rho_blue`]).
+const UNSTABLE: plotters::style::RGBColor = plotters::style::RGBColor(220, 40, 40);
+const INCONCLUSIVE: plotters::style::RGBColor = plotters::style::RGBColor(240, 170, 40);
+const NO_DESIGN: plotters::style::RGBColor = plotters::style::RGBColor(200, 200, 200);
+
 /// The colour of a heatmap cell: the verdict first (a stable point is never drawn like an
 /// inconclusive one), then, for stable points, rho_local on a blue scale (darker = smaller).
 fn cell_colour(p: &SweepPoint) -> plotters::style::RGBColor {
-    use plotters::style::RGBColor;
     match (p.verdict, p.rho_local) {
-        (PointVerdict::Unstable, _) => RGBColor(220, 40, 40),
-        (PointVerdict::Inconclusive, _) => RGBColor(240, 170, 40),
-        (PointVerdict::NoDesign, _) | (_, None) => RGBColor(200, 200, 200),
+        (PointVerdict::Unstable, _) => UNSTABLE,
+        (PointVerdict::Inconclusive, _) => INCONCLUSIVE,
+        (PointVerdict::NoDesign, _) | (_, None) => NO_DESIGN,
         (PointVerdict::Stable, Some(v)) => rho_blue(v),
     }
 }
@@ -234,9 +238,9 @@ fn colour_bar<DB: plotters::prelude::DrawingBackend>(
         side.draw(&Text::new(label, (x0 + 30, y - 6), font))?;
     }
     let others = [
-        (RGBColor(220, 40, 40), "unstable (rho >= 1)"),
-        (RGBColor(240, 170, 40), "inconclusive"),
-        (RGBColor(200, 200, 200), "no design"),
+        (UNSTABLE, "unstable (rho >= 1)"),
+        (INCONCLUSIVE, "inconclusive"),
+        (NO_DESIGN, "no design"),
     ];
     for (i, (colour, label)) in others.iter().enumerate() {
         let y = top + height + 30 + 24 * i as i32;
