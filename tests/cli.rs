@@ -975,3 +975,24 @@ fn a_nan_premise_is_a_spec_error_and_sinc_removes_it() {
     std::fs::write(&good, spec("sinc(x1)")).unwrap();
     tsfc().args(["simulate", good.to_str().unwrap()]).assert().code(0);
 }
+
+/// An A entry that is finite at every corner of the premise box but not inside it is refused
+/// naming the entry and the sample point (theory.md §12), not blamed on multi-affinity.
+#[test]
+fn an_entry_undefined_inside_the_box_is_refused_naming_the_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.toml");
+    // (s - 0.8)^2 - 0.01 is 0.03 at both corners and negative on (0.7, 0.9)
+    std::fs::write(
+        &bad,
+        "[signals]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\n[subsystems.p]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\npremises = [{ name = \"s\", expr = \"cos(x1)\", bounds = [0.6, 1] }]\nA = [[0, 1], [\"sqrt((s - 0.8)^2 - 0.01)\", 0]]\nB = [[0], [1]]\n[designs.tw]\nsubsystem = \"p\"\ntheorem = \"tanaka-wang\"\n",
+    )
+    .unwrap();
+    tsfc()
+        .args(["synth", bad.to_str().unwrap()])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("subsystems.p.A (row 2, column 1)"))
+        .stderr(predicate::str::contains("at the sample point s="))
+        .stderr(predicate::str::contains("NaN is not a finite number"));
+}

@@ -267,6 +267,11 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
     let samples: Vec<Vec<f64>> = (0..points)
         .map(|_| premises.iter().map(|pb| rng.random_range(pb.lo..=pb.hi)).collect())
         .collect();
+    // Defined on the whole box first (theory.md §12): a NaN inside is its own error, not a
+    // failure of multi-affinity.
+    if let Some((e, problem)) = first_undefined(&entries, &samples, &premises) {
+        return Err(spec_err(e, problem));
+    }
     let corners: Vec<Vec<f64>> = (0..1usize << p).map(corner_z).collect();
     let mut max_rel_error: f64 = 0.0;
     for e in &entries {
@@ -277,7 +282,6 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
             let blended: f64 = h.iter().zip(&at_corners).map(|(hi, v)| hi * v).sum();
             let direct = e.expr.eval(z);
             let rel = (direct - blended).abs() / scale;
-            // NaN counts as a failure
             if rel.is_nan() || rel > tolerance {
                 return Err(spec_err(
                     e,
@@ -545,6 +549,26 @@ pub fn entry_dependence(sub: &Subsystem) -> Vec<EntryDependence> {
             })
         })
         .collect()
+}
+
+/// The first entry that is not a usable number at one of the sample points, with the message.
+fn first_undefined<'a>(
+    entries: &[&'a Entry],
+    samples: &[Vec<f64>],
+    premises: &[PremiseBounds],
+) -> Option<(&'a Entry, String)> {
+    entries.iter().find_map(|e| {
+        samples.iter().find_map(|z| {
+            crate::limits::magnitude_problem(e.expr.eval(z)).map(|problem| {
+                let message = format!(
+                    "'{}' at the sample point {} inside the premise box: {problem} (every entry must be a number on the whole box)",
+                    e.expr.text(),
+                    fmt_point(premises, z)
+                );
+                (*e, message)
+            })
+        })
+    })
 }
 
 fn fmt_point(premises: &[PremiseBounds], z: &[f64]) -> String {
