@@ -24,12 +24,23 @@ pub use crate::report::{
 };
 pub use crate::sim::validate::{ValidateOptions, validate};
 pub use crate::spec::{load as load_spec, parse as parse_spec};
+pub use crate::synth::{CrossLoops, SynthOptions};
 
 /// Synthesizes the named designs (all when `designs` is empty) and verifies each answer
 /// independently of the solver; infeasible and unverified designs are verdicts in the result,
 /// not errors.
 pub fn synthesize(spec: &Spec, designs: &[String], solver: &dyn SdpSolver) -> Result<ResultsFile> {
     crate::synth::run(spec, designs, solver)
+}
+
+/// [`synthesize`] with a raised rule cap or the full cross-loop record.
+pub fn synthesize_with(
+    spec: &Spec,
+    designs: &[String],
+    solver: &dyn SdpSolver,
+    options: &SynthOptions,
+) -> Result<ResultsFile> {
+    crate::synth::run_with(spec, designs, solver, options)
 }
 
 /// Every SDP the solver was given for one design, in order (a decay search solves several).
@@ -45,7 +56,12 @@ pub struct DesignSdps {
 
 /// The SDPs of the named designs (all when empty), each design synthesized on its own with a
 /// solver that records what it is given: the input of the peer benchmark (`benches/peer/`).
-pub fn design_sdps(spec: &Spec, designs: &[String], solver: &dyn SdpSolver) -> Result<Vec<DesignSdps>> {
+pub fn design_sdps(
+    spec: &Spec,
+    designs: &[String],
+    solver: &dyn SdpSolver,
+    options: &SynthOptions,
+) -> Result<Vec<DesignSdps>> {
     let names: Vec<String> = crate::synth::select(spec, designs)?
         .iter()
         .map(|d| d.name.clone())
@@ -54,7 +70,7 @@ pub fn design_sdps(spec: &Spec, designs: &[String], solver: &dyn SdpSolver) -> R
     names
         .into_iter()
         .map(|design| {
-            crate::synth::run(spec, std::slice::from_ref(&design), &recording)?;
+            crate::synth::run_with(spec, std::slice::from_ref(&design), &recording, options)?;
             Ok(DesignSdps {
                 design,
                 spec: spec.file.display().to_string(),

@@ -36,14 +36,56 @@ pub fn select<'a>(spec: &'a Spec, names: &[String]) -> Result<Vec<&'a DesignSpec
         .collect()
 }
 
-/// Synthesizes and verifies the named designs (all when empty): the results file.
+/// How much of each design's cross-loop record (`A_i − B_i K_j`, i ≠ j: r(r−1) loops) a
+/// results file keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CrossLoops {
+    /// The largest real part and modulus and the least stable loop (the default).
+    #[default]
+    Summary,
+    /// Also every cross loop's poles.
+    Full,
+}
+
+/// Settings of a `synth` run beyond the solver.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SynthOptions {
+    /// Largest rule count of a designed subsystem (`--max-rules`; default
+    /// [`crate::limits::MAX_DESIGN_RULES`]).
+    pub max_rules: usize,
+    /// What the results file keeps of the cross loops (`--cross-loops`).
+    pub cross_loops: CrossLoops,
+}
+
+impl Default for SynthOptions {
+    fn default() -> Self {
+        SynthOptions {
+            max_rules: crate::limits::MAX_DESIGN_RULES,
+            cross_loops: CrossLoops::Summary,
+        }
+    }
+}
+
+/// Synthesizes and verifies the named designs (all when empty) with the default options.
 pub fn run(spec: &Spec, names: &[String], solver: &dyn SdpSolver) -> Result<ResultsFile> {
+    run_with(spec, names, solver, &SynthOptions::default())
+}
+
+/// Synthesizes and verifies the named designs (all when empty): the results file.
+pub fn run_with(spec: &Spec, names: &[String], solver: &dyn SdpSolver, options: &SynthOptions) -> Result<ResultsFile> {
     let selected = select(spec, names)?;
     let models = models(spec)?;
-    let designs = selected
+    let mut designs = selected
         .iter()
-        .map(|d| synthesize(spec, d, &models[d.subsystem], solver))
+        .map(|d| synthesize_capped(spec, d, &models[d.subsystem], solver, options.max_rules))
         .collect::<Result<Vec<_>>>()?;
+    if options.cross_loops == CrossLoops::Summary {
+        designs
+            .iter_mut()
+            .filter_map(|d| d.verification.as_mut())
+            .for_each(Verification::summarize_cross_loops);
+    }
     let mut results = ResultsFile {
         schema_version: SCHEMA_VERSION,
         tsfc_version: env!("CARGO_PKG_VERSION").to_string(),
@@ -220,7 +262,18 @@ fn rows_of(m: &faer::Mat<f64>) -> Rows {
 /// Synthesizes one design on its model and verifies the answer: the design's entry in the
 /// results file (infeasible and unverified designs are verdicts, not errors).
 pub fn synthesize(spec: &Spec, design: &DesignSpec, model: &TsModel, solver: &dyn SdpSolver) -> Result<DesignResult> {
-    refuse_unusable(spec, design, model)?;
+    synthesize_capped(spec, design, model, solver, crate::limits::MAX_DESIGN_RULES)
+}
+
+/// [`synthesize`] with a rule cap other than the default.
+fn synthesize_capped(
+    spec: &Spec,
+    design: &DesignSpec,
+    model: &TsModel,
+    solver: &dyn SdpSolver,
+    max_rules: usize,
+) -> Result<DesignResult> {
+    refuse_unusable(spec, design, model, max_rules)?;
     let period = model.time.period();
     let (theorem, alpha_search) = alpha_search(&design.theorem, model, solver)?;
     let cond = condition(&theorem, model);
@@ -333,17 +386,16 @@ fn premise_info(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Vec<Premis
 
 /// Designs that cannot be posed: a measured external input that B cannot cancel (theory.md
 /// §2; refused rather than ignored) and MPC weights that are not positive.
-fn refuse_unusable(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Result<()> {
+fn refuse_unusable(spec: &Spec, design: &DesignSpec, model: &TsModel, cap: usize) -> Result<()> {
     let sub = &spec.subsystems[design.subsystem];
     let rules = model.rules.len();
-    if rules > crate::limits::MAX_DESIGN_RULES {
-        let cap = crate::limits::MAX_DESIGN_RULES;
+    if rules > cap {
         return Err(TsfcError::Spec {
             file: spec.file.clone(),
             key: format!("designs.{}", design.name),
             location: None,
             message: format!(
-                "subsystems.{} has {rules} rules: the design conditions pair every two rules, {} LMIs, beyond the cap of {cap} rules ({} pair LMIs); fewer premises make fewer rules (`tsfc rules` shows the redundant ones)",
+                "subsystems.{} has {rules} rules: the design conditions pair every two rules, {} LMIs, beyond the cap of {cap} rules ({} pair LMIs; `synth --max-rules` raises it); fewer premises make fewer rules (`tsfc rules` shows the redundant ones)",
                 sub.name,
                 rules * (rules + 1) / 2,
                 cap * (cap + 1) / 2

@@ -111,7 +111,11 @@ fn synth_quad_writes_results_and_exits_0() {
     assert!(v["worst_margin"].as_f64().unwrap() > 0.0);
     assert_eq!(v["lmis_checked"], 37);
     assert_eq!(v["local_poles"].as_array().unwrap().len(), 8);
-    assert_eq!(v["cross_poles"].as_array().unwrap().len(), 56);
+    // the 56 cross loops are summarized unless --cross-loops full asks for them
+    assert!(v["cross_poles"].is_null());
+    let worst = &v["worst_cross_loop"];
+    assert_ne!(worst["rule"], worst["gain"]);
+    assert_eq!(worst["max_real"], v["max_cross_real"]);
     assert!(
         v["local_poles"][0]["poles"][0].as_array().unwrap().len() == 2,
         "poles are [re, im]"
@@ -996,3 +1000,84 @@ fn an_entry_undefined_inside_the_box_is_refused_naming_the_point() {
         .stderr(predicate::str::contains("at the sample point s="))
         .stderr(predicate::str::contains("NaN is not a finite number"));
 }
+
+/// `--cross-loops full` keeps every cross loop's poles (r(r−1) of them); `--max-rules` lowers
+/// (or raises) the rule cap, and a design beyond it is refused naming the flag.
+#[test]
+fn cross_loops_are_summarized_unless_asked_and_the_rule_cap_is_a_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("p.toml");
+    std::fs::write(
+        &spec,
+        "[signals]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\n[subsystems.p]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\npremises = [{ name = \"s\", expr = \"cos(x1)\", bounds = [0.6, 1] }, { name = \"c\", expr = \"cos(x2)\", bounds = [0.5, 1] }]\nA = [[0, \"c\"], [\"9.8*s\", 0]]\nB = [[0], [\"1 + s\"]]\n[designs.tw]\nsubsystem = \"p\"\ntheorem = \"tanaka-wang\"\n",
+    )
+    .unwrap();
+    let synth = |extra: &[&str]| {
+        let out = tsfc()
+            .args(["synth", spec.to_str().unwrap(), "--json"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["designs"][0]["verification"].clone()
+    };
+    let summary = synth(&[]);
+    assert!(summary["cross_poles"].is_null());
+    let full = synth(&["--cross-loops", "full"]);
+    let loops = full["cross_poles"].as_array().unwrap();
+    assert_eq!(loops.len(), 4 * 3);
+    let worst = loops
+        .iter()
+        .map(|l| l["max_real"].as_f64().unwrap())
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(summary["worst_cross_loop"]["max_real"].as_f64().unwrap(), worst);
+    tsfc()
+        .args(["synth", spec.to_str().unwrap(), "--max-rules", "2"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("4 rules"))
+        .stderr(predicate::str::contains("--max-rules"));
+}
+
+/// `simulate --signals` plots the chosen recorded columns in `signals.svg`, one panel each;
+/// a signal that was not recorded, or `--signals` without `-o`, is a usage error naming it.
+#[test]
+fn simulate_signals_plots_the_chosen_columns() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = dir.path().join("p.toml");
+    std::fs::write(
+        &spec,
+        "[signals]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\n[subsystems.p]\nstates = [\"x1\", \"x2\"]\ninputs = [\"u\"]\npremises = [{ name = \"s\", expr = \"sinc(x1)\", bounds = [0.6, 1] }]\nA = [[0, 1], [\"9.8*s\", 0]]\nB = [[0], [1]]\n[designs.tw]\nsubsystem = \"p\"\ntheorem = \"tanaka-wang\"\n[plants.nl]\nstates = [\"x1\", \"x2\"]\ndynamics = { x1 = \"x2\", x2 = \"9.8*sin(x1) + u\" }\n[scenarios.rest]\nduration = 1\nplant = \"nl\"\ninitial = { x1 = 0.3 }\n[[scenarios.rest.runs]]\nlabel = \"tw\"\ndesigns = [\"tw\"]\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let s = spec.to_str().unwrap();
+    tsfc()
+        .args(["simulate", s, "-o", out.to_str().unwrap(), "--signals", "x2,cmd.u"])
+        .assert()
+        .code(0);
+    let svg = std::fs::read_to_string(out.join("signals.svg")).unwrap();
+    let captions = svg.matches("\nx2\n</text>").count() + svg.matches("\ncmd.u\n</text>").count();
+    assert!(captions >= 2, "one panel per chosen signal");
+    tsfc()
+        .args([
+            "simulate",
+            s,
+            "-o",
+            dir.path().join("o2").to_str().unwrap(),
+            "--signals",
+            "x9",
+        ])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("--signals: 'x9' is not a recorded signal"))
+        .stderr(predicate::str::contains("x1, x2"));
+    assert!(!dir.path().join("o2").exists());
+    tsfc()
+        .args(["simulate", s, "--signals", "x1"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("needs -o DIR"));
+}
+

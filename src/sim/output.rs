@@ -430,8 +430,37 @@ fn safe(label: &str) -> String {
         .collect()
 }
 
+/// The chosen signals (any recorded column), one panel each, every run overlaid, with the
+/// signal's reference dashed where it has one.
+fn signals_svg(r: &SimReport, signals: &[String]) -> Result<String> {
+    let panels: Vec<(String, String, Option<String>)> = signals
+        .iter()
+        .map(|s| {
+            let reference = format!("ref.{s}");
+            let has_ref = r.runs.iter().any(|run| run.columns.contains(&reference));
+            let caption = if has_ref {
+                format!("{s} (dashed: reference)")
+            } else {
+                s.clone()
+            };
+            (caption, s.clone(), has_ref.then_some(reference))
+        })
+        .collect();
+    panels_svg(r, &format!("{}: chosen signals", r.scenario), &panels)
+}
+
+/// The first of `signals` that no run recorded, with the columns that were recorded.
+pub fn unrecorded_signal<'a>(r: &SimReport, signals: &'a [String]) -> Option<(&'a str, Vec<String>)> {
+    let missing = signals
+        .iter()
+        .find(|s| !r.runs.iter().any(|run| run.columns.contains(s)))?;
+    let recorded = r.runs.first().map_or(Vec::new(), |run| run.columns[1..].to_vec());
+    Some((missing.as_str(), recorded))
+}
+
 /// Writes everything into `dir` as one set (`io::write_files_atomic`); returns the files.
-pub fn write_all(r: &SimReport, dir: &Path) -> Result<Vec<PathBuf>> {
+/// `signals` (may be empty) adds `signals.svg`, one panel per chosen recorded column.
+pub fn write_all(r: &SimReport, dir: &Path, signals: &[String]) -> Result<Vec<PathBuf>> {
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
     let mut put = |name: String, bytes: &[u8]| -> Result<()> {
         files.push((name, bytes.to_vec()));
@@ -478,6 +507,9 @@ pub fn write_all(r: &SimReport, dir: &Path) -> Result<Vec<PathBuf>> {
             "rotors.svg".into(),
             panels_svg(r, &format!("{}: rotor speeds", r.scenario), &rotors)?.as_bytes(),
         )?;
+    }
+    if !signals.is_empty() {
+        put("signals.svg".into(), signals_svg(r, signals)?.as_bytes())?;
     }
     for run in &r.runs {
         put(

@@ -90,8 +90,15 @@ pub struct Verification {
     pub bounds: Vec<BoundCheck>,
     /// Poles of the local loops `A_i − B_i K_i`.
     pub local_poles: Vec<LoopPoles>,
-    /// Poles of the cross loops `A_i − B_i K_j`, i ≠ j (not certified individually).
-    pub cross_poles: Vec<LoopPoles>,
+    /// Poles of every cross loop `A_i − B_i K_j`, i ≠ j (not certified individually): r(r−1)
+    /// loops, so a results file keeps them only on request (`synth --cross-loops full`), else
+    /// null with the summary below.
+    #[serde(default)]
+    pub cross_poles: Option<Vec<LoopPoles>>,
+    /// The least stable cross loop (largest real part in continuous time, largest modulus in
+    /// discrete time); null for one rule.
+    #[serde(default)]
+    pub worst_cross_loop: Option<LoopPoles>,
     /// Largest real part over the local loops.
     pub max_local_real: f64,
     /// Largest real part over the cross loops.
@@ -180,6 +187,15 @@ pub fn verify(claim: &Claim, rebuild: Option<&[RequiredLmi]>) -> Result<Verifica
     }
     let fold = |v: &[LoopPoles], f: fn(&LoopPoles) -> f64, init: f64| v.iter().map(f).fold(init, f64::max);
     let region = region_check(claim, &local_poles, &cross_poles);
+    let measure: fn(&LoopPoles) -> f64 = if claim.discrete() {
+        |p| p.max_modulus
+    } else {
+        |p| p.max_real
+    };
+    let worst_cross_loop = cross_poles
+        .iter()
+        .max_by(|a, b| measure(a).total_cmp(&measure(b)))
+        .cloned();
     let passed = !lmis.is_empty()
         && lmis.iter().all(|c| c.passed)
         && bounds.iter().all(|b| b.passed)
@@ -202,12 +218,18 @@ pub fn verify(claim: &Claim, rebuild: Option<&[RequiredLmi]>) -> Result<Verifica
         theorem_rebuild,
         bounds,
         local_poles,
-        cross_poles,
+        cross_poles: Some(cross_poles),
+        worst_cross_loop,
         region,
     })
 }
 
 impl Verification {
+    /// Drops the list of every cross loop's poles, keeping the maxima and the worst loop.
+    pub fn summarize_cross_loops(&mut self) {
+        self.cross_poles = None;
+    }
+
     /// Every check that failed, by level, naming the condition.
     pub fn failures(&self) -> Vec<String> {
         let mut out: Vec<String> = self

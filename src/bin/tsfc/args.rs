@@ -159,6 +159,10 @@ pub struct SimulateArgs {
     /// Allowed saturation time per run, s (exit 1 when a run saturates longer).
     #[arg(long, value_name = "SECONDS")]
     pub max_saturation: Option<f64>,
+    /// Also plot these recorded signals (comma-separated time-series columns: states, inputs,
+    /// cmd.U, ...) in signals.svg, one panel each (needs -o).
+    #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
+    pub signals: Vec<String>,
 }
 
 /// `OUTPUT=TOL` with a finite TOL > 0.
@@ -333,6 +337,20 @@ pub struct SynthArgs {
     /// peer benchmark (each design is solved once more on its own for it).
     #[arg(long, value_name = "DIR")]
     pub export_sdp: Option<PathBuf>,
+    /// Largest rule count of a designed subsystem (the pair conditions grow with its square).
+    #[arg(long, value_name = "N", default_value_t = tsfc::limits::MAX_DESIGN_RULES)]
+    pub max_rules: usize,
+    /// What the results file keeps of the cross loops A_i - B_i K_j (i != j): their largest
+    /// real part and modulus and the least stable loop, or also every loop's poles.
+    #[arg(long, value_enum, default_value_t = CrossLoopsArg::Summary)]
+    pub cross_loops: CrossLoopsArg,
+}
+
+/// `--cross-loops`.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum CrossLoopsArg {
+    Summary,
+    Full,
 }
 
 #[derive(Debug, clap::Args)]

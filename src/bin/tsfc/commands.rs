@@ -68,13 +68,20 @@ fn synth(a: SynthArgs) -> Result<u8> {
         SolverArg::Clarabel => &clarabel,
         SolverArg::Ipm => &ipm,
     };
-    let results = tsfc::synthesize(&spec, &a.designs, solver)?;
+    let options = tsfc::SynthOptions {
+        max_rules: a.max_rules,
+        cross_loops: match a.cross_loops {
+            CrossLoopsArg::Summary => tsfc::CrossLoops::Summary,
+            CrossLoopsArg::Full => tsfc::CrossLoops::Full,
+        },
+    };
+    let results = tsfc::synthesize_with(&spec, &a.designs, solver, &options)?;
     let text = to_json(&results)?;
     if let Some(out) = &a.output {
         io::write_atomic(out, text.as_bytes())?;
     }
     if let Some(dir) = &a.export_sdp {
-        let exports = tsfc::design_sdps(&spec, &a.designs, solver)?;
+        let exports = tsfc::design_sdps(&spec, &a.designs, solver, &options)?;
         let files = exports
             .iter()
             .map(|e| Ok((format!("{}.sdp.json", e.design), to_json(e)?)))
@@ -151,8 +158,20 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
     if !extra.is_empty() {
         report.require(&extra);
     }
+    if !a.signals.is_empty() && a.output.is_none() {
+        return Err(tsfc::TsfcError::Usage(
+            "--signals chooses what signals.svg plots: it needs -o DIR".into(),
+        ));
+    }
+    if let Some((s, recorded)) = tsfc::sim::output::unrecorded_signal(&report, &a.signals) {
+        return Err(tsfc::TsfcError::Usage(format!(
+            "--signals: '{s}' is not a recorded signal of scenario '{}'; recorded: {}",
+            report.scenario,
+            recorded.join(", ")
+        )));
+    }
     if let Some(dir) = &a.output {
-        let files = tsfc::sim::output::write_all(&report, dir)?;
+        let files = tsfc::sim::output::write_all(&report, dir, &a.signals)?;
         if !a.json {
             println!("{} files written to {}", files.len(), dir.display());
         }
