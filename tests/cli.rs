@@ -1081,3 +1081,49 @@ fn simulate_signals_plots_the_chosen_columns() {
         .stderr(predicate::str::contains("needs -o DIR"));
 }
 
+/// `measured_actuator = true` (theory.md §11): the law reads the thrust the rotor chain
+/// applies instead of its lag-model estimate, so the recorded actuator value is the applied
+/// U1 at every output row (the continuous law evaluates at each), while the estimating run
+/// differs from it; the measured run flies with every requirement met. Without an actuator
+/// chain there is nothing to measure: a spec error naming the key.
+#[test]
+fn a_measured_actuator_replaces_the_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let quad = std::fs::read_to_string("specs/quad.toml").unwrap();
+    let scenario = |name: &str, extra: &str| {
+        format!(
+            "\n[scenarios.{name}]\nduration = 20\nplant = [\"attitude\", \"altitude\"]\n{extra}references = {{ z = [[0, -4]], phi = [[1, 0.5], [6, -0.5], [11, 0]], theta = [[3, 0.5], [8, 0]], psi = [[2, -0.3]] }}\nsettle = true\nmax_saturation = 0\nmeasured_actuator = true\n[[scenarios.{name}.runs]]\nlabel = \"measured\"\ndesigns = [\"attitude_fly\", \"altitude_lag_fly\"]\n"
+        )
+    };
+    let spec = dir.path().join("quad.toml");
+    std::fs::write(
+        &spec,
+        format!("{quad}{}", scenario("measured", "actuator = \"rotors\"\n")),
+    )
+    .unwrap();
+    let s = spec.to_str().unwrap();
+    flown(&[s, "--scenario", "measured"], 8);
+    let out = dir.path().join("out");
+    tsfc()
+        .args(["simulate", s, "--scenario", "measured", "-o"])
+        .arg(&out)
+        .assert()
+        .code(0);
+    let text = std::fs::read_to_string(out.join("timeseries_measured.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    let (applied, used) = (col("U1"), col("altitude_lag_fly.act_U1"));
+    for line in lines {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        assert!((v[applied] - v[used]).abs() <= 1e-9 * v[applied].abs(), "{line}");
+    }
+
+    let bad = dir.path().join("bad.toml");
+    std::fs::write(&bad, format!("{quad}{}", scenario("unmeasurable", ""))).unwrap();
+    tsfc()
+        .args(["simulate", bad.to_str().unwrap(), "--scenario", "unmeasurable"])
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("scenarios.unmeasurable.measured_actuator"));
+}

@@ -73,6 +73,9 @@ pub struct Controller {
     /// The actuator in the design model (theory.md §11): the law runs its lag model on the
     /// command to estimate the actuator outputs `û_a` its gains multiply.
     actuator: Option<Actuator>,
+    /// Where the law reads measured actuator outputs instead of its estimates (the plant's
+    /// applied inputs in the environment; scenario `measured_actuator`), when it does.
+    measured: Option<Vec<usize>>,
     ff_override: Vec<Option<f64>>,
     /// Bounds on the total input (an MPC's or a constrained design's `input_bounds`),
     /// enforced by clamping.
@@ -108,8 +111,8 @@ pub struct Evaluation {
     pub clamped: bool,
     /// Whether an online step fell back to the last verified gains.
     pub fallback: bool,
-    /// The actuator estimates `û_a` the law used (empty unless the actuator is in the
-    /// design model).
+    /// The actuator outputs `û_a` the law used, estimated or measured (empty unless the
+    /// actuator is in the design model).
     pub estimates: Vec<f64>,
 }
 
@@ -225,6 +228,7 @@ impl Controller {
             input_names: sub.inputs.clone(),
             vertex_abc,
             actuator,
+            measured: None,
             ff_override: ff,
             input_bounds,
             online: online_mpc,
@@ -232,6 +236,24 @@ impl Controller {
             stats: OnlineStats::default(),
             online_solver: (online == Some(OnlineSolver::Ipm)).then(WarmStarted::default),
         })
+    }
+
+    /// The law reads the actuator outputs measured on the plant (its applied inputs, which
+    /// start at `input_offset` in the environment) instead of its lag-model estimates
+    /// (theory.md §11); nothing changes for a design without the actuator in its model.
+    pub fn measure_actuator(&mut self, input_offset: usize) {
+        if self.actuator.is_some() {
+            self.measured = Some(self.inputs.iter().map(|&i| input_offset + i).collect());
+        }
+    }
+
+    /// The actuator outputs the law uses: measured where the scenario measures them, else
+    /// the estimates at the head of the controller state.
+    fn actuator_values(&self, env: &[f64], state: &[f64]) -> Vec<f64> {
+        match &self.measured {
+            Some(idx) => idx.iter().map(|&i| env[i]).collect(),
+            None => state[..self.n_actuator()].to_vec(),
+        }
     }
 
     /// Number of controller states `[û_a; ξ]`.
@@ -280,7 +302,8 @@ impl Controller {
             .collect();
         let na = self.n_actuator();
         if let Some(act) = self.actuator {
-            x.extend((0..na).map(|k| state[k] - actuator::steady_output(act, ff[k])));
+            let ua = self.actuator_values(env, state);
+            x.extend((0..na).map(|k| ua[k] - actuator::steady_output(act, ff[k])));
         }
         x.extend_from_slice(&state[na..]);
         x
@@ -515,7 +538,7 @@ impl Controller {
             outside,
             clamped,
             fallback,
-            estimates: state[..self.n_actuator()].to_vec(),
+            estimates: self.actuator_values(env, state),
         }
     }
 }

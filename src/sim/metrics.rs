@@ -193,6 +193,7 @@ mod tests {
             output_step: 0.01,
             divergence: 1e3,
             anti_windup: false,
+            measured_actuator: false,
             requirements: Default::default(),
             runs: vec![],
         }

@@ -321,6 +321,13 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
                     run.online.then_some(run.online_solver),
                 )?);
                 ctrls.last_mut().expect("just pushed").certified = certified;
+                if scenario.measured_actuator {
+                    let l = &plant.layout;
+                    ctrls
+                        .last_mut()
+                        .expect("just pushed")
+                        .measure_actuator(l.n_states + l.n_derived);
+                }
                 if let Some(&(_, p)) = run.periods.iter().find(|(k, _)| *k == pos) {
                     ctrls.last_mut().expect("just pushed").period = Some(p);
                 }

@@ -61,6 +61,7 @@ pub struct RawScenario {
     pub rtol: Option<SValue>,
     pub atol: Option<SValue>,
     pub anti_windup: Option<bool>,
+    pub measured_actuator: Option<bool>,
     #[serde(default)]
     pub tolerances: IndexMap<String, SValue>,
     pub settle: Option<bool>,
@@ -272,6 +273,9 @@ pub struct Scenario {
     /// Conditional integration: integral states hold while their controller's inputs are
     /// saturated (input limits, rotor clamps, MPC input bounds).
     pub anti_windup: bool,
+    /// Controllers whose design model contains the actuator (theory.md §11) read its outputs
+    /// measured on the plant (the rotor chain's applied inputs) instead of estimating them.
+    pub measured_actuator: bool,
     /// What every run must achieve for `simulate` to exit 0.
     pub requirements: super::Requirements,
     /// The runs.
@@ -547,6 +551,7 @@ impl Ctx<'_> {
             output_step,
             divergence,
             anti_windup: rs.anti_windup.unwrap_or(false),
+            measured_actuator: sc.measured_actuator(rs, actuator)?,
             requirements: sc.requirements(rs, &plant_states, &plant_signals)?,
             runs: sc.runs(rs)?,
         })
@@ -788,6 +793,20 @@ impl ScenarioParser<'_> {
                     })?,
             ),
         })
+    }
+
+    /// `measured_actuator = true` needs an actuator chain whose outputs can be measured:
+    /// without one the applied input is the clipped command itself (no lag to measure).
+    fn measured_actuator(&self, rs: &RawScenario, actuator: Option<usize>) -> Result<bool> {
+        let measured = rs.measured_actuator.unwrap_or(false);
+        if measured && actuator.is_none() {
+            return Err(self.ctx.err(
+                format!("{}.measured_actuator", self.key),
+                None,
+                "measured_actuator = true needs the scenario's `actuator` (a rotor chain whose applied inputs are measured); without one the plant has no actuator output to measure".to_string(),
+            ));
+        }
+        Ok(measured)
     }
 
     /// Constant external signals, except those the actuator computes.
