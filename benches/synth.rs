@@ -33,39 +33,58 @@ fn quad_designs(c: &mut Criterion) {
     g.finish();
 }
 
-/// One solve and verification of a constrained design (theory.md §10) next to its
-/// unconstrained counterpart on the same model: the cost of the limits per solve (the
-/// decay search multiplies it by its solve count, reported by synth).
+/// One solve and verification of a constrained design (theory.md §10) next to the same
+/// theorem at the same decay with the constraints removed: the cost of the limits per solve
+/// (a decay search multiplies it by its solve count, reported by synth), on Clarabel and on
+/// the default solver (tsfc-ipm, Clarabel as fallback).
 fn constrained_designs(c: &mut Criterion) {
     let spec = spec::load(Path::new("specs/quad.toml")).unwrap();
     let models = synth::models(&spec).unwrap();
-    let solver = ClarabelSolver::default();
+    let clarabel = ClarabelSolver::default();
+    let auto = tsfc::AutoSolver::default();
+    let solvers: [(&str, &dyn SdpSolver); 2] = [("clarabel", &clarabel), ("auto", &auto)];
     let mut g = c.benchmark_group("synth/constrained");
     g.sample_size(10);
     for (name, alpha) in [
-        ("attitude_wide_tw", None),
         ("attitude_fly", Some(2.0)),
-        ("altitude_tw", None),
         ("altitude_fly", Some(0.3)),
+        ("attitude_pdlf_fly", None),
+        ("altitude_pdlf_fly", None),
     ] {
         let d = spec.designs.iter().find(|d| d.name == name).unwrap();
-        let mut t = d.theorem.clone();
+        let mut constrained = d.theorem.clone();
         if let (
             TheoremSpec::TanakaWang {
                 alpha: a, constraints, ..
             },
             Some(v),
-        ) = (&mut t, alpha)
+        ) = (&mut constrained, alpha)
         {
             *a = v;
             constraints.decay_search = false;
         }
+        let mut free = constrained.clone();
+        match &mut free {
+            TheoremSpec::TanakaWang { constraints, .. } | TheoremSpec::KlugPdlf { constraints, .. } => {
+                *constraints = Default::default()
+            }
+            _ => unreachable!("{name} is a Theorem 1 or 4 design"),
+        }
         let m = &models[d.subsystem];
-        let cond = tsfc::theorems::condition(&t, m);
-        assert!(synth::attempt(m, cond.as_ref(), &solver).unwrap().verified(), "{name}");
-        g.bench_function(name, |b| {
-            b.iter(|| black_box(synth::attempt(m, cond.as_ref(), &solver).unwrap()))
-        });
+        for (kind, t) in [("constrained", &constrained), ("unconstrained", &free)] {
+            let cond = tsfc::theorems::condition(t, m);
+            for (sname, solver) in solvers {
+                let a = synth::attempt(m, cond.as_ref(), solver).unwrap();
+                assert!(a.verified(), "{name} {kind} {sname}");
+                eprintln!(
+                    "{name} {kind} {sname}: {:?} after {} iterations",
+                    a.status, a.iterations
+                );
+                g.bench_function(format!("{name}/{kind}/{sname}"), |b| {
+                    b.iter(|| black_box(synth::attempt(m, cond.as_ref(), solver).unwrap()))
+                });
+            }
+        }
     }
     g.finish();
 }

@@ -363,3 +363,62 @@ box = true
     });
     assert!(f.iter().any(|m| m.contains("max |x(k+1)|")), "{f:#?}");
 }
+
+/// Feng MPC whose box bound is active at its optimum (theory.md §10): a two-state model whose
+/// premise x1 ∈ [−1, 1] bounds |x1(k+1)| ≤ 1 on the invariant ellipsoid. From x0 = (0.37,
+/// 0.37) the unconstrained optimum would leave the box, so the bound costs: γ rises (57.9 →
+/// 74.1 measured) and the peak equals the bound up to the SDP's tightening (1e-5 relative).
+/// The design verifies; a bound edited just below the peak is rejected.
+#[test]
+fn an_mpc_box_bound_active_at_its_optimum_is_met_and_verified() {
+    let src = |boxed: bool| {
+        format!(
+            r#"
+[signals]
+states = ["x1", "x2"]
+inputs = ["u"]
+[subsystems.s]
+time = "discrete"
+period = 1
+discretization = "euler"
+states = ["x1", "x2"]
+inputs = ["u"]
+premises = [{{ name = "z", expr = "x1", bounds = [-1, 1] }}]
+A = [[1, 0.5], ["0.1*z", 1]]
+B = [[0], ["1 + 0.2*z"]]
+[designs.m]
+subsystem = "s"
+theorem = "feng-mpc"
+x0 = [0.37, 0.37]
+Q = [[1, 0], [0, 1]]
+R = [[1]]
+box = {boxed}
+"#
+        )
+    };
+    let gamma = |d: &DesignResult| d.mpc.as_ref().unwrap().gamma;
+    let free = run(&src(false));
+    let boxed = run(&src(true));
+    let (f, b) = (design(&free, "m"), design(&boxed, "m"));
+    assert_eq!(b.verdict, Verdict::Feasible);
+    assert!(
+        gamma(b) > 1.2 * gamma(f),
+        "the bound is active: {} vs {}",
+        gamma(b),
+        gamma(f)
+    );
+    let v = b.verification.as_ref().unwrap();
+    let peaks: Vec<f64> = v
+        .bounds
+        .iter()
+        .filter(|c| c.label.contains("max |x1(k+1)|"))
+        .map(|c| c.peak)
+        .collect();
+    let peak = peaks.iter().copied().fold(0.0, f64::max);
+    assert!(peaks.len() == 3 && (1.0 - 2e-5..=1.0).contains(&peak), "{peaks:?}");
+    assert!(reverify(b).unwrap().passed);
+    let f = corrupted(b, |d| {
+        d.mpc.as_mut().unwrap().output_bounds.insert("x1".into(), 0.9999);
+    });
+    assert!(f.iter().any(|m| m.contains("max |x1(k+1)|")), "{f:#?}");
+}

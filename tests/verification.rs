@@ -347,3 +347,44 @@ fn d_region_with_a_decay_rate_is_verified_and_a_raised_claim_rejected() {
     };
     rejected(&faster, "alpha = 40");
 }
+
+/// A corruption that only a pair condition catches (theory.md §4): on the scalar vertices
+/// (a, b) = (1, 1) and (0.01, 0.1), the gains k = (1.1, 0.11) make each rule's own loop stable
+/// (a_i − b_i k_i = −0.1, −0.001) while the pair sum a_1 + a_2 − b_1 k_2 − b_2 k_1 = 0.79 is
+/// positive. The verifier must reject it at the pair (and at the blend), not at a rule.
+#[test]
+fn a_corruption_caught_only_by_the_pair_condition() {
+    let model = TsModel::from_vertices(
+        "pair",
+        vec![(mat(&[&[1.0]]), mat(&[&[1.0]])), (mat(&[&[0.01]]), mat(&[&[0.1]]))],
+    );
+    let good = verified(
+        &model,
+        &TanakaWang {
+            relaxation: Relaxation::TanakaWang,
+            alpha: 0.0,
+            ellipsoid: None,
+        },
+    );
+    let mut bad = good.clone();
+    bad.gains = vec![mat(&[&[1.1]]), mat(&[&[0.11]])];
+    let v = verify(&bad, None).unwrap();
+    assert!(!v.passed);
+    let failed: Vec<&str> = v.lmis.iter().filter(|c| !c.passed).map(|c| c.label.as_str()).collect();
+    assert!(
+        !failed.is_empty() && failed.iter().all(|l| l.contains("pair (1, 2)")),
+        "{failed:#?}"
+    );
+    let rules: Vec<_> = v
+        .lmis
+        .iter()
+        .filter(|c| c.label.contains("closed loop, rule"))
+        .collect();
+    assert!(
+        rules.len() == 2 && rules.iter().all(|c| c.passed),
+        "each rule's own loop is stable: {:#?}",
+        v.lmis
+    );
+    rejected(&bad, "pair (1, 2)");
+    rejected(&bad, "blended closed loop failed");
+}

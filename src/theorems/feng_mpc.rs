@@ -190,13 +190,19 @@ fn build_common(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> (MpcVars,
     (MpcVars { x, ys, gamma, uc, z }, lmis, pairs_dropped)
 }
 
-/// `bound² − E_kk ≥ 0` for each diagonal entry of a bound matrix (input or output bounds),
-/// with the bounds divided by `scale` (the online problem is solved on x/‖x‖).
+/// Relative margin by which the SDP tightens every input and output bound. An active bound
+/// is met by the solver only to its accuracy, and the verifier's peak `√(g X g')` from
+/// `K = Y X⁻¹` amplifies that (measured: 1.000001 of 1 on an active state bound, past the
+/// verifier's 1e-6 slack); 1e-5 leaves room for it and costs nothing a user can see.
+const BOUND_MARGIN: f64 = 1e-5;
+
+/// `(bound (1 − margin))² − E_kk ≥ 0` for each diagonal entry of a bound matrix (input or
+/// output bounds), with the bounds divided by `scale` (the online problem is solved on x/‖x‖).
 fn add_diag_bounds(p: &mut LmiProblem, var: Option<VarId>, bounds: &[f64], scale: f64, what: &str) -> usize {
     let Some(v) = var else { return 0 };
     let e = p.var(v);
     for (k, b) in bounds.iter().enumerate() {
-        let lim = (b / scale).powi(2);
+        let lim = (b * (1.0 - BOUND_MARGIN) / scale).powi(2);
         p.require_psd(
             format!("{what} {}", k + 1),
             diag_entry(&e, k)
