@@ -130,8 +130,24 @@ impl NativeSpec {
     }
 
     /// Synthesizes and verifies the named designs (all when empty): the results file's JSON.
-    fn synth(&self, py: Python<'_>, designs: Vec<String>) -> PyResult<String> {
-        let results = py.detach(|| tsfc::synthesize(&self.spec, &designs, &AutoSolver::default()));
+    /// `full_cross_loops` keeps every cross loop's poles; `max_rules` raises the rule cap.
+    #[pyo3(signature = (designs, full_cross_loops=false, max_rules=None))]
+    fn synth(
+        &self,
+        py: Python<'_>,
+        designs: Vec<String>,
+        full_cross_loops: bool,
+        max_rules: Option<usize>,
+    ) -> PyResult<String> {
+        let options = tsfc::SynthOptions {
+            max_rules: max_rules.unwrap_or(tsfc::limits::MAX_DESIGN_RULES),
+            cross_loops: if full_cross_loops {
+                tsfc::CrossLoops::Full
+            } else {
+                tsfc::CrossLoops::Summary
+            },
+        };
+        let results = py.detach(|| tsfc::synthesize_with(&self.spec, &designs, &AutoSolver::default(), &options));
         json(&results.map_err(to_py)?)
     }
 

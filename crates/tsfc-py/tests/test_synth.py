@@ -81,3 +81,16 @@ def test_edited_gains_fail_reverification(root):
     data["designs"][0]["rules"][0]["K"] = [[-50.0, -50.0]]  # destabilizing
     checks = tsfc.Results(json.dumps(data)).verify()
     assert checks and not checks[0]["passed"]
+
+
+def test_cross_loops_and_the_rule_cap(root):
+    spec = tsfc.load(root / "specs/quad.toml")
+    summary = json.loads(tsfc.synth(spec, ["attitude_tw"]).to_json())["designs"][0]["verification"]
+    full = json.loads(tsfc.synth(spec, ["attitude_tw"], cross_loops="full").to_json())["designs"][0]["verification"]
+    assert summary["cross_poles"] is None and len(full["cross_poles"]) == 8 * 7
+    worst = max(loop["max_real"] for loop in full["cross_poles"])
+    assert summary["worst_cross_loop"]["max_real"] == pytest.approx(worst, rel=1e-12)
+    with pytest.raises(tsfc.SpecError, match="max-rules"):
+        tsfc.synth(spec, ["attitude_tw"], max_rules=4)
+    with pytest.raises(tsfc.UsageError, match="cross_loops"):
+        tsfc.synth(spec, ["attitude_tw"], cross_loops="all")

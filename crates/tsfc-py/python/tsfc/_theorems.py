@@ -5,22 +5,34 @@ import json
 import math
 from typing import Any, Dict, Optional, Sequence
 
-from ._errors import native
+from ._errors import UsageError, native
 from ._model import Model
 from ._results import DesignResult, Results
 from ._spec import Spec, loads
 
 
-def synth(spec: Spec, designs: Optional[Sequence[str]] = None) -> Results:
+def synth(spec: Spec, designs: Optional[Sequence[str]] = None, *, cross_loops: str = "summary",
+          max_rules: Optional[int] = None) -> Results:
     """Synthesizes the named designs (all when ``None``) and verifies each answer
     independently of the solver (``tsfc synth``). Long solves release the GIL.
+
+    Args:
+        cross_loops: ``"summary"`` (the largest real part and modulus of the cross loops
+            A_i − B_i K_j and the least stable one) or ``"full"`` (also every loop's poles),
+            as ``synth --cross-loops``.
+        max_rules: the rule cap of a designed subsystem (default 256), as ``--max-rules``.
 
     Returns:
         the results; ``Results.to_json()`` is the results file ``tsfc synth -o`` writes.
         Infeasible or unverified designs are verdicts, not exceptions.
     """
     names = [designs] if isinstance(designs, str) else list(designs or [])
-    return Results(native(spec._native.synth, names), spec.file)
+    if cross_loops not in ("summary", "full"):
+        raise UsageError(f"cross_loops: expected 'summary' or 'full', got {cross_loops!r}")
+    if max_rules is not None and (isinstance(max_rules, bool) or not isinstance(max_rules, int) or max_rules < 1):
+        raise UsageError(f"max_rules: expected an integer >= 1, got {max_rules!r}")
+    full = cross_loops == "full"
+    return Results(native(spec._native.synth, names, full, max_rules), spec.file)
 
 
 def design(model: Model, theorem: str, **settings: Any) -> DesignResult:
