@@ -10,6 +10,7 @@ Run:
 
     /tmp/peer/bin/python benches/peer/peer.py specs/quad.toml:attitude_tw,attitude_pdlf
     /tmp/peer/bin/python benches/peer/peer.py --scaling 2,4,8,16,32,64   # rule-count series
+    /tmp/peer/bin/python benches/peer/peer.py --states 2,4,6,8,10,12     # state-count series, 8 rules
 
 For each design, `tsfc synth --solver S --export-sdp` (S = --solver, default auto: tsfc's dense
 interior-point method) writes every SDP tsfc solved (a decay search
@@ -107,32 +108,34 @@ def peer(problem, repeat):
     return solve, wall, objective, status
 
 
-def random_vertex_spec(rules, seed, folder):
-    """The rule-scaling model: 6 states, 2 inputs, every vertex's A and B random around a
-    controllable nominal (two chains of three integrators), so no pair condition is implied
-    (B differs per rule)."""
+def random_vertex_spec(rules, seed, folder, n=6):
+    """The scaling model: n states (6 for the rule series), 2 inputs, every vertex's A and B
+    random around a controllable nominal (two chains of integrators, n//2 and n - n//2 long),
+    so no pair condition is implied (B differs per rule)."""
     rng = np.random.default_rng(seed)
-    n, m = 6, 2
+    m = 2
+    first = n // 2
     vertices = []
     for _ in range(rules):
-        # two chains of three integrators, u1 driving the first, u2 the second
+        # two chains of integrators, u1 driving the end of the first, u2 of the second
         a = 0.1 * rng.uniform(-1, 1, (n, n))
-        for i in (0, 1, 3, 4):
+        for i in [*range(first - 1), *range(first, n - 1)]:
             a[i, i + 1] += 1.0
         b = 0.1 * rng.uniform(-1, 1, (n, m))
-        b[2, 0] += 1.0
-        b[5, 1] += 1.0
+        b[first - 1, 0] += 1.0
+        b[n - 1, 1] += 1.0
         vertices.append(
             "  { A = %s, B = %s }," % (json.dumps(a.tolist()), json.dumps(b.tolist()))
         )
+    states = json.dumps([f"x{i + 1}" for i in range(n)])
     text = "\n".join(
         [
-            f'[spec]\nname = "random-{rules}"\n',
+            f'[spec]\nname = "random-{rules}-{n}"\n',
             "[signals]",
-            'states = ["x1", "x2", "x3", "x4", "x5", "x6"]',
+            f"states = {states}",
             'inputs = ["u1", "u2"]\n',
             "[subsystems.random]",
-            'states = ["x1", "x2", "x3", "x4", "x5", "x6"]',
+            f"states = {states}",
             'inputs = ["u1", "u2"]',
             "vertices = [",
             *vertices,
@@ -142,7 +145,7 @@ def random_vertex_spec(rules, seed, folder):
             'theorem = "tanaka-wang"',
         ]
     )
-    path = pathlib.Path(folder) / f"random-{rules}.toml"
+    path = pathlib.Path(folder) / f"random-{rules}-{n}.toml"
     path.write_text(text + "\n")
     return path
 
@@ -151,6 +154,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("targets", nargs="*", help="SPEC[:design,design...]")
     ap.add_argument("--scaling", help="rule counts of the random Tanaka-Wang series, e.g. 2,4,8")
+    ap.add_argument("--states", help="state counts of the random Tanaka-Wang series at 8 rules, e.g. 2,4,8,12")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--tsfc", default=str(ROOT / "target/release/tsfc"))
     ap.add_argument("--markdown", action="store_true")
@@ -164,6 +168,9 @@ def main():
     if args.scaling:
         for r in args.scaling.split(","):
             targets.append((str(random_vertex_spec(int(r), 7, work.name)), ["tw"]))
+    if args.states:
+        for n in args.states.split(","):
+            targets.append((str(random_vertex_spec(8, 7, work.name, int(n))), ["tw"]))
 
     rows, agree = [], True
     for spec, designs in targets:
