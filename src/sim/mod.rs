@@ -309,8 +309,7 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
                 let design = &spec.designs[d];
                 let model = &models[design.subsystem];
                 let result = crate::synth::synthesize(spec, design, model, solver)?;
-                let certified = certified_set(&result, &info);
-                ctrls.push(Controller::new(
+                let mut c = Controller::new(
                     spec,
                     design,
                     model,
@@ -319,18 +318,16 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync
                     &ref_names,
                     &scenario.feedforward,
                     run.online.then_some(run.online_solver),
-                )?);
-                ctrls.last_mut().expect("just pushed").certified = certified;
+                )?;
+                c.certified = certified_set(&result, &info);
                 if scenario.measured_actuator {
                     let l = &plant.layout;
-                    ctrls
-                        .last_mut()
-                        .expect("just pushed")
-                        .measure_actuator(l.n_states + l.n_derived);
+                    c.measure_actuator(l.n_states + l.n_derived);
                 }
                 if let Some(&(_, p)) = run.periods.iter().find(|(k, _)| *k == pos) {
-                    ctrls.last_mut().expect("just pushed").period = Some(p);
+                    c.period = Some(p);
                 }
+                ctrls.push(c);
             }
             run_loop(spec, scenario, &plant, run, ctrls, solver)
         })
