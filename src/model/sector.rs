@@ -269,18 +269,24 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
         .collect();
     // Defined on the whole box first (theory.md §12): a NaN inside is its own error, not a
     // failure of multi-affinity.
-    if let Some((e, problem)) = first_undefined(&entries, &samples, &premises) {
+    // Each entry is evaluated once per sample, and the memberships once per sample for all
+    // entries: recomputing them per entry was 12 % of the instructions of `tsfc synth
+    // specs/quad.toml --design attitude_pdlf` (callgrind: 394 M before, 345 M after).
+    let values: Vec<Vec<f64>> = entries
+        .iter()
+        .map(|e| samples.iter().map(|z| e.expr.eval(z)).collect())
+        .collect();
+    if let Some((e, problem)) = first_undefined(&entries, &values, &samples, &premises) {
         return Err(spec_err(e, problem));
     }
+    let sample_h: Vec<Vec<f64>> = samples.iter().map(|z| memberships(&premises, z)).collect();
     let corners: Vec<Vec<f64>> = (0..1usize << p).map(corner_z).collect();
     let mut max_rel_error: f64 = 0.0;
-    for e in &entries {
+    for (e, direct_values) in entries.iter().zip(&values) {
         let at_corners: Vec<f64> = corners.iter().map(|z| e.expr.eval(z)).collect();
         let scale = 1.0 + at_corners.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        for z in &samples {
-            let h = memberships(&premises, z);
+        for ((z, h), &direct) in samples.iter().zip(&sample_h).zip(direct_values) {
             let blended: f64 = h.iter().zip(&at_corners).map(|(hi, v)| hi * v).sum();
-            let direct = e.expr.eval(z);
             let rel = (direct - blended).abs() / scale;
             if rel.is_nan() || rel > tolerance {
                 return Err(spec_err(
@@ -551,15 +557,17 @@ pub fn entry_dependence(sub: &Subsystem) -> Vec<EntryDependence> {
         .collect()
 }
 
-/// The first entry that is not a usable number at one of the sample points, with the message.
+/// The first entry that is not a usable number at one of the sample points (`values[entry]
+/// [sample]`), with the message.
 fn first_undefined<'a>(
     entries: &[&'a Entry],
+    values: &[Vec<f64>],
     samples: &[Vec<f64>],
     premises: &[PremiseBounds],
 ) -> Option<(&'a Entry, String)> {
-    entries.iter().find_map(|e| {
-        samples.iter().find_map(|z| {
-            crate::limits::magnitude_problem(e.expr.eval(z)).map(|problem| {
+    entries.iter().zip(values).find_map(|(e, vals)| {
+        samples.iter().zip(vals).find_map(|(z, &v)| {
+            crate::limits::magnitude_problem(v).map(|problem| {
                 let message = format!(
                     "'{}' at the sample point {} inside the premise box: {problem} (every entry must be a number on the whole box)",
                     e.expr.text(),
