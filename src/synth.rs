@@ -38,8 +38,7 @@ pub fn select<'a>(spec: &'a Spec, names: &[String]) -> Result<Vec<&'a DesignSpec
 
 /// How much of each design's cross-loop record (`A_i − B_i K_j`, i ≠ j: r(r−1) loops) a
 /// results file keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum CrossLoops {
     /// The largest real part and modulus and the least stable loop (the default).
     #[default]
@@ -62,7 +61,7 @@ impl Default for SynthOptions {
     fn default() -> Self {
         SynthOptions {
             max_rules: crate::limits::MAX_DESIGN_RULES,
-            cross_loops: CrossLoops::Summary,
+            cross_loops: CrossLoops::default(),
         }
     }
 }

@@ -267,11 +267,11 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
     let samples: Vec<Vec<f64>> = (0..points)
         .map(|_| premises.iter().map(|pb| rng.random_range(pb.lo..=pb.hi)).collect())
         .collect();
-    // Defined on the whole box first (theory.md §12): a NaN inside is its own error, not a
-    // failure of multi-affinity.
-    // Each entry is evaluated once per sample, and the memberships once per sample for all
-    // entries: recomputing them per entry was 12 % of the instructions of `tsfc synth
-    // specs/quad.toml --design attitude_pdlf` (callgrind: 394 M before, 345 M after).
+    // Each entry is evaluated once per sample and must be a number there before anything else
+    // (theory.md §12: a NaN inside the box is its own error, not a failure of
+    // multi-affinity). The memberships are computed once per sample for all entries:
+    // recomputing them per entry was 12 % of the instructions of `tsfc synth specs/quad.toml
+    // --design attitude_pdlf` (callgrind: 394 M before, 345 M after).
     let values: Vec<Vec<f64>> = entries
         .iter()
         .map(|e| samples.iter().map(|z| e.expr.eval(z)).collect())

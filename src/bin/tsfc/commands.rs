@@ -124,6 +124,19 @@ fn controllability(a: ModelArgs) -> Result<u8> {
 
 fn simulate(a: SimulateArgs) -> Result<u8> {
     let spec = tsfc::load_spec(&a.spec)?;
+    // Flags that are wrong on their own are refused before the simulation runs.
+    if let Some(max) = a.max_saturation
+        && !(max.is_finite() && max >= 0.0)
+    {
+        return Err(tsfc::TsfcError::Usage(format!(
+            "--max-saturation: expected a time >= 0 (s), got {max}"
+        )));
+    }
+    if !a.signals.is_empty() && a.output.is_none() {
+        return Err(tsfc::TsfcError::Usage(
+            "--signals chooses what signals.svg plots: it needs -o DIR".into(),
+        ));
+    }
     let options = tsfc::SimulateOptions {
         runs: a.runs.clone(),
         integrator: a.integrator.map(Into::into),
@@ -138,13 +151,6 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
         settle: a.settle,
         max_saturation: a.max_saturation,
     };
-    if let Some(max) = a.max_saturation
-        && !(max.is_finite() && max >= 0.0)
-    {
-        return Err(tsfc::TsfcError::Usage(format!(
-            "--max-saturation: expected a time >= 0 (s), got {max}"
-        )));
-    }
     if let Some((y, _)) = a
         .tolerances
         .iter()
@@ -157,11 +163,6 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
     }
     if !extra.is_empty() {
         report.require(&extra);
-    }
-    if !a.signals.is_empty() && a.output.is_none() {
-        return Err(tsfc::TsfcError::Usage(
-            "--signals chooses what signals.svg plots: it needs -o DIR".into(),
-        ));
     }
     if let Some((s, recorded)) = tsfc::sim::output::unrecorded_signal(&report, &a.signals) {
         return Err(tsfc::TsfcError::Usage(format!(
