@@ -46,3 +46,22 @@ pub fn lyapunov(a: &Mat<f64>, bounded: bool) -> (LmiProblem, VarId) {
     }
     (p, x)
 }
+
+/// The certified-step shape of theory.md §10 in one dimension: min τ subject to
+/// `[τ, 1; 1, s] ⪰ 0` (τ ≥ 1/s), a face `25 − s ≥ 0` and a size cap `cap − s ≥ 0`:
+/// optimum s = 25, τ = 1/25 whatever the (inactive) cap.
+pub fn capped_step(cap: f64) -> LmiProblem {
+    let mut p = LmiProblem::new();
+    let s = p.scalar("s");
+    let tau = p.scalar("tau");
+    let one = AffineMat::constant(Mat::identity(1, 1));
+    let konst = |v: f64| AffineMat::constant(Mat::from_fn(1, 1, |_, _| v));
+    p.require_psd(
+        "step",
+        AffineMat::block(&[vec![p.var(tau), one.clone()], vec![one, p.var(s)]]),
+    );
+    p.require_psd("face", konst(25.0).minus(&p.var(s)));
+    p.require_psd("cap", konst(cap).minus(&p.var(s)));
+    p.minimize_scalar(tau, 1.0);
+    p
+}

@@ -56,6 +56,12 @@ impl Default for InteriorPointSolver {
     }
 }
 
+/// Largest Frobenius norm of a block's data after [`Block::capped`]. Measured over the 34
+/// designs of the shipped specs (iterations of tsfc-ipm): 541 without the cap; with it at
+/// 1e3 / 1e4 / 3e4 / 1e5 / 3e5 / 1e6: 521 / 512 / 510 / 503 / 509 / 526. At 1e5 no design
+/// takes more iterations than without it and eight take 4–7 fewer.
+const BLOCK_DATA_CAP: f64 = 1e5;
+
 /// `(row, column, value)` of a nonzero coefficient.
 type Entry = (usize, usize, f64);
 
@@ -87,6 +93,31 @@ impl Block {
             })
             .collect();
         Block { n, f0, vars }
+    }
+
+    /// The block scaled down so that no data matrix (F_0 or a coefficient) has a Frobenius
+    /// norm above [`BLOCK_DATA_CAP`]. The LMI's solution set is unchanged, and so is the HKM
+    /// direction from corresponding points (S_b scales with the block, Z_b inversely); only
+    /// the default start and the primal residual's weight change. Why: the start takes S_b
+    /// from the block's data, so a block with a large constant (the ellipsoid's size cap
+    /// `S ≤ 2.5e7 I` of theory.md §10) starts with `⟨S_b, Z_b⟩` millions of times the
+    /// others', the target μ is set by that block alone, and the first iterations take
+    /// steps of 1e-4 (attitude_pdlf_fly: 27 iterations, almost-solved; 21 and solved).
+    fn capped(mut self) -> Block {
+        let fro = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>().sqrt();
+        let top = self
+            .vars
+            .iter()
+            .map(|(_, e)| fro(&mut e.iter().map(|t| t.2)))
+            .fold(fro(&mut self.f0.iter().copied()), f64::max);
+        if top > BLOCK_DATA_CAP && top.is_finite() {
+            let k = BLOCK_DATA_CAP / top;
+            self.f0.iter_mut().for_each(|v| *v *= k);
+            for (_, e) in &mut self.vars {
+                e.iter_mut().for_each(|t| t.2 *= k);
+            }
+        }
+        self
     }
 
     /// `Σ_k d_k F_k` (linear part only), column-major.
@@ -194,7 +225,7 @@ impl InteriorPointSolver {
         let blocks: Vec<Block> = problem
             .constraints()
             .iter()
-            .map(|c| Block::from_constraint(&c.expr))
+            .map(|c| Block::from_constraint(&c.expr).capped())
             .collect();
         let c = problem.objective();
         let start = start.filter(|it| it.fits(&blocks, problem.n_scalars()));
@@ -648,7 +679,47 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut Mat<f64>) {
 mod tests {
     use super::*;
     use crate::lmi::clarabel::ClarabelSolver;
-    use crate::lmi::test_problems::{lyapunov, stable_chain, tiny};
+    use crate::lmi::test_problems::{capped_step, lyapunov, stable_chain, tiny};
+
+    /// A block with a large constant (an inactive size cap) is scaled down before the run:
+    /// the answer is the known one either way, and the capped run needs fewer iterations
+    /// than the same blocks left as built.
+    #[test]
+    fn a_block_with_a_large_constant_is_scaled_down_without_changing_the_answer() {
+        let p = capped_step(2.5e7);
+        let blocks = |cap: bool| -> Vec<Block> {
+            let b = p.constraints().iter().map(|c| Block::from_constraint(&c.expr));
+            b.map(|b| if cap { b.capped() } else { b }).collect()
+        };
+        let capped = blocks(true);
+        assert!((capped[2].f0[0] - BLOCK_DATA_CAP).abs() < 1e-9 * BLOCK_DATA_CAP);
+        assert_eq!(capped[2].vars[0].1[0].2, -BLOCK_DATA_CAP / 2.5e7);
+        let solver = InteriorPointSolver::default();
+        let c = p.objective();
+        let runs: Vec<Run> = [false, true]
+            .map(|cap| solver.run(&blocks(cap), &c, p.n_scalars(), None))
+            .into();
+        for r in &runs {
+            assert!(
+                matches!(r.status, SolverStatus::Solved | SolverStatus::AlmostSolved),
+                "{:?}",
+                r.status
+            );
+            assert!(
+                (r.y[1] - 0.04).abs() < 1e-6 && (r.y[0] - 25.0).abs() < 1e-3,
+                "{:?}",
+                r.y
+            );
+        }
+        assert!(
+            runs[1].iterations < runs[0].iterations,
+            "{} vs {}",
+            runs[1].iterations,
+            runs[0].iterations
+        );
+        let sol = solver.solve(&p).unwrap();
+        assert_eq!(sol.iterations, runs[1].iterations);
+    }
 
     #[test]
     fn tiny_sdp() {
