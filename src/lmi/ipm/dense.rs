@@ -107,14 +107,40 @@ pub fn inverse_from_factor(linv: &[f64], n: usize) -> Vec<f64> {
 /// like `α_max = ∞` and needs no bisection.
 const NEVER_LIMITS: f64 = -0.9;
 
-/// Largest α with `A + α D ⪰ 0`, for `A ≻ 0` given by its inverse Cholesky factor:
+/// Largest α with `A + α D ⪰ 0`, for `A ≻ 0` (also given by its inverse Cholesky factor):
 /// `−1/λmin(L⁻¹ D L⁻ᵀ)` when that is below `1/0.9`, infinite otherwise (see
-/// [`NEVER_LIMITS`]).
-pub fn max_step(linv: &[f64], d: &[f64], n: usize) -> f64 {
+/// [`NEVER_LIMITS`]). Most blocks do not limit a step; a Cholesky factorization of
+/// `A − D / NEVER_LIMITS` (n³/6 multiply-adds) shows that before the congruence and
+/// tridiagonalization (about 2n³) are paid for.
+pub fn max_step(a: &[f64], linv: &[f64], d: &[f64], n: usize) -> f64 {
+    if positive_definite_along(a, d, -1.0 / NEVER_LIMITS, n) {
+        return f64::INFINITY;
+    }
     match smallest_eigenvalue_below(congruence_lower(linv, d, n), n, NEVER_LIMITS, 1e-9) {
         Some(lmin) => -1.0 / lmin,
         None => f64::INFINITY,
     }
+}
+
+/// Whether `A + t D` is numerically positive definite (its Cholesky factorization
+/// succeeds); the factor is kept by rows so that every inner product is contiguous.
+fn positive_definite_along(a: &[f64], d: &[f64], t: f64, n: usize) -> bool {
+    let mut l = vec![0.0; n * n];
+    for j in 0..n {
+        let (done, rest) = l.split_at_mut(j * n + n);
+        let lj = &done[j * n..j * n + j];
+        let pivot = a[j + j * n] + t * d[j + j * n] - dot(lj, lj);
+        if pivot.is_nan() || pivot <= 0.0 {
+            return false;
+        }
+        // (the diagonal is never read again: later rows use only their entries below it)
+        let ljj = pivot.sqrt();
+        for i in j + 1..n {
+            let li = &mut rest[(i - j - 1) * n..(i - j) * n];
+            li[j] = (a[i + j * n] + t * d[i + j * n] - dot(&li[..j], lj)) / ljj;
+        }
+    }
+    true
 }
 
 /// `L D L'` for lower-triangular `L` and symmetric `D`; only the lower triangle of the
@@ -308,11 +334,25 @@ mod tests {
         assert!(cholesky_inverse_factor(&identity(3, -1.0), 3).is_none());
         // The step to the boundary leaves A + α D singular.
         let d = random_sym(n, 10);
-        let alpha = max_step(&linv, &d, n);
+        let alpha = max_step(&a, &linv, &d, n);
         assert!(alpha.is_finite());
         let mut at = a.clone();
         axpy(&mut at, alpha, &d);
         assert!(min_eigenvalue(at, n).abs() < 1e-9);
-        assert_eq!(max_step(&linv, &identity(n, 1.0), n), f64::INFINITY);
+        assert_eq!(max_step(&a, &linv, &identity(n, 1.0), n), f64::INFINITY);
+        // A step the Cholesky pre-test lets through is one the eigenvalue would not limit
+        // (α ≥ 1/0.9), and one it stops is decided by the eigenvalue.
+        for (scale, seed) in [(0.01, 11), (0.3, 12), (1.0, 13), (5.0, 14)] {
+            let mut dd = random_sym(n, seed);
+            dd.iter_mut().for_each(|v| *v *= scale);
+            let lmin = min_eigenvalue(congruence_lower(&linv, &dd, n), n);
+            let want = if lmin >= NEVER_LIMITS {
+                f64::INFINITY
+            } else {
+                -1.0 / lmin
+            };
+            let got = max_step(&a, &linv, &dd, n);
+            assert!(got == want || (got - want).abs() < 1e-8 * want, "{got} vs {want}");
+        }
     }
 }

@@ -524,12 +524,12 @@ impl<'a> Newton<'a> {
     }
 
     /// The longest primal and dual steps that keep S and Z positive definite.
-    fn steps(&self, ds: &[Vec<f64>], dz: &[Vec<f64>]) -> (f64, f64) {
+    fn steps(&self, s: &[Vec<f64>], ds: &[Vec<f64>], dz: &[Vec<f64>]) -> (f64, f64) {
         let mut ap = f64::INFINITY;
         let mut ad = f64::INFINITY;
         for (i, b) in self.blocks.iter().enumerate() {
-            ap = ap.min(max_step(&self.fac[i].s_linv, &ds[i], b.n));
-            ad = ad.min(max_step(&self.fac[i].z_linv, &dz[i], b.n));
+            ap = ap.min(max_step(&s[i], &self.fac[i].s_linv, &ds[i], b.n));
+            ad = ad.min(max_step(&self.z[i], &self.fac[i].z_linv, &dz[i], b.n));
         }
         (ap, ad)
     }
@@ -538,7 +538,7 @@ impl<'a> Newton<'a> {
     /// term `S⁻¹ ΔS_a ΔZ_a`); returns the direction and the primal and dual step lengths.
     fn predictor_corrector(&self, s: &[Vec<f64>], z: &[Vec<f64>], gap: f64, mu: f64) -> (Direction, f64, f64) {
         let (_, ds_a, dz_a) = self.direction(0.0, None);
-        let (ap, ad) = self.steps(&ds_a, &dz_a);
+        let (ap, ad) = self.steps(s, &ds_a, &dz_a);
         let (ap, ad) = (ap.min(1.0), ad.min(1.0));
         let mut gap_aff = 0.0;
         for i in 0..self.blocks.len() {
@@ -556,7 +556,7 @@ impl<'a> Newton<'a> {
             .map(|(i, b)| matmul(&matmul(&self.fac[i].s_inv, &ds_a[i], b.n), &dz_a[i], b.n))
             .collect();
         let (dy, ds, dz) = self.direction(sigma * mu, Some(&corr));
-        let (ap, ad) = self.steps(&ds, &dz);
+        let (ap, ad) = self.steps(s, &ds, &dz);
         // Step-length factor after SDPT3: closer to the boundary when the steps are long.
         let t = 0.9 + 0.09 * ap.min(ad).min(1.0);
         ((dy, ds, dz), (t * ap).min(1.0), (t * ad).min(1.0))
