@@ -1,7 +1,10 @@
 //! Small dense kernels on column-major `n × n` slices for the interior-point solver. At the
 //! sizes of tsfc's LMI blocks (1 to a few dozen rows) the setup of general library calls
 //! dominates (a faer eigenvalue call on a 21×21 block cost more than the whole Schur
-//! assembly), so these are plain loops; the large Schur system itself goes to faer.
+//! assembly), so these are plain loops; the large Schur system is factored by faer and
+//! solved here (one right-hand side at a time: with these loops, a `dot` of four partial
+//! sums and M kept as a plain slice, the attitude_pdlf solve went from 20.9 to 19.4 ms,
+//! criterion medians, `solve/quad/attitude_pdlf/tsfc-ipm`).
 
 pub fn matmul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
     let mut c = vec![0.0; n * n];
@@ -30,8 +33,63 @@ pub fn symmetrize(a: &mut [f64], n: usize) {
     }
 }
 
+/// `Σ a_i b_i` with four partial sums: a single running sum is a dependency chain the
+/// compiler may not reorder (IEEE addition is not associative), four independent ones
+/// vectorize.
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let n = a.len().min(b.len());
+    let (a, b) = (&a[..n], &b[..n]);
+    let mut acc = [0.0f64; 4];
+    for (x, y) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let tail: f64 = (n - n % 4..n).map(|i| a[i] * b[i]).sum();
+    (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
+}
+
+/// The lower Cholesky factor of a symmetric positive definite `m` (column-major, lower
+/// triangle read; the strict upper triangle of the result is zero), or `None`: faer's
+/// factorization (the one large dense kernel of an iteration), copied out for
+/// [`cholesky_solve`].
+pub fn cholesky(m: &[f64], n: usize) -> Option<Vec<f64>> {
+    let llt = faer::MatRef::from_column_major_slice(m, n, n)
+        .llt(faer::Side::Lower)
+        .ok()?;
+    let f = llt.L();
+    let mut l = vec![0.0; n * n];
+    for j in 0..n {
+        for (i, v) in l[j * n + j..(j + 1) * n].iter_mut().enumerate() {
+            *v = f[(i + j, j)];
+        }
+    }
+    Some(l)
+}
+
+/// Solves `L L' x = b` in place for a lower-triangular `L` (column-major, n × n).
+pub fn cholesky_solve(l: &[f64], b: &mut [f64], n: usize) {
+    for j in 0..n {
+        let col = &l[j * n..(j + 1) * n];
+        b[j] /= col[j];
+        let bj = b[j];
+        axpy(&mut b[j + 1..], -bj, &col[j + 1..]);
+    }
+    for j in (0..n).rev() {
+        let col = &l[j * n..(j + 1) * n];
+        b[j] = (b[j] - dot(&col[j + 1..], &b[j + 1..])) / col[j];
+    }
+}
+
+/// `M x` for a column-major n × n matrix.
+pub fn matvec(m: &[f64], x: &[f64], n: usize) -> Vec<f64> {
+    let mut out = vec![0.0; n];
+    for (j, &xj) in x.iter().enumerate() {
+        if xj != 0.0 {
+            axpy(&mut out, xj, &m[j * n..(j + 1) * n]);
+        }
+    }
+    out
 }
 
 pub fn axpy(y: &mut [f64], alpha: f64, x: &[f64]) {
@@ -332,6 +390,18 @@ mod tests {
             }
         }
         assert!(cholesky_inverse_factor(&identity(3, -1.0), 3).is_none());
+        // L L' = A, and the solve inverts it
+        let l = cholesky(&a, n).unwrap();
+        let lt: Vec<f64> = (0..n * n).map(|i| l[i / n + (i % n) * n]).collect();
+        let llt = matmul(&l, &lt, n);
+        assert!(llt.iter().zip(&a).all(|(x, y)| (x - y).abs() < 1e-12));
+        let mut x: Vec<f64> = (0..n).map(|i| i as f64 - 2.0).collect();
+        let b = matvec(&a, &x, n);
+        let want = x.clone();
+        x.copy_from_slice(&b);
+        cholesky_solve(&l, &mut x, n);
+        assert!(x.iter().zip(&want).all(|(u, v)| (u - v).abs() < 1e-10), "{x:?}");
+        assert!(cholesky(&identity(3, -1.0), 3).is_none());
         // The step to the boundary leaves A + α D singular.
         let d = random_sym(n, 10);
         let alpha = max_step(&a, &linv, &d, n);

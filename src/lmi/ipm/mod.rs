@@ -21,9 +21,11 @@ mod dense;
 
 use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use crate::error::Result;
-use dense::{axpy, cholesky_inverse_factor, dot, identity, inverse_from_factor, matmul, max_step, symmetrize};
-use faer::linalg::solvers::Solve;
-use faer::{Mat, Side};
+use dense::{
+    axpy, cholesky, cholesky_inverse_factor, cholesky_solve, dot, identity, inverse_from_factor, matmul, matvec,
+    max_step, symmetrize,
+};
+use faer::Mat;
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -416,8 +418,10 @@ struct Newton<'a> {
     rd: &'a [Vec<f64>],
     z: &'a [Vec<f64>],
     fac: Vec<Factored>,
-    m: Mat<f64>,
-    m_llt: faer::linalg::solvers::Llt<f64>,
+    /// M (column-major, both triangles) and its lower Cholesky factor (of M plus a tiny
+    /// diagonal shift when M is numerically indefinite).
+    m: Vec<f64>,
+    m_factor: Vec<f64>,
     /// `S⁻¹ Rd Z` per block (the base right-hand side).
     s_rd_z: Vec<Vec<f64>>,
 }
@@ -439,30 +443,27 @@ impl<'a> Newton<'a> {
             let s_inv = inverse_from_factor(&s_linv, b.n);
             fac.push(Factored { s_linv, z_linv, s_inv });
         }
-        let mut m = Mat::<f64>::zeros(nvar, nvar);
+        let mut m = vec![0.0; nvar * nvar];
         for ((b, f), zb) in blocks.iter().zip(&fac).zip(z) {
-            schur_block(b, &f.s_inv, zb, &mut m);
+            schur_block(b, &f.s_inv, zb, &mut m, nvar);
         }
         // Variables in no LMI would make M singular; pin them (a zero step).
         for k in 0..nvar {
-            if m[(k, k)] == 0.0 {
-                m[(k, k)] = 1.0;
+            if m[k + k * nvar] == 0.0 {
+                m[k + k * nvar] = 1.0;
             }
         }
         // Near the optimum M is ill-conditioned and round-off can make it numerically
         // indefinite: factor it with a tiny diagonal shift then, and refine each solve
         // against the unshifted M.
-        let m_llt = match m.llt(Side::Lower) {
-            Ok(f) => f,
-            Err(_) => {
-                let top = (0..nvar).map(|k| m[(k, k)]).fold(0.0, f64::max);
-                let mut shifted = m.clone();
-                for k in 0..nvar {
-                    shifted[(k, k)] += 1e-13 * top;
-                }
-                shifted.llt(Side::Lower).ok()?
+        let m_factor = cholesky(&m, nvar).or_else(|| {
+            let top = (0..nvar).map(|k| m[k + k * nvar]).fold(0.0, f64::max);
+            let mut shifted = m.clone();
+            for k in 0..nvar {
+                shifted[k + k * nvar] += 1e-13 * top;
             }
-        };
+            cholesky(&shifted, nvar)
+        })?;
         let s_rd_z: Vec<Vec<f64>> = blocks
             .iter()
             .zip(&fac)
@@ -476,7 +477,7 @@ impl<'a> Newton<'a> {
             z,
             fac,
             m,
-            m_llt,
+            m_factor,
             s_rd_z,
         })
     }
@@ -494,13 +495,14 @@ impl<'a> Newton<'a> {
             }
             b.adjoint_into(&g, 1.0, &mut rhs);
         }
-        let rhs_m = Mat::from_fn(nvar, 1, |i, _| rhs[i]);
-        let mut dy_m = self.m_llt.solve(&rhs_m);
+        let mut dy = rhs.clone();
+        cholesky_solve(&self.m_factor, &mut dy, nvar);
         for _ in 0..2 {
-            let residual = &rhs_m - &self.m * &dy_m;
-            dy_m += self.m_llt.solve(&residual);
+            let mut residual = matvec(&self.m, &dy, nvar);
+            residual.iter_mut().zip(&rhs).for_each(|(r, b)| *r = b - *r);
+            cholesky_solve(&self.m_factor, &mut residual, nvar);
+            axpy(&mut dy, 1.0, &residual);
         }
-        let dy: Vec<f64> = (0..nvar).map(|i| dy_m[(i, 0)]).collect();
         let mut ds = Vec::with_capacity(blocks.len());
         let mut dz = Vec::with_capacity(blocks.len());
         for (i, b) in blocks.iter().enumerate() {
@@ -645,7 +647,7 @@ fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
 }
 
 /// Adds block b's contribution `⟨F_k, S⁻¹ F_j Z⟩` to M (both triangles).
-fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut Mat<f64>) {
+fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) {
     let n = b.n;
     let mut t = vec![0.0; n * n];
     for (lj, (j, ej)) in b.vars.iter().enumerate() {
@@ -667,9 +669,9 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut Mat<f64>) {
         // M_kj += Σ_{(p,q)} f_pq T[q, p] for k ≤ j within the block.
         for (k, ek) in b.vars[..=lj].iter() {
             let v: f64 = ek.iter().map(|&(p, q, f)| f * t[q + p * n]).sum();
-            m[(*k, *j)] += v;
+            m[*k + *j * nvar] += v;
             if k != j {
-                m[(*j, *k)] += v;
+                m[*j + *k * nvar] += v;
             }
         }
     }
