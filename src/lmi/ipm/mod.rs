@@ -5,7 +5,8 @@
 //! costs ~4 ms per iteration (the online MPC step of theory.md §7). Eliminating the cones
 //! first leaves the classical Schur-complement system `M Δy = r` in the scalars only
 //! (100×100 here), which is assembled from the sparse LMI coefficients in a fraction of that.
-//! This solver is used where that matters (one SDP per sample); everything it returns is
+//! This solver runs first in the default solver ([`crate::lmi::auto::AutoSolver`], offline
+//! designs) and in the online MPC step (one SDP per sample); everything it returns is
 //! verified independently like any other solver's answer, and callers fall back to Clarabel
 //! when the verification fails.
 //!
