@@ -107,12 +107,11 @@ impl Block {
     /// others', the target μ is set by that block alone, and the first iterations take
     /// steps of 1e-4 (attitude_pdlf_fly: 27 iterations, almost-solved; 21 and solved).
     fn capped(mut self) -> Block {
-        let fro = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>().sqrt();
         let top = self
             .vars
             .iter()
-            .map(|(_, e)| fro(&mut e.iter().map(|t| t.2)))
-            .fold(fro(&mut self.f0.iter().copied()), f64::max);
+            .map(|(_, e)| entries_norm(e))
+            .fold(norm2(&self.f0).sqrt(), f64::max);
         if top > BLOCK_DATA_CAP && top.is_finite() {
             let k = BLOCK_DATA_CAP / top;
             self.f0.iter_mut().for_each(|v| *v *= k);
@@ -149,6 +148,11 @@ impl Block {
 
 fn norm2(a: &[f64]) -> f64 {
     dot(a, a)
+}
+
+/// Frobenius norm of a coefficient given by its nonzeros (both triangles).
+fn entries_norm(e: &[Entry]) -> f64 {
+    e.iter().map(|t| t.2 * t.2).sum::<f64>().sqrt()
 }
 
 /// Per-block quantities of one iteration.
@@ -626,16 +630,15 @@ impl SdpSolver for WarmStarted {
 
 /// Default starting point (after SDPT3): multiples of I scaled to the data of each block.
 fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
-    let fro = |e: &[Entry]| e.iter().map(|t| t.2 * t.2).sum::<f64>().sqrt();
     let mut s = Vec::with_capacity(blocks.len());
     let mut z = Vec::with_capacity(blocks.len());
     for b in blocks {
         let fk = b
             .vars
             .iter()
-            .map(|(k, e)| (1.0 + c[*k].abs()) / (1.0 + fro(e)))
+            .map(|(k, e)| (1.0 + c[*k].abs()) / (1.0 + entries_norm(e)))
             .fold(0.0, f64::max);
-        let fmax = b.vars.iter().map(|(_, e)| fro(e)).fold(0.0, f64::max);
+        let fmax = b.vars.iter().map(|(_, e)| entries_norm(e)).fold(0.0, f64::max);
         let nn = (b.n as f64).sqrt();
         s.push(identity(b.n, 10f64.max(nn).max(norm2(&b.f0).sqrt()).max(fmax)));
         z.push(identity(b.n, 10f64.max(nn).max(b.n as f64 * fk)));
