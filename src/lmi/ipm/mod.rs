@@ -65,15 +65,45 @@ impl Default for InteriorPointSolver {
 /// takes more iterations than without it and eight take 4–7 fewer.
 const BLOCK_DATA_CAP: f64 = 1e5;
 
-/// `(row, column, value)` of a nonzero coefficient.
-type Entry = (usize, usize, f64);
+/// The nonzeros of one coefficient matrix `F_k` (both triangles, so `⟨F_k, G⟩ = Σ f·G[p,q]`
+/// for any matrix G), borrowed from its block's arrays.
+#[derive(Clone, Copy)]
+struct Coef<'a> {
+    at: &'a [(u16, u16)],
+    val: &'a [f64],
+}
 
-/// One LMI: size, constant term, and the nonzero coefficients of each scalar it involves
-/// (both triangles, so `⟨F_k, G⟩ = Σ f·G[p,q]` for any matrix G).
+impl Coef<'_> {
+    /// `Σ f · G[p, q]` for a column-major `n × n` G. (One running sum: four partial sums
+    /// as in [`dot`] made `solve/quad/attitude_pdlf` 7 % slower, criterion medians; a
+    /// coefficient has 10–20 nonzeros, too few for the split to pay.)
+    fn dot(&self, g: &[f64], n: usize) -> f64 {
+        self.at
+            .iter()
+            .zip(self.val)
+            .map(|(&(p, q), f)| f * g[p as usize + q as usize * n])
+            .sum()
+    }
+
+    fn norm(&self) -> f64 {
+        norm2(self.val).sqrt()
+    }
+}
+
+/// One LMI: size, constant term, and the nonzero coefficients of each scalar it involves,
+/// all of them in two contiguous arrays (scalar `vars[l]`'s are `off[l]..off[l + 1]`). Why:
+/// the coefficients are streamed several times per iteration; on a 64-rule model (2,082
+/// blocks, 92,875 coefficients, 1.3 M nonzeros) one small allocation per coefficient made
+/// `Σ d_k F_k` wait on a cache miss per coefficient (16 % of the run in `perf`), and a
+/// `(usize, usize, f64)` per nonzero took 24 bytes where 12 do (16 bits per index: F_0
+/// alone of a block with 2¹⁶ rows would take 34 GB).
 struct Block {
     n: usize,
     f0: Vec<f64>,
-    vars: Vec<(usize, Vec<Entry>)>,
+    vars: Vec<usize>,
+    off: Vec<usize>,
+    at: Vec<(u16, u16)>,
+    val: Vec<f64>,
 }
 
 impl Block {
@@ -82,20 +112,41 @@ impl Block {
         let sym = |m: &Mat<f64>, p: usize, q: usize| 0.5 * (m[(p, q)] + m[(q, p)]);
         let c0 = expr.constant_part();
         let f0 = (0..n * n).map(|i| sym(c0, i % n, i / n)).collect();
-        let vars = expr
-            .terms()
-            .filter_map(|(k, m)| {
-                let e: Vec<Entry> = (0..n)
-                    .flat_map(|q| (0..n).map(move |p| (p, q)))
-                    .filter_map(|(p, q)| {
-                        let v = sym(m, p, q);
-                        (v != 0.0).then_some((p, q, v))
-                    })
-                    .collect();
-                (!e.is_empty()).then_some((k, e))
-            })
-            .collect();
-        Block { n, f0, vars }
+        let mut b = Block {
+            n,
+            f0,
+            vars: Vec::new(),
+            off: vec![0],
+            at: Vec::new(),
+            val: Vec::new(),
+        };
+        for (k, m) in expr.terms() {
+            for (p, q) in (0..n).flat_map(|q| (0..n).map(move |p| (p, q))) {
+                let v = sym(m, p, q);
+                if v != 0.0 {
+                    b.at.push((p as u16, q as u16));
+                    b.val.push(v);
+                }
+            }
+            if b.val.len() > *b.off.last().unwrap_or(&0) {
+                b.vars.push(k);
+                b.off.push(b.val.len());
+            }
+        }
+        b
+    }
+
+    /// `(k, F_k)` for every scalar of the block.
+    fn coefs(&self) -> impl Iterator<Item = (usize, Coef<'_>)> + '_ {
+        self.vars.iter().enumerate().map(|(l, &k)| (k, self.coef(l)))
+    }
+
+    fn coef(&self, l: usize) -> Coef<'_> {
+        let r = self.off[l]..self.off[l + 1];
+        Coef {
+            at: &self.at[r.clone()],
+            val: &self.val[r],
+        }
     }
 
     /// The block scaled down so that no data matrix (F_0 or a coefficient) has a Frobenius
@@ -108,16 +159,13 @@ impl Block {
     /// steps of 1e-4 (attitude_pdlf_fly: 27 iterations, almost-solved; 21 and solved).
     fn capped(mut self) -> Block {
         let top = self
-            .vars
-            .iter()
-            .map(|(_, e)| entries_norm(e))
+            .coefs()
+            .map(|(_, e)| e.norm())
             .fold(norm2(&self.f0).sqrt(), f64::max);
         if top > BLOCK_DATA_CAP && top.is_finite() {
             let k = BLOCK_DATA_CAP / top;
             self.f0.iter_mut().for_each(|v| *v *= k);
-            for (_, e) in &mut self.vars {
-                e.iter_mut().for_each(|t| t.2 *= k);
-            }
+            self.val.iter_mut().for_each(|v| *v *= k);
         }
         self
     }
@@ -126,11 +174,11 @@ impl Block {
     fn linear(&self, d: &[f64]) -> Vec<f64> {
         let n = self.n;
         let mut out = vec![0.0; n * n];
-        for (k, e) in &self.vars {
-            let dk = d[*k];
+        for (k, e) in self.coefs() {
+            let dk = d[k];
             if dk != 0.0 {
-                for &(p, q, f) in e {
-                    out[p + q * n] += f * dk;
+                for (&(p, q), f) in e.at.iter().zip(e.val) {
+                    out[p as usize + q as usize * n] += f * dk;
                 }
             }
         }
@@ -139,20 +187,14 @@ impl Block {
 
     /// `⟨F_k, G⟩` for every scalar of the block, added into `out`.
     fn adjoint_into(&self, g: &[f64], scale: f64, out: &mut [f64]) {
-        let n = self.n;
-        for (k, e) in &self.vars {
-            out[*k] += scale * e.iter().map(|&(p, q, f)| f * g[p + q * n]).sum::<f64>();
+        for (k, e) in self.coefs() {
+            out[k] += scale * e.dot(g, self.n);
         }
     }
 }
 
 fn norm2(a: &[f64]) -> f64 {
     dot(a, a)
-}
-
-/// Frobenius norm of a coefficient given by its nonzeros (both triangles).
-fn entries_norm(e: &[Entry]) -> f64 {
-    e.iter().map(|t| t.2 * t.2).sum::<f64>().sqrt()
 }
 
 /// Per-block quantities of one iteration.
@@ -634,11 +676,10 @@ fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
     let mut z = Vec::with_capacity(blocks.len());
     for b in blocks {
         let fk = b
-            .vars
-            .iter()
-            .map(|(k, e)| (1.0 + c[*k].abs()) / (1.0 + entries_norm(e)))
+            .coefs()
+            .map(|(k, e)| (1.0 + c[k].abs()) / (1.0 + e.norm()))
             .fold(0.0, f64::max);
-        let fmax = b.vars.iter().map(|(_, e)| entries_norm(e)).fold(0.0, f64::max);
+        let fmax = b.coefs().map(|(_, e)| e.norm()).fold(0.0, f64::max);
         let nn = (b.n as f64).sqrt();
         s.push(identity(b.n, 10f64.max(nn).max(norm2(&b.f0).sqrt()).max(fmax)));
         z.push(identity(b.n, 10f64.max(nn).max(b.n as f64 * fk)));
@@ -654,10 +695,12 @@ fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
 fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) {
     let n = b.n;
     let mut t = vec![0.0; n * n];
-    for (lj, (j, ej)) in b.vars.iter().enumerate() {
+    let coefs: Vec<(usize, Coef)> = b.coefs().collect();
+    for (lj, &(j, ej)) in coefs.iter().enumerate() {
         // T = S⁻¹ F_j Z as a sum of rank-one terms f · S⁻¹[:, r] Z[s, :].
         t.iter_mut().for_each(|v| *v = 0.0);
-        for &(r, sidx, f) in ej {
+        for (&(r, sidx), &f) in ej.at.iter().zip(ej.val) {
+            let (r, sidx) = (r as usize, sidx as usize);
             let sr = &s_inv[r * n..(r + 1) * n];
             let zs = &z[sidx * n..(sidx + 1) * n];
             for p in 0..n {
@@ -670,12 +713,13 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) 
                 }
             }
         }
-        // M_kj += Σ_{(p,q)} f_pq T[q, p] for k ≤ j within the block.
-        for (k, ek) in b.vars[..=lj].iter() {
-            let v: f64 = ek.iter().map(|&(p, q, f)| f * t[q + p * n]).sum();
-            m[*k + *j * nvar] += v;
+        // M_kj += Σ_{(p,q)} f_pq T[q, p] = Σ_{(p,q)} f_pq T[p, q] for k ≤ j within the
+        // block (F_k's nonzeros are symmetric).
+        for &(k, ek) in &coefs[..=lj] {
+            let v = ek.dot(&t, n);
+            m[k + j * nvar] += v;
             if k != j {
-                m[*j + *k * nvar] += v;
+                m[j + k * nvar] += v;
             }
         }
     }
@@ -699,7 +743,7 @@ mod tests {
         };
         let capped = blocks(true);
         assert!((capped[2].f0[0] - BLOCK_DATA_CAP).abs() < 1e-9 * BLOCK_DATA_CAP);
-        assert_eq!(capped[2].vars[0].1[0].2, -BLOCK_DATA_CAP / 2.5e7);
+        assert_eq!(capped[2].coef(0).val[0], -BLOCK_DATA_CAP / 2.5e7);
         let solver = InteriorPointSolver::default();
         let c = p.objective();
         let runs: Vec<Run> = [false, true]
