@@ -224,34 +224,121 @@ fn attempt_of(
     })
 }
 
+/// A solver without its fallback: the fast path alone, for a bisection's probes.
+struct FastOnly<'a>(&'a dyn SdpSolver);
+
+impl SdpSolver for FastOnly<'_> {
+    fn name(&self) -> &str {
+        self.0.name()
+    }
+    fn factorization(&self) -> crate::lmi::Factorization {
+        self.0.factorization()
+    }
+    fn solve(&self, problem: &crate::lmi::LmiProblem) -> Result<crate::lmi::SdpSolution> {
+        self.0.solve(problem)
+    }
+}
+
+/// How a bisection solves its probes. Why: most probes of a decay search fail, and on the
+/// default solver each failing probe ran tsfc-ipm to its infeasibility claim and then
+/// Clarabel for the verdict (`attitude_fly`: 14 solves, 1.42 s; 0.59 s with tsfc-ipm
+/// alone). With `fast`, a probe takes the fast path's infeasibility claim and everything
+/// else (a verified answer, a failure) is decided as by [`attempt`]; the bracket's failing
+/// end, when a claim decided it, is confirmed by the full solver before it is reported, and
+/// if the confirmation contradicts the claim the search runs again without `fast`.
+struct Probe<'a> {
+    solver: &'a dyn SdpSolver,
+    fast: bool,
+}
+
+impl Probe<'_> {
+    /// The attempt, and whether a fast infeasibility claim (unconfirmed) decided it. A fast
+    /// answer is taken only when it converged and verified, as [`attempt`] would take it.
+    fn run(&self, model: &TsModel, t: &TheoremSpec) -> Result<(Attempt, bool)> {
+        let cond = condition(t, model);
+        if self.fast && self.solver.fallback().is_some() {
+            let a = attempt(model, cond.as_ref(), &FastOnly(self.solver))?;
+            let converged = matches!(a.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+            if a.status.claims_infeasible() {
+                return Ok((a, true));
+            }
+            if converged && a.verified() {
+                return Ok((a, false));
+            }
+        }
+        Ok((attempt(model, cond.as_ref(), self.solver)?, false))
+    }
+
+    /// Whether the full solver agrees that `t` has no verified answer.
+    fn confirms_failure(&self, model: &TsModel, t: &TheoremSpec) -> Result<bool> {
+        Ok(!attempt(model, condition(t, model).as_ref(), self.solver)?.verified())
+    }
+}
+
+/// The theorem spec of Theorem 4 with another λ.
+fn with_lambda(t: &TheoremSpec, lambda: f64) -> TheoremSpec {
+    let mut t = t.clone();
+    if let TheoremSpec::KlugPdlf { decay, .. } = &mut t {
+        *decay = Decay::Lambda(lambda);
+    }
+    t
+}
+
+/// What a decay search found: the attempt at the verified end, the rate there, the bracket,
+/// the solve count, and whether the bracket's failing end stood the full solver's check.
+struct Found {
+    best: Attempt,
+    rate: f64,
+    bracket: [f64; 2],
+    solves: usize,
+    confirmed: bool,
+}
+
 /// Bisection on λ for Theorem 4: the smallest verified-feasible λ in (0, 1] (feasibility is
 /// monotone in λ). Returns the attempt at the feasible end, the bracket and the solve count.
 fn decay_search(model: &TsModel, t: &TheoremSpec, solver: &dyn SdpSolver) -> Result<(Attempt, f64, [f64; 2], usize)> {
-    let run = |lambda: f64| {
-        let mut t = t.clone();
-        if let TheoremSpec::KlugPdlf { decay, .. } = &mut t {
-            *decay = Decay::Lambda(lambda);
-        }
-        attempt(model, condition(&t, model).as_ref(), solver)
-    };
-    let mut best = run(1.0)?;
+    let mut found = lambda_bisection(model, t, &Probe { solver, fast: true })?;
+    if !found.confirmed {
+        found = lambda_bisection(model, t, &Probe { solver, fast: false })?;
+    }
+    Ok((found.best, found.rate, found.bracket, found.solves))
+}
+
+fn lambda_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Found> {
+    // λ = 1 is the design's verdict when it fails: the full solver decides it.
+    let mut best = attempt(model, condition(&with_lambda(t, 1.0), model).as_ref(), probe.solver)?;
     let mut solves = 1;
     if !best.verified() {
-        return Ok((best, 1.0, [1.0, 1.0], solves));
+        let (rate, bracket, confirmed) = (1.0, [1.0, 1.0], true);
+        return Ok(Found {
+            best,
+            rate,
+            bracket,
+            solves,
+            confirmed,
+        });
     }
-    let (mut lo, mut hi) = (0.0, 1.0);
+    let (mut lo, mut hi, mut lo_claimed) = (0.0, 1.0, false);
     while hi - lo > 1e-3 && solves < 40 {
         let mid = 0.5 * (lo + hi);
-        let a = run(mid)?;
+        let (a, claimed) = probe.run(model, &with_lambda(t, mid))?;
         solves += 1;
         if a.verified() {
             hi = mid;
             best = a;
         } else {
-            lo = mid;
+            (lo, lo_claimed) = (mid, claimed);
         }
     }
-    Ok((best, hi, [lo, hi], solves))
+    let confirmed = !lo_claimed || probe.confirms_failure(model, &with_lambda(t, lo))?;
+    solves += usize::from(lo_claimed);
+    Ok(Found {
+        best,
+        rate: hi,
+        bracket: [lo, hi],
+        solves,
+        confirmed,
+    })
 }
 
 fn rows_of(m: &faer::Mat<f64>) -> Rows {
@@ -449,40 +536,72 @@ fn alpha_search(
     if !searching {
         return Ok((t.clone(), None));
     }
-    let run = |a: f64| attempt(model, condition(&with_alpha(t, a), model).as_ref(), solver);
-    let mut best = run(0.0)?;
+    let mut found = alpha_bisection(model, t, &Probe { solver, fast: true })?;
+    if !found.confirmed {
+        found = alpha_bisection(model, t, &Probe { solver, fast: false })?;
+    }
+    let search = AlphaSearch {
+        alpha: found.rate,
+        bracket: found.bracket,
+        solves: found.solves,
+    };
+    Ok((with_alpha(t, found.rate), Some((found.best, search))))
+}
+
+/// Grows the bracket from α = 1, then bisects to 0.1 % of the rate. α = 0 is solved only
+/// when α = 1 fails (feasibility is monotone, so a verified α = 1 makes it unnecessary), by
+/// the full solver: it is the design's verdict when it fails too.
+fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Found> {
+    let run = |a: f64| probe.run(model, &with_alpha(t, a));
+    let (first, first_claimed) = run(1.0)?;
     let mut solves = 1;
-    let (mut lo, mut hi) = (0.0, 1.0);
-    if best.verified() {
-        // Grow the bracket, then bisect to 0.1 % of the rate.
+    let (mut lo, mut hi, mut best, mut hi_claimed);
+    if first.verified() {
+        (lo, hi, best) = (1.0, 4.0, first);
         loop {
-            let a = run(hi)?;
+            let (a, claimed) = run(hi)?;
             solves += 1;
             if !a.verified() || hi >= 1e6 || solves >= 60 {
+                hi_claimed = claimed && !a.verified();
                 break;
             }
             (lo, best) = (hi, a);
             hi *= 4.0;
         }
-        while hi - lo > 1e-3 * hi && solves < 60 {
-            let mid = 0.5 * (lo + hi);
-            let a = run(mid)?;
-            solves += 1;
-            if a.verified() {
-                (lo, best) = (mid, a);
-            } else {
-                hi = mid;
-            }
-        }
     } else {
-        hi = 0.0;
+        best = attempt(model, condition(&with_alpha(t, 0.0), model).as_ref(), probe.solver)?;
+        solves += 1;
+        if !best.verified() {
+            let (rate, bracket, confirmed) = (0.0, [0.0, 0.0], true);
+            return Ok(Found {
+                best,
+                rate,
+                bracket,
+                solves,
+                confirmed,
+            });
+        }
+        (lo, hi, hi_claimed) = (0.0, 1.0, first_claimed);
     }
-    let search = AlphaSearch {
-        alpha: lo,
+    while hi - lo > 1e-3 * hi && solves < 60 {
+        let mid = 0.5 * (lo + hi);
+        let (a, claimed) = run(mid)?;
+        solves += 1;
+        if a.verified() {
+            (lo, best) = (mid, a);
+        } else {
+            (hi, hi_claimed) = (mid, claimed);
+        }
+    }
+    let confirmed = !hi_claimed || probe.confirms_failure(model, &with_alpha(t, hi))?;
+    solves += usize::from(hi_claimed);
+    Ok(Found {
+        best,
+        rate: lo,
         bracket: [lo, hi],
         solves,
-    };
-    Ok((with_alpha(t, lo), Some((best, search))))
+        confirmed,
+    })
 }
 
 /// What a constrained Theorem 1/3 design recorded: its limits by name (faces of redundant
