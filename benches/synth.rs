@@ -1,5 +1,5 @@
 //! Synthesis benchmarks (criterion): every design of specs/quad.toml end to end (SDP build,
-//! solve, verification), and the raw Clarabel solve of random Tanaka–Wang SDPs with 4 and 8
+//! solve, verification; on Clarabel, and the decay searches also on the default solver), and the raw Clarabel solve of random Tanaka–Wang SDPs with 4 and 8
 //! vertices (6 states, 3 inputs, distinct B so all pair LMIs are present), with both KKT
 //! factorizations. Run: `cargo bench --bench synth`.
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -28,6 +28,24 @@ fn quad_designs(c: &mut Criterion) {
         let m = &models[d.subsystem];
         g.bench_function(&d.name, |b| {
             b.iter(|| black_box(synth::synthesize(&spec, d, m, &solver).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+/// The decay searches of specs/quad.toml on the default solver (tsfc-ipm, Clarabel as
+/// fallback), end to end: where the bisection's failing probes cost most.
+fn decay_searches(c: &mut Criterion) {
+    let spec = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let models = synth::models(&spec).unwrap();
+    let auto = tsfc::AutoSolver::default();
+    let mut g = c.benchmark_group("synth/decay-search");
+    g.sample_size(10);
+    for name in ["attitude_fly", "altitude_fly", "attitude_fastest"] {
+        let d = spec.designs.iter().find(|d| d.name == name).unwrap();
+        let m = &models[d.subsystem];
+        g.bench_function(format!("{name}/auto"), |b| {
+            b.iter(|| black_box(synth::synthesize(&spec, d, m, &auto).unwrap()))
         });
     }
     g.finish();
@@ -234,6 +252,7 @@ fn offline_solvers(c: &mut Criterion) {
 criterion_group!(
     benches,
     quad_designs,
+    decay_searches,
     constrained_designs,
     online_mpc_step,
     raw_solves,
