@@ -294,6 +294,21 @@ struct Found {
     confirmed: bool,
 }
 
+impl Found {
+    /// The search ended at its first end, which failed on the full solver: the design's
+    /// verdict, at `rate`.
+    fn verdict(best: Attempt, rate: f64, solves: usize) -> Found {
+        let (bracket, confirmed) = ([rate, rate], true);
+        Found {
+            best,
+            rate,
+            bracket,
+            solves,
+            confirmed,
+        }
+    }
+}
+
 /// Bisection on λ for Theorem 4: the smallest verified-feasible λ in (0, 1] (feasibility is
 /// monotone in λ). Returns the attempt at the feasible end, the bracket and the solve count.
 fn decay_search(model: &TsModel, t: &TheoremSpec, solver: &dyn SdpSolver) -> Result<(Attempt, f64, [f64; 2], usize)> {
@@ -306,37 +321,64 @@ fn decay_search(model: &TsModel, t: &TheoremSpec, solver: &dyn SdpSolver) -> Res
 
 fn lambda_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Found> {
     // λ = 1 is the design's verdict when it fails: the full solver decides it.
-    let mut best = attempt(model, condition(&with_lambda(t, 1.0), model).as_ref(), probe.solver)?;
-    let mut solves = 1;
+    let best = attempt(model, condition(&with_lambda(t, 1.0), model).as_ref(), probe.solver)?;
+    let solves = 1;
     if !best.verified() {
-        let (rate, bracket, confirmed) = (1.0, [1.0, 1.0], true);
-        return Ok(Found {
-            best,
-            rate,
-            bracket,
-            solves,
-            confirmed,
-        });
+        return Ok(Found::verdict(best, 1.0, solves));
     }
-    let (mut lo, mut hi, mut lo_claimed) = (0.0, 1.0, false);
-    while hi - lo > 1e-3 && solves < 40 {
-        let mid = 0.5 * (lo + hi);
-        let (a, claimed) = probe.run(model, &with_lambda(t, mid))?;
-        solves += 1;
+    let ends = Ends {
+        ok: 1.0,
+        fail: 0.0,
+        fail_claimed: false,
+        best,
+        solves,
+    };
+    bisect(
+        model,
+        probe,
+        &|l| with_lambda(t, l),
+        ends,
+        &|ok, fail| ok - fail <= 1e-3,
+        40,
+    )
+}
+
+/// A bisection's state: the verified end and its attempt, the failing end (either may be
+/// the larger rate) and whether an unconfirmed fast claim decided it, the solves so far.
+struct Ends {
+    ok: f64,
+    fail: f64,
+    fail_claimed: bool,
+    best: Attempt,
+    solves: usize,
+}
+
+/// Bisects until `close(ok, fail)` or `max_solves`, then confirms a claimed failing end
+/// (see [`Probe`]); `at` is the theorem spec at a rate.
+fn bisect(
+    model: &TsModel,
+    probe: &Probe,
+    at: &dyn Fn(f64) -> TheoremSpec,
+    mut e: Ends,
+    close: &dyn Fn(f64, f64) -> bool,
+    max_solves: usize,
+) -> Result<Found> {
+    while !close(e.ok, e.fail) && e.solves < max_solves {
+        let mid = 0.5 * (e.ok + e.fail);
+        let (a, claimed) = probe.run(model, &at(mid))?;
+        e.solves += 1;
         if a.verified() {
-            hi = mid;
-            best = a;
+            (e.ok, e.best) = (mid, a);
         } else {
-            (lo, lo_claimed) = (mid, claimed);
+            (e.fail, e.fail_claimed) = (mid, claimed);
         }
     }
-    let confirmed = !lo_claimed || probe.confirms_failure(model, &with_lambda(t, lo))?;
-    solves += usize::from(lo_claimed);
+    let confirmed = !e.fail_claimed || probe.confirms_failure(model, &at(e.fail))?;
     Ok(Found {
-        best,
-        rate: hi,
-        bracket: [lo, hi],
-        solves,
+        best: e.best,
+        rate: e.ok,
+        bracket: [e.ok.min(e.fail), e.ok.max(e.fail)],
+        solves: e.solves + usize::from(e.fail_claimed),
         confirmed,
     })
 }
@@ -555,7 +597,7 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
     let run = |a: f64| probe.run(model, &with_alpha(t, a));
     let (first, first_claimed) = run(1.0)?;
     let mut solves = 1;
-    let (mut lo, mut hi, mut best, mut hi_claimed);
+    let (mut lo, mut hi, mut best, hi_claimed);
     if first.verified() {
         (lo, hi, best) = (1.0, 4.0, first);
         loop {
@@ -572,36 +614,25 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
         best = attempt(model, condition(&with_alpha(t, 0.0), model).as_ref(), probe.solver)?;
         solves += 1;
         if !best.verified() {
-            let (rate, bracket, confirmed) = (0.0, [0.0, 0.0], true);
-            return Ok(Found {
-                best,
-                rate,
-                bracket,
-                solves,
-                confirmed,
-            });
+            return Ok(Found::verdict(best, 0.0, solves));
         }
         (lo, hi, hi_claimed) = (0.0, 1.0, first_claimed);
     }
-    while hi - lo > 1e-3 * hi && solves < 60 {
-        let mid = 0.5 * (lo + hi);
-        let (a, claimed) = run(mid)?;
-        solves += 1;
-        if a.verified() {
-            (lo, best) = (mid, a);
-        } else {
-            (hi, hi_claimed) = (mid, claimed);
-        }
-    }
-    let confirmed = !hi_claimed || probe.confirms_failure(model, &with_alpha(t, hi))?;
-    solves += usize::from(hi_claimed);
-    Ok(Found {
+    let ends = Ends {
+        ok: lo,
+        fail: hi,
+        fail_claimed: hi_claimed,
         best,
-        rate: lo,
-        bracket: [lo, hi],
         solves,
-        confirmed,
-    })
+    };
+    bisect(
+        model,
+        probe,
+        &|a| with_alpha(t, a),
+        ends,
+        &|ok, fail| fail - ok <= 1e-3 * fail,
+        60,
+    )
 }
 
 /// What a constrained Theorem 1/3 design recorded: its limits by name (faces of redundant

@@ -3,9 +3,12 @@
 //! input bound verified at its bound — and the independent re-check rejecting a results file
 //! whose gains, faces or required steps were edited.
 use std::path::Path;
+use tsfc::lmi::SdpSolver;
 use tsfc::lmi::auto::AutoSolver;
 use tsfc::lmi::clarabel::ClarabelSolver;
-use tsfc::lmi::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
+
+mod common;
+use common::ClaimsInfeasible;
 use tsfc::results::{DesignResult, ResultsFile, Verdict, reverify};
 use tsfc::{spec, synth};
 
@@ -77,31 +80,6 @@ fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
     assert_eq!(d.settings["alpha"], search.alpha);
 }
 
-/// A fast path that claims every problem infeasible, with Clarabel behind it: the decay
-/// search's probes take such claims, so the bracket's failing end must be confirmed.
-struct ClaimsInfeasible(ClarabelSolver);
-
-impl SdpSolver for ClaimsInfeasible {
-    fn name(&self) -> &str {
-        "claims-infeasible"
-    }
-    fn factorization(&self) -> Factorization {
-        Factorization::DenseSchur
-    }
-    fn solve(&self, _: &LmiProblem) -> tsfc::Result<SdpSolution> {
-        Ok(SdpSolution {
-            status: SolverStatus::PrimalInfeasible,
-            x: Vec::new(),
-            objective: f64::NAN,
-            iterations: 1,
-            solve_time_s: 0.0,
-        })
-    }
-    fn fallback(&self) -> Option<&dyn SdpSolver> {
-        Some(&self.0)
-    }
-}
-
 /// The decay search on the default solver (probes take tsfc-ipm's infeasibility claims)
 /// finds the rate the reference solver finds, and a fast path whose claims are all wrong
 /// cannot move it: the confirmation of the bracket's failing end catches the first wrong
@@ -137,49 +115,6 @@ fn fast_probes_of_the_decay_search_do_not_change_its_answer() {
             "{name}: the failing end {:?}",
             found.bracket
         );
-    }
-}
-
-/// The same for Theorem 4's λ search, whose failing end is the lower one: on a rotating
-/// plant of radius 0.7 (the bracket is at least ρ² = 0.49 wide of 0), every solver finds
-/// the reference solver's bracket.
-#[test]
-fn fast_probes_of_the_lambda_search_do_not_change_its_answer() {
-    let src = r#"
-[signals]
-states = ["x1", "x2"]
-inputs = ["u"]
-[subsystems.s]
-time = "discrete"
-period = 0.1
-states = ["x1", "x2"]
-inputs = ["u"]
-premises = [{ name = "th", expr = "x1", bounds = [0.3, 1.1] }]
-A = [["0.7*(1 - (th - 0.3)*0.5)", "-0.7*th*0.8"], ["0.7*th*0.8", "0.7*(1 - (th - 0.3)*0.5)"]]
-B = [[0], [0]]
-[designs.fast]
-subsystem = "s"
-theorem = "klug-pdlf"
-decay_search = true
-"#;
-    let s = spec::parse(Path::new("inline.toml"), src).unwrap();
-    let bracket = |solver: &dyn SdpSolver| {
-        let r = synth::run(&s, &[], solver).unwrap();
-        let d = design(&r, "fast");
-        assert_eq!(d.verdict, Verdict::Feasible);
-        d.decay.as_ref().unwrap().search_bracket.unwrap()
-    };
-    let reference = bracket(&ClarabelSolver::default());
-    assert!(reference[0] > 0.1, "{reference:?}");
-    for (name, found) in [
-        ("auto", bracket(&AutoSolver::default())),
-        (
-            "claims-infeasible",
-            bracket(&ClaimsInfeasible(ClarabelSolver::default())),
-        ),
-    ] {
-        let off = (found[0] - reference[0]).abs().max((found[1] - reference[1]).abs());
-        assert!(off <= 2e-3, "{name}: bracket {found:?} against {reference:?}");
     }
 }
 

@@ -2,6 +2,8 @@
 //! answers.
 use faer::Mat;
 use std::path::Path;
+use tsfc::lmi::SdpSolver;
+use tsfc::lmi::auto::AutoSolver;
 use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::model::TsModel;
 use tsfc::results::{DesignResult, Verdict};
@@ -11,6 +13,9 @@ use tsfc::theorems::feng_mpc::OnlineMpc;
 use tsfc::theorems::klug_pdlf::KlugPdlf;
 use tsfc::theorems::tanaka_wang::TanakaWang;
 use tsfc::verify::online::OnlineVerifier;
+
+mod common;
+use common::ClaimsInfeasible;
 
 fn synth_src(src: &str) -> Vec<DesignResult> {
     let s = spec::parse(Path::new("inline.toml"), src).unwrap();
@@ -68,11 +73,11 @@ fn theorem4_common_q_is_the_quadratic_stability_test() {
     }
 }
 
-#[test]
-fn lambda_bisection_brackets_rho_squared_and_is_monotone() {
-    let src = |rho: f64| {
-        format!(
-            r#"
+/// A rotating plant of radius ρ whose angle is the premise `th = x1`, B = 0, with a
+/// Theorem 4 λ search.
+fn rotating_plant(rho: f64) -> String {
+    format!(
+        r#"
 [parameters]
 rho = {rho}
 [signals]
@@ -91,8 +96,12 @@ subsystem = "s"
 theorem = "klug-pdlf"
 decay_search = true
 "#
-        )
-    };
+    )
+}
+
+#[test]
+fn lambda_bisection_brackets_rho_squared_and_is_monotone() {
+    let src = rotating_plant;
     // vertices: rho (c - s; s c) with c, s affine in th — not exact rotations, so compare the
     // bracket with the spectral radius bound: lambda_min >= max_i rho(A_i)^2.
     let d = &synth_src(&src(0.7))[0];
@@ -521,4 +530,31 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
         "warm starts took {warm_mean} iterations on average, the cold start {}",
         iterations[0]
     );
+}
+
+/// Theorem 4's λ search on the default solver (its probes take tsfc-ipm's infeasibility
+/// claims; the failing end is the lower one) finds the reference solver's bracket, and so
+/// does a fast path whose claims are all wrong: the confirmation of the failing end catches
+/// it and the search runs again on the full solver.
+#[test]
+fn fast_probes_of_the_lambda_search_do_not_change_its_answer() {
+    let s = spec::parse(Path::new("inline.toml"), &rotating_plant(0.7)).unwrap();
+    let bracket = |solver: &dyn SdpSolver| {
+        let r = synth::run(&s, &[], solver).unwrap();
+        let d = &r.designs[0];
+        assert_eq!(d.verdict, Verdict::Feasible);
+        d.decay.as_ref().unwrap().search_bracket.unwrap()
+    };
+    let reference = bracket(&ClarabelSolver::default());
+    assert!(reference[0] > 0.1, "{reference:?}");
+    for (name, found) in [
+        ("auto", bracket(&AutoSolver::default())),
+        (
+            "claims-infeasible",
+            bracket(&ClaimsInfeasible(ClarabelSolver::default())),
+        ),
+    ] {
+        let off = (found[0] - reference[0]).abs().max((found[1] - reference[1]).abs());
+        assert!(off <= 2e-3, "{name}: bracket {found:?} against {reference:?}");
+    }
 }
