@@ -159,14 +159,27 @@ impl Attempt {
 
 /// One solve of a condition and the independent verification of its answer.
 pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) -> Result<Attempt> {
+    attempt_taking_claims(model, cond, solver, false).map(|(a, _)| a)
+}
+
+/// [`attempt`]; with `take_claims`, an infeasibility claim of a solver that has a fallback
+/// is kept instead of re-solved by it. Returns whether such a claim decided the attempt.
+fn attempt_taking_claims(
+    model: &TsModel,
+    cond: &dyn Condition,
+    solver: &dyn SdpSolver,
+    take_claims: bool,
+) -> Result<(Attempt, bool)> {
     crate::linalg::sequential_kernels();
     let built = cond.build(model);
-    let solved = crate::lmi::auto::solve_or_fall_back(solver, &built.problem)?;
+    let take_claims = take_claims && solver.fallback().is_some();
+    let solved = crate::lmi::auto::solve_taking_claims(solver, &built.problem, take_claims)?;
     let reference_ran = solved.by_fallback();
     let first = attempt_of(model, cond, &built, solved)?;
+    let claimed = take_claims && !reference_ran && first.status.claims_infeasible();
     // A converged answer that did not verify: the reference solver gets its own try.
-    match solver.fallback() {
-        Some(reference) if !first.verified() && !reference_ran => {
+    let attempt = match solver.fallback() {
+        Some(reference) if !first.verified() && !reference_ran && !claimed => {
             let why = format!(
                 "{}'s answer (status '{}') did not verify; re-solved by {}",
                 solver.name(),
@@ -178,10 +191,11 @@ pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) ->
                 by: reference,
                 note: Some(why),
             };
-            attempt_of(model, cond, &built, solved)
+            attempt_of(model, cond, &built, solved)?
         }
-        _ => Ok(first),
-    }
+        _ => first,
+    };
+    Ok((attempt, claimed))
 }
 
 /// The certificate of one solve and its independent verification.
@@ -224,21 +238,6 @@ fn attempt_of(
     })
 }
 
-/// A solver without its fallback: the fast path alone, for a bisection's probes.
-struct FastOnly<'a>(&'a dyn SdpSolver);
-
-impl SdpSolver for FastOnly<'_> {
-    fn name(&self) -> &str {
-        self.0.name()
-    }
-    fn factorization(&self) -> crate::lmi::Factorization {
-        self.0.factorization()
-    }
-    fn solve(&self, problem: &crate::lmi::LmiProblem) -> Result<crate::lmi::SdpSolution> {
-        self.0.solve(problem)
-    }
-}
-
 /// How a bisection solves its probes. Why: most probes of a decay search fail, and on the
 /// default solver each failing probe ran tsfc-ipm to its infeasibility claim and then
 /// Clarabel for the verdict (`attitude_fly`: 14 solves, 1.42 s; 0.59 s with tsfc-ipm
@@ -252,26 +251,25 @@ struct Probe<'a> {
 }
 
 impl Probe<'_> {
-    /// The attempt, and whether a fast infeasibility claim (unconfirmed) decided it. A fast
-    /// answer is taken only when it converged and verified, as [`attempt`] would take it.
+    /// The attempt, and whether a fast infeasibility claim (unconfirmed) decided it.
     fn run(&self, model: &TsModel, t: &TheoremSpec) -> Result<(Attempt, bool)> {
-        let cond = condition(t, model);
-        if self.fast && self.solver.fallback().is_some() {
-            let a = attempt(model, cond.as_ref(), &FastOnly(self.solver))?;
-            let converged = matches!(a.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
-            if a.status.claims_infeasible() {
-                return Ok((a, true));
-            }
-            if converged && a.verified() {
-                return Ok((a, false));
-            }
-        }
-        Ok((attempt(model, cond.as_ref(), self.solver)?, false))
+        attempt_taking_claims(model, condition(t, model).as_ref(), self.solver, self.fast)
     }
 
     /// Whether the full solver agrees that `t` has no verified answer.
     fn confirms_failure(&self, model: &TsModel, t: &TheoremSpec) -> Result<bool> {
         Ok(!attempt(model, condition(t, model).as_ref(), self.solver)?.verified())
+    }
+}
+
+/// `search` with fast probes, and again with full ones when its failing end did not stand
+/// the full solver's check (see [`Probe`]).
+fn confirmed_search(solver: &dyn SdpSolver, search: impl Fn(&Probe) -> Result<Found>) -> Result<Found> {
+    let found = search(&Probe { solver, fast: true })?;
+    if found.confirmed {
+        Ok(found)
+    } else {
+        search(&Probe { solver, fast: false })
     }
 }
 
@@ -312,10 +310,7 @@ impl Found {
 /// Bisection on λ for Theorem 4: the smallest verified-feasible λ in (0, 1] (feasibility is
 /// monotone in λ). Returns the attempt at the feasible end, the bracket and the solve count.
 fn decay_search(model: &TsModel, t: &TheoremSpec, solver: &dyn SdpSolver) -> Result<(Attempt, f64, [f64; 2], usize)> {
-    let mut found = lambda_bisection(model, t, &Probe { solver, fast: true })?;
-    if !found.confirmed {
-        found = lambda_bisection(model, t, &Probe { solver, fast: false })?;
-    }
+    let found = confirmed_search(solver, |p| lambda_bisection(model, t, p))?;
     Ok((found.best, found.rate, found.bracket, found.solves))
 }
 
@@ -578,10 +573,7 @@ fn alpha_search(
     if !searching {
         return Ok((t.clone(), None));
     }
-    let mut found = alpha_bisection(model, t, &Probe { solver, fast: true })?;
-    if !found.confirmed {
-        found = alpha_bisection(model, t, &Probe { solver, fast: false })?;
-    }
+    let found = confirmed_search(solver, |p| alpha_bisection(model, t, p))?;
     let search = AlphaSearch {
         alpha: found.rate,
         bracket: found.bracket,

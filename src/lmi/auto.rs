@@ -52,8 +52,23 @@ impl Solved<'_> {
 /// claim included: only the reference solver's certificate makes that verdict) and it has a
 /// fallback, solves again with the fallback.
 pub fn solve_or_fall_back<'a>(solver: &'a dyn SdpSolver, problem: &LmiProblem) -> crate::Result<Solved<'a>> {
+    solve_taking_claims(solver, problem, false)
+}
+
+/// [`solve_or_fall_back`], except that with `take_claims` an infeasibility claim of
+/// `solver` is kept instead of re-solved (a caller that confirms it later: a decay search's
+/// probes).
+pub fn solve_taking_claims<'a>(
+    solver: &'a dyn SdpSolver,
+    problem: &LmiProblem,
+    take_claims: bool,
+) -> crate::Result<Solved<'a>> {
     let first = solver.solve(problem);
-    let converged = matches!(&first, Ok(s) if matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved));
+    let kept = |s: &SdpSolution| {
+        matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+            || (take_claims && s.status.claims_infeasible())
+    };
+    let converged = matches!(&first, Ok(s) if kept(s));
     match (converged, solver.fallback()) {
         (false, Some(reference)) => {
             let why = match &first {
