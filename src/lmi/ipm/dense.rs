@@ -33,6 +33,18 @@ pub fn symmetrize(a: &mut [f64], n: usize) {
     }
 }
 
+/// `a + a'` in place.
+pub fn add_transpose(a: &mut [f64], n: usize) {
+    for j in 0..n {
+        a[j + j * n] *= 2.0;
+        for i in 0..j {
+            let v = a[i + j * n] + a[j + i * n];
+            a[i + j * n] = v;
+            a[j + i * n] = v;
+        }
+    }
+}
+
 /// `Σ a_i b_i` with four partial sums: a single running sum is a dependency chain the
 /// compiler may not reorder (IEEE addition is not associative), four independent ones
 /// vectorize.

@@ -18,13 +18,15 @@
 //! predictor–corrector (Helmberg–Rendl–Vanderbei–Wolkowicz 1996; Kojima–Shindoh–Hara 1997;
 //! the variant SDPT3 uses). `M_kj = Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` is symmetric positive
 //! definite for an interior iterate.
+mod arrow;
 mod dense;
 
 use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use crate::error::Result;
+use arrow::{Arrows, Coef};
 use dense::{
-    axpy, cholesky, cholesky_inverse_factor, cholesky_solve, dot, identity, inverse_from_factor, matmul, matvec,
-    max_step, symmetrize,
+    add_transpose, axpy, cholesky, cholesky_inverse_factor, cholesky_solve, dot, identity, inverse_from_factor, matmul,
+    matvec, max_step, symmetrize,
 };
 use faer::Mat;
 use std::sync::Mutex;
@@ -65,45 +67,17 @@ impl Default for InteriorPointSolver {
 /// takes more iterations than without it and eight take 4–7 fewer.
 const BLOCK_DATA_CAP: f64 = 1e5;
 
-/// The nonzeros of one coefficient matrix `F_k` (both triangles, so `⟨F_k, G⟩ = Σ f·G[p,q]`
-/// for any matrix G), borrowed from its block's arrays.
-#[derive(Clone, Copy)]
-struct Coef<'a> {
-    at: &'a [(u16, u16)],
-    val: &'a [f64],
-}
-
-impl Coef<'_> {
-    /// `Σ f · G[p, q]` for a column-major `n × n` G. (One running sum: four partial sums
-    /// as in [`dot`] made `solve/quad/attitude_pdlf` 7 % slower, criterion medians; a
-    /// coefficient has 10–20 nonzeros, too few for the split to pay.)
-    fn dot(&self, g: &[f64], n: usize) -> f64 {
-        self.at
-            .iter()
-            .zip(self.val)
-            .map(|(&(p, q), f)| f * g[p as usize + q as usize * n])
-            .sum()
-    }
-
-    fn norm(&self) -> f64 {
-        norm2(self.val).sqrt()
-    }
-}
-
-/// One LMI: size, constant term, and the nonzero coefficients of each scalar it involves,
-/// all of them in two contiguous arrays (scalar `vars[l]`'s are `off[l]..off[l + 1]`). Why:
-/// the coefficients are streamed several times per iteration; on a 64-rule model (2,082
-/// blocks, 92,875 coefficients, 1.3 M nonzeros) one small allocation per coefficient made
-/// `Σ d_k F_k` wait on a cache miss per coefficient (16 % of the run in `perf`), and a
-/// `(usize, usize, f64)` per nonzero took 24 bytes where 12 do (16 bits per index: F_0
-/// alone of a block with 2¹⁶ rows would take 34 GB).
+/// One LMI: size, constant term, and the nonzero coefficients of the scalars it involves
+/// (`vars[l]`'s is the l-th of `arrows.coefs()`), all of them in a few contiguous arrays. Why: the
+/// coefficients are streamed several times per iteration; on a 64-rule model (2,082 blocks,
+/// 92,875 coefficients, 1.3 M nonzeros) one small allocation per coefficient made
+/// `Σ d_k F_k` wait on a cache miss per coefficient (16 % of the run in `perf`). Indices take
+/// 16 bits (F_0 alone of a block with 2¹⁶ rows would take 34 GB).
 struct Block {
     n: usize,
     f0: Vec<f64>,
     vars: Vec<usize>,
-    off: Vec<usize>,
-    at: Vec<(u16, u16)>,
-    val: Vec<f64>,
+    arrows: Arrows,
 }
 
 impl Block {
@@ -116,21 +90,20 @@ impl Block {
             n,
             f0,
             vars: Vec::new(),
-            off: vec![0],
-            at: Vec::new(),
-            val: Vec::new(),
+            arrows: Arrows::new(n),
         };
+        let mut degree = vec![0u32; n];
         for (k, m) in expr.terms() {
-            for (p, q) in (0..n).flat_map(|q| (0..n).map(move |p| (p, q))) {
-                let v = sym(m, p, q);
-                if v != 0.0 {
-                    b.at.push((p as u16, q as u16));
-                    b.val.push(v);
-                }
-            }
-            if b.val.len() > *b.off.last().unwrap_or(&0) {
+            let lower: Vec<(u16, u16, f64)> = (0..n)
+                .flat_map(|q| (q..n).map(move |p| (p, q)))
+                .filter_map(|(p, q)| {
+                    let v = sym(m, p, q);
+                    (v != 0.0).then_some((p as u16, q as u16, v))
+                })
+                .collect();
+            if !lower.is_empty() {
+                b.arrows.push(lower, &mut degree);
                 b.vars.push(k);
-                b.off.push(b.val.len());
             }
         }
         b
@@ -138,15 +111,7 @@ impl Block {
 
     /// `(k, F_k)` for every scalar of the block.
     fn coefs(&self) -> impl Iterator<Item = (usize, Coef<'_>)> + '_ {
-        self.vars.iter().enumerate().map(|(l, &k)| (k, self.coef(l)))
-    }
-
-    fn coef(&self, l: usize) -> Coef<'_> {
-        let r = self.off[l]..self.off[l + 1];
-        Coef {
-            at: &self.at[r.clone()],
-            val: &self.val[r],
-        }
+        self.vars.iter().copied().zip(self.arrows.coefs())
     }
 
     /// The block scaled down so that no data matrix (F_0 or a coefficient) has a Frobenius
@@ -165,7 +130,7 @@ impl Block {
         if top > BLOCK_DATA_CAP && top.is_finite() {
             let k = BLOCK_DATA_CAP / top;
             self.f0.iter_mut().for_each(|v| *v *= k);
-            self.val.iter_mut().for_each(|v| *v *= k);
+            self.arrows.scale(k);
         }
         self
     }
@@ -177,18 +142,17 @@ impl Block {
         for (k, e) in self.coefs() {
             let dk = d[k];
             if dk != 0.0 {
-                for (&(p, q), f) in e.at.iter().zip(e.val) {
-                    out[p as usize + q as usize * n] += f * dk;
-                }
+                e.add_half(dk, &mut out);
             }
         }
+        add_transpose(&mut out, n);
         out
     }
 
     /// `⟨F_k, G⟩` for every scalar of the block, added into `out`.
     fn adjoint_into(&self, g: &[f64], scale: f64, out: &mut [f64]) {
         for (k, e) in self.coefs() {
-            out[k] += scale * e.dot(g, self.n);
+            out[k] += scale * e.dot(g);
         }
     }
 }
@@ -695,28 +659,17 @@ fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
 fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) {
     let n = b.n;
     let mut t = vec![0.0; n * n];
+    let (mut su, mut zu) = (vec![0.0; n], vec![0.0; n]);
     let coefs: Vec<(usize, Coef)> = b.coefs().collect();
     for (lj, &(j, ej)) in coefs.iter().enumerate() {
-        // T = S⁻¹ F_j Z as a sum of rank-one terms f · S⁻¹[:, r] Z[s, :].
+        // T = S⁻¹ F_j Z, two rank-one terms per arrow of F_j
         t.iter_mut().for_each(|v| *v = 0.0);
-        for (&(r, sidx), &f) in ej.at.iter().zip(ej.val) {
-            let (r, sidx) = (r as usize, sidx as usize);
-            let sr = &s_inv[r * n..(r + 1) * n];
-            let zs = &z[sidx * n..(sidx + 1) * n];
-            for p in 0..n {
-                let w = f * zs[p];
-                if w != 0.0 {
-                    let col = &mut t[p * n..(p + 1) * n];
-                    for q in 0..n {
-                        col[q] += w * sr[q];
-                    }
-                }
-            }
+        for a in ej.arrows() {
+            arrow::add_product(&mut t, &a, s_inv, z, n, &mut su, &mut zu);
         }
-        // M_kj += Σ_{(p,q)} f_pq T[q, p] = Σ_{(p,q)} f_pq T[p, q] for k ≤ j within the
-        // block (F_k's nonzeros are symmetric).
+        // M_kj += ⟨F_k, T⟩ for k ≤ j within the block
         for &(k, ek) in &coefs[..=lj] {
-            let v = ek.dot(&t, n);
+            let v = ek.dot(&t);
             m[k + j * nvar] += v;
             if k != j {
                 m[j + k * nvar] += v;
@@ -743,7 +696,10 @@ mod tests {
         };
         let capped = blocks(true);
         assert!((capped[2].f0[0] - BLOCK_DATA_CAP).abs() < 1e-9 * BLOCK_DATA_CAP);
-        assert_eq!(capped[2].coef(0).val[0], -BLOCK_DATA_CAP / 2.5e7);
+        let mut f1 = [0.0];
+        capped[2].coefs().next().unwrap().1.add_half(1.0, &mut f1);
+        add_transpose(&mut f1, 1);
+        assert!((f1[0] + BLOCK_DATA_CAP / 2.5e7).abs() < 1e-18, "{f1:?}");
         let solver = InteriorPointSolver::default();
         let c = p.objective();
         let runs: Vec<Run> = [false, true]
