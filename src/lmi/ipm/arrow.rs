@@ -11,9 +11,11 @@
 /// The coefficients of one block: coefficient `l` has the arrows `first[l]..first[l + 1]`;
 /// arrow `t` is centred at `centre[t]` and its vector `u` is the entries
 /// `u_off[t]..u_off[t + 1]` of (`pos`, `val`), where `pos = i + centre · n` is u_i's place in
-/// a column-major `n × n` matrix. A coefficient's arrows are consecutive, so its entries are
-/// one contiguous run, and every nonzero of its lower triangle is exactly one entry: this is
-/// the block's only copy of its coefficients, 12 bytes per lower-triangle nonzero.
+/// a column-major `n × n` matrix (and `mirror = centre + i · n` its transposed place). A
+/// coefficient's arrows are consecutive, so its entries are one contiguous run, and every
+/// nonzero of its lower triangle is exactly one entry: this is the block's only copy of its
+/// coefficients, 16 bytes per lower-triangle nonzero (the two triangles as `(u16, u16, f64)`
+/// took 24).
 /// `entries[l]..entries[l + 1]` is coefficient l's run (= `u_off[first[l]]..`, kept to
 /// spare the double lookup in the loops that only stream the entries).
 #[derive(Debug, Clone)]
@@ -240,10 +242,9 @@ mod tests {
     }
 
     /// Sparse symmetric patterns (a diagonal entry alone, an off-diagonal pair alone,
-    /// `A E + E A'` of a matrix entry,
-    /// the same with a diagonal entry added, a dense matrix): the arrows' product equals
-    /// `S⁻¹ F Z` formed densely, `A E_pq + E_pq A'` needs two arrows, and the arrows give back
-    /// F, ⟨F, Z⟩ and ‖F‖.
+    /// `A E + E A'` of a matrix entry, the same with a diagonal entry added, a dense matrix):
+    /// the arrows' product equals `S⁻¹ F Z` formed densely, `A E_pq + E_pq A'` needs two
+    /// arrows, and the arrows give back F, ⟨F, G⟩ for a G that is not symmetric, and ‖F‖.
     #[test]
     fn arrows_reproduce_the_product_with_few_centres() {
         let n = 7;
