@@ -67,9 +67,10 @@ impl Arrows {
     /// Appends one symmetric coefficient given by its lower triangle's nonzeros
     /// `(row, column, value)`, row ≥ column. Greedy cover: the index with the most uncovered
     /// nonzeros in its row and column becomes the next centre. `degree` is scratch space of
-    /// the block's size, all zero on entry and on return.
-    pub fn push(&mut self, mut left: Vec<(u16, u16, f64)>, degree: &mut [u32]) {
-        for &(p, q, _) in &left {
+    /// the block's size, all zero on entry and on return; `left` is emptied (its buffer is
+    /// reused for the next coefficient).
+    pub fn push(&mut self, left: &mut Vec<(u16, u16, f64)>, degree: &mut [u32]) {
+        for &(p, q, _) in left.iter() {
             degree[p as usize] += 1;
             if p != q {
                 degree[q as usize] += 1;
@@ -271,13 +272,14 @@ mod tests {
         patterns.push(dense);
         let (s_inv, z) = (spd(n, 7), spd(n, 8));
         for (k, f) in patterns.iter().enumerate() {
-            let lower = (0..n * n)
+            let mut lower = (0..n * n)
                 .filter(|&i| f[i] != 0.0 && i % n >= i / n)
                 .map(|i| ((i % n) as u16, (i / n) as u16, f[i]))
                 .collect();
             let mut arrows = Arrows::new(n);
             let mut degree = vec![0u32; n];
-            arrows.push(lower, &mut degree);
+            arrows.push(&mut lower, &mut degree);
+            assert!(lower.is_empty());
             assert!(degree.iter().all(|&d| d == 0));
             let coef = arrows.coefs().next().unwrap();
             let centres = coef.arrows().count();

@@ -72,7 +72,7 @@ const BLOCK_DATA_CAP: f64 = 1e5;
 /// coefficients are streamed several times per iteration; on a 64-rule model (2,082 blocks,
 /// 92,875 coefficients, 1.3 M nonzeros) one small allocation per coefficient made
 /// `Σ d_k F_k` wait on a cache miss per coefficient (16 % of the run in `perf`). Indices take
-/// 16 bits (F_0 alone of a block with 2¹⁶ rows would take 34 GB).
+/// 16 bits and places in the block 32 (F_0 alone of a block with 2¹⁶ rows would take 34 GB).
 struct Block {
     n: usize,
     f0: Vec<f64>,
@@ -93,16 +93,14 @@ impl Block {
             arrows: Arrows::new(n),
         };
         let mut degree = vec![0u32; n];
+        let mut lower: Vec<(u16, u16, f64)> = Vec::new();
         for (k, m) in expr.terms() {
-            let lower: Vec<(u16, u16, f64)> = (0..n)
-                .flat_map(|q| (q..n).map(move |p| (p, q)))
-                .filter_map(|(p, q)| {
-                    let v = sym(m, p, q);
-                    (v != 0.0).then_some((p as u16, q as u16, v))
-                })
-                .collect();
+            lower.extend((0..n).flat_map(|q| (q..n).map(move |p| (p, q))).filter_map(|(p, q)| {
+                let v = sym(m, p, q);
+                (v != 0.0).then_some((p as u16, q as u16, v))
+            }));
             if !lower.is_empty() {
-                b.arrows.push(lower, &mut degree);
+                b.arrows.push(&mut lower, &mut degree);
                 b.vars.push(k);
             }
         }
@@ -699,7 +697,7 @@ mod tests {
         let mut f1 = [0.0];
         capped[2].coefs().next().unwrap().1.add_half(1.0, &mut f1);
         add_transpose(&mut f1, 1);
-        assert!((f1[0] + BLOCK_DATA_CAP / 2.5e7).abs() < 1e-18, "{f1:?}");
+        assert_eq!(f1[0], -BLOCK_DATA_CAP / 2.5e7);
         let solver = InteriorPointSolver::default();
         let c = p.objective();
         let runs: Vec<Run> = [false, true]
