@@ -1,24 +1,25 @@
 //! Small dense kernels on column-major `n × n` slices for the interior-point solver. At the
-//! sizes of tsfc's LMI blocks (1 to a few dozen rows) the setup of general library calls
-//! dominates (a faer eigenvalue call on a 21×21 block cost more than the whole Schur
-//! assembly), so these are plain loops; the large Schur system is factored by faer and
-//! solved here (one right-hand side at a time: with these loops, a `dot` of four partial
-//! sums and M kept as a plain slice, the attitude_pdlf solve went from 20.9 to 19.4 ms,
-//! criterion medians, `solve/quad/attitude_pdlf/tsfc-ipm`).
+//! sizes of tsfc's LMI blocks (1 to a few dozen rows) the setup of general library
+//! decompositions dominates (faer's tridiagonalization of a 21×21 block takes 31 µs, the
+//! loop here 4.4 µs; a faer eigenvalue call cost more than the whole Schur assembly), so the
+//! factorizations and the step length are plain loops. faer's matrix products are fast at
+//! these sizes and are used (products, congruences), and so is its Cholesky factorization of
+//! the large Schur system, which is solved here (one right-hand side at a time: with these
+//! loops, a `dot` of four partial sums and M kept as a plain slice, the attitude_pdlf solve
+//! went from 20.9 to 19.4 ms, criterion medians, `solve/quad/attitude_pdlf/tsfc-ipm`).
 
+/// `A B` for column-major n × n slices: faer's kernel, which at n = 21 is three times as fast as
+/// a loop of column updates (1.2 µs against 3.4 µs, this machine).
 pub fn matmul(a: &[f64], b: &[f64], n: usize) -> Vec<f64> {
     let mut c = vec![0.0; n * n];
-    for j in 0..n {
-        for k in 0..n {
-            let bkj = b[k + j * n];
-            if bkj != 0.0 {
-                let (col, ak) = (&mut c[j * n..(j + 1) * n], &a[k * n..(k + 1) * n]);
-                for (ci, ai) in col.iter_mut().zip(ak) {
-                    *ci += ai * bkj;
-                }
-            }
-        }
-    }
+    faer::linalg::matmul::matmul(
+        faer::MatMut::from_column_major_slice_mut(&mut c, n, n),
+        faer::Accum::Replace,
+        faer::MatRef::from_column_major_slice(a, n, n),
+        faer::MatRef::from_column_major_slice(b, n, n),
+        1.0,
+        faer::Par::Seq,
+    );
     c
 }
 
@@ -62,20 +63,28 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
 }
 
 /// The lower Cholesky factor of a symmetric positive definite `m` (column-major, lower
-/// triangle read; the strict upper triangle of the result is zero), or `None`: faer's
-/// factorization (the one large dense kernel of an iteration), copied out for
-/// [`cholesky_solve`].
+/// triangle read; the strict upper triangle of the result is left as `m`'s, and
+/// [`cholesky_solve`] never reads it), or `None`: faer's factorization (the one large dense
+/// kernel of an iteration), in place in a copy of `m`. Why in place: faer's `llt` allocates
+/// its own n × n factor, which our copy then duplicated (5 MB each at the 790 variables of a
+/// 64-rule model), and at n = 97 it takes 39 µs against 44 µs (this machine).
 pub fn cholesky(m: &[f64], n: usize) -> Option<Vec<f64>> {
-    let llt = faer::MatRef::from_column_major_slice(m, n, n)
-        .llt(faer::Side::Lower)
-        .ok()?;
-    let f = llt.L();
-    let mut l = vec![0.0; n * n];
-    for j in 0..n {
-        for (i, v) in l[j * n + j..(j + 1) * n].iter_mut().enumerate() {
-            *v = f[(i + j, j)];
-        }
-    }
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::linalg::cholesky::llt::factor;
+    let mut l = m.to_vec();
+    let mut scratch = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+        n,
+        faer::Par::Seq,
+        Default::default(),
+    ));
+    factor::cholesky_in_place(
+        faer::MatMut::from_column_major_slice_mut(&mut l, n, n),
+        Default::default(),
+        faer::Par::Seq,
+        MemStack::new(&mut scratch),
+        Default::default(),
+    )
+    .ok()?;
     Some(l)
 }
 
@@ -177,25 +186,36 @@ pub fn inverse_from_factor(linv: &[f64], n: usize) -> Vec<f64> {
 /// like `α_max = ∞` and needs no bisection.
 const NEVER_LIMITS: f64 = -0.9;
 
+/// Relative accuracy of a step length (its smallest eigenvalue, read on the short side).
+/// Measured over the 34 shipped designs (`--solver ipm`): 1e-6 saves about three Sturm passes
+/// per step but took attitude_fastest from 22 to 40 iterations (536 in all against 516).
+const STEP_RTOL: f64 = 1e-9;
+
 /// Largest α with `A + α D ⪰ 0`, for `A ≻ 0` (also given by its inverse Cholesky factor):
 /// `−1/λmin(L⁻¹ D L⁻ᵀ)` when that is below `1/0.9`, infinite otherwise (see
 /// [`NEVER_LIMITS`]). Most blocks do not limit a step; a Cholesky factorization of
 /// `A − D / NEVER_LIMITS` (n³/6 multiply-adds) shows that before the congruence and
 /// tridiagonalization (about 2n³) are paid for.
-pub fn max_step(a: &[f64], linv: &[f64], d: &[f64], n: usize) -> f64 {
-    if positive_definite_along(a, d, -1.0 / NEVER_LIMITS, n) {
+pub fn max_step(a: &[f64], linv: &[f64], d: &[f64], n: usize, work: &mut Vec<f64>) -> f64 {
+    // one buffer for every temporary (a step computes up to twenty per iteration)
+    work.resize(3 * n * n + 5 * n, 0.0);
+    let (factor, rest) = work.split_at_mut(n * n);
+    if positive_definite_along(a, d, -1.0 / NEVER_LIMITS, n, factor) {
         return f64::INFINITY;
     }
-    match smallest_eigenvalue_below(congruence_lower(linv, d, n), n, NEVER_LIMITS, 1e-9) {
+    let (h, rest) = rest.split_at_mut(n * n);
+    let (g, vectors) = rest.split_at_mut(n * n);
+    congruence(linv, d, n, h, g);
+    match smallest_eigenvalue_below(g, n, NEVER_LIMITS, STEP_RTOL, vectors) {
         Some(lmin) => -1.0 / lmin,
         None => f64::INFINITY,
     }
 }
 
 /// Whether `A + t D` is numerically positive definite (its Cholesky factorization
-/// succeeds); the factor is kept by rows so that every inner product is contiguous.
-fn positive_definite_along(a: &[f64], d: &[f64], t: f64, n: usize) -> bool {
-    let mut l = vec![0.0; n * n];
+/// succeeds); the factor is kept by rows in `l` (n², every entry read is written first) so
+/// that every inner product is contiguous.
+fn positive_definite_along(a: &[f64], d: &[f64], t: f64, n: usize, l: &mut [f64]) -> bool {
     for j in 0..n {
         let (done, rest) = l.split_at_mut(j * n + n);
         let lj = &done[j * n..j * n + j];
@@ -213,97 +233,92 @@ fn positive_definite_along(a: &[f64], d: &[f64], t: f64, n: usize) -> bool {
     true
 }
 
-/// `L D L'` for lower-triangular `L` and symmetric `D`; only the lower triangle of the
-/// result is formed (what [`min_eigenvalue`] reads).
-fn congruence_lower(l: &[f64], d: &[f64], n: usize) -> Vec<f64> {
-    // H = L D: column j of H is Σ_k D[k, j] L[:, k], and L[:, k] is zero above row k.
-    let mut h = vec![0.0; n * n];
+/// `L D L'` for lower-triangular `L` and symmetric `D`, both triangles (what
+/// [`smallest_eigenvalue_below`] reads): faer's triangular products, then the lower half
+/// mirrored (2.6 µs at n = 21 against 3.8 µs for a loop of column updates, this machine).
+/// `h` and `g` are n² buffers; `g` receives the result.
+fn congruence(l: &[f64], d: &[f64], n: usize, h: &mut [f64], g: &mut [f64]) {
+    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+    let lm = faer::MatRef::from_column_major_slice(l, n, n);
+    matmul(
+        faer::MatMut::from_column_major_slice_mut(h, n, n),
+        BlockStructure::Rectangular,
+        faer::Accum::Replace,
+        lm,
+        BlockStructure::TriangularLower,
+        faer::MatRef::from_column_major_slice(d, n, n),
+        BlockStructure::Rectangular,
+        1.0,
+        faer::Par::Seq,
+    );
+    matmul(
+        faer::MatMut::from_column_major_slice_mut(g, n, n),
+        BlockStructure::TriangularLower,
+        faer::Accum::Replace,
+        faer::MatRef::from_column_major_slice(h, n, n),
+        BlockStructure::Rectangular,
+        lm.transpose(),
+        BlockStructure::TriangularUpper,
+        1.0,
+        faer::Par::Seq,
+    );
     for j in 0..n {
-        for k in 0..n {
-            let dkj = d[k + j * n];
-            if dkj != 0.0 {
-                let (col, lk) = (&mut h[j * n..(j + 1) * n], &l[k * n..(k + 1) * n]);
-                for i in k..n {
-                    col[i] += lk[i] * dkj;
-                }
-            }
+        for i in j + 1..n {
+            g[j + i * n] = g[i + j * n];
         }
     }
-    // G = H L': column j of G is Σ_{k ≤ j} L[j, k] H[:, k]; rows i ≥ j only.
-    let mut g = vec![0.0; n * n];
-    for j in 0..n {
-        for k in 0..=j {
-            let ljk = l[j + k * n];
-            if ljk != 0.0 {
-                let (col, hk) = (&mut g[j * n..(j + 1) * n], &h[k * n..(k + 1) * n]);
-                for i in j..n {
-                    col[i] += hk[i] * ljk;
-                }
-            }
-        }
-    }
-    g
 }
 
-/// Smallest eigenvalue of a symmetric matrix given by its lower triangle (relative
-/// accuracy ~1e-12).
+/// Smallest eigenvalue of a symmetric matrix (relative accuracy ~1e-12).
 #[cfg(test)]
-pub fn min_eigenvalue(a: Vec<f64>, n: usize) -> f64 {
-    smallest_eigenvalue_below(a, n, f64::INFINITY, 1e-12).unwrap_or(f64::INFINITY)
+pub fn min_eigenvalue(mut a: Vec<f64>, n: usize) -> f64 {
+    let mut vectors = vec![0.0; 5 * n];
+    smallest_eigenvalue_below(&mut a, n, f64::INFINITY, 1e-12, &mut vectors).unwrap_or(f64::INFINITY)
 }
 
-/// The smallest eigenvalue of a symmetric matrix (lower triangle read) if it is below
-/// `cap`, to relative accuracy `rtol`: Householder tridiagonalization, then bisection on
-/// the Sturm count.
-fn smallest_eigenvalue_below(mut a: Vec<f64>, n: usize, cap: f64, rtol: f64) -> Option<f64> {
+/// The smallest eigenvalue of a symmetric matrix (both triangles stored) if it is below
+/// `cap`: a lower bound within relative accuracy `rtol` (so that a step length read from it
+/// errs on the short side). Householder tridiagonalization, then multisection on Sturm
+/// counts.
+/// `a` is overwritten; `vectors` is scratch of 5n (every entry read is written first).
+fn smallest_eigenvalue_below(a: &mut [f64], n: usize, cap: f64, rtol: f64, vectors: &mut [f64]) -> Option<f64> {
     if n == 1 {
         return (a[0] < cap).then_some(a[0]);
     }
-    let mut d = vec![0.0; n];
-    let mut e = vec![0.0; n - 1];
-    let mut v = vec![0.0; n];
-    let mut p = vec![0.0; n];
+    let (d, rest) = vectors.split_at_mut(n);
+    let (e, rest) = rest.split_at_mut(n);
+    let (v, rest) = rest.split_at_mut(n);
+    let (p, e2) = rest.split_at_mut(n);
+    let e = &mut e[..n - 1];
     for k in 0..n - 2 {
-        let norm = (k + 1..n).map(|i| a[i + k * n] * a[i + k * n]).sum::<f64>().sqrt();
+        let x = &a[k * n + k + 1..(k + 1) * n];
+        let norm = dot(x, x).sqrt();
         d[k] = a[k + k * n];
         if norm == 0.0 {
             e[k] = 0.0;
             continue;
         }
-        let x0 = a[k + 1 + k * n];
-        let alpha = if x0 > 0.0 { -norm } else { norm };
+        let alpha = if x[0] > 0.0 { -norm } else { norm };
         e[k] = alpha;
         // v = (x − α e1) / ‖x − α e1‖ on rows k+1..n
-        for i in k + 1..n {
-            v[i] = a[i + k * n];
+        let vk = &mut v[k + 1..];
+        vk.copy_from_slice(x);
+        vk[0] -= alpha;
+        let vn = dot(vk, vk).sqrt();
+        vk.iter_mut().for_each(|vi| *vi /= vn);
+        // A ← H A H with H = I − 2 v v':  A − 2 v w' − 2 w v', w = p − (v'p) v, p = A v,
+        // on both triangles: every loop runs down a contiguous column.
+        let pk = &mut p[k + 1..];
+        pk.iter_mut().for_each(|pi| *pi = 0.0);
+        for (j, &vj) in (k + 1..n).zip(vk.iter()) {
+            axpy(pk, vj, &a[j * n + k + 1..(j + 1) * n]);
         }
-        v[k + 1] -= alpha;
-        let vn = (k + 1..n).map(|i| v[i] * v[i]).sum::<f64>().sqrt();
-        for vi in &mut v[k + 1..n] {
-            *vi /= vn;
-        }
-        // A ← H A H with H = I − 2 v v':  A − 2 v w' − 2 w v', w = p − (v'p) v, p = A v
-        // (A's lower triangle is the stored half).
-        for pi in &mut p[k + 1..n] {
-            *pi = 0.0;
-        }
-        for j in k + 1..n {
-            let vj = v[j];
-            let mut acc = a[j + j * n] * vj;
-            for i in j + 1..n {
-                let aij = a[i + j * n];
-                p[i] += aij * vj;
-                acc += aij * v[i];
-            }
-            p[j] += acc;
-        }
-        let vp: f64 = (k + 1..n).map(|i| v[i] * p[i]).sum();
-        for i in k + 1..n {
-            p[i] -= vp * v[i];
-        }
-        for j in k + 1..n {
-            for i in j..n {
-                a[i + j * n] -= 2.0 * (v[i] * p[j] + p[i] * v[j]);
+        let vp = dot(vk, pk);
+        axpy(pk, -vp, vk);
+        for (j, (&vj, &pj)) in (k + 1..n).zip(vk.iter().zip(pk.iter())) {
+            let col = &mut a[j * n + k + 1..(j + 1) * n];
+            for ((c, &vi), &pi) in col.iter_mut().zip(vk.iter()).zip(pk.iter()) {
+                *c -= 2.0 * (vi * pj + pi * vj);
             }
         }
     }
@@ -319,22 +334,14 @@ fn smallest_eigenvalue_below(mut a: Vec<f64>, n: usize, cap: f64, rtol: f64) -> 
         top = top.max(d[i] + r);
     }
     let scale = lo.abs().max(top.abs()).max(f64::MIN_POSITIVE);
-    let any_below = |x: f64| -> bool {
-        let mut q = d[0] - x;
-        if q < 0.0 {
-            return true;
-        }
-        for i in 1..n {
-            let qq = if q == 0.0 { f64::EPSILON * scale } else { q };
-            q = d[i] - x - e[i - 1] * e[i - 1] / qq;
-            if q < 0.0 {
-                return true;
-            }
-        }
-        false
+    e2[..n - 1].iter_mut().zip(e.iter()).for_each(|(s, v)| *s = v * v);
+    let sturm = SturmCounts {
+        d,
+        e2: &e2[..n - 1],
+        guard: f64::EPSILON * scale,
     };
     let mut hi = cap.min(top);
-    if hi < top && !any_below(hi) {
+    if hi < top && !sturm.any_below([hi; SECTIONS])[0] {
         return None;
     }
     // Invariant: no eigenvalue below lo, at least one at or below hi.
@@ -342,14 +349,46 @@ fn smallest_eigenvalue_below(mut a: Vec<f64>, n: usize, cap: f64, rtol: f64) -> 
         if hi - lo <= rtol * lo.abs().max(hi.abs()).max(1e-300) {
             break;
         }
-        let mid = 0.5 * (lo + hi);
-        if any_below(mid) {
-            hi = mid;
-        } else {
-            lo = mid;
+        let w = (hi - lo) / (SECTIONS + 1) as f64;
+        let shifts: [f64; SECTIONS] = std::array::from_fn(|l| lo + w * (l + 1) as f64);
+        let below = sturm.any_below(shifts);
+        match below.iter().position(|&b| b) {
+            Some(0) => hi = shifts[0],
+            Some(l) => (lo, hi) = (shifts[l - 1], shifts[l]),
+            None => lo = shifts[SECTIONS - 1],
         }
     }
-    Some(0.5 * (lo + hi))
+    Some(lo)
+}
+
+/// Shifts tried at once in the search for the smallest eigenvalue. Why: one Sturm count is a
+/// chain of n dependent divisions, so its time is the division's latency; independent
+/// counts at several shifts overlap in the pipeline and cut the interval by `SECTIONS + 1`
+/// per pass instead of 2.
+const SECTIONS: usize = 8;
+
+/// Sturm counts of a symmetric tridiagonal matrix (diagonal `d`, squared off-diagonal
+/// `e2`): whether it has an eigenvalue below each shift (the LDL' pivots `q_i` of
+/// `T − xI`; a zero pivot is replaced by `guard`, as in LAPACK's dstebz).
+struct SturmCounts<'a> {
+    d: &'a [f64],
+    e2: &'a [f64],
+    guard: f64,
+}
+
+impl SturmCounts<'_> {
+    fn any_below(&self, x: [f64; SECTIONS]) -> [bool; SECTIONS] {
+        let mut q: [f64; SECTIONS] = std::array::from_fn(|l| self.d[0] - x[l]);
+        let mut neg = q.map(|v| v < 0.0);
+        for (di, e2) in self.d[1..].iter().zip(self.e2) {
+            for l in 0..SECTIONS {
+                let qq = if q[l] == 0.0 { self.guard } else { q[l] };
+                q[l] = di - x[l] - e2 / qq;
+                neg[l] |= q[l] < 0.0;
+            }
+        }
+        neg
+    }
 }
 
 #[cfg(test)]
@@ -404,6 +443,7 @@ mod tests {
         assert!(cholesky_inverse_factor(&identity(3, -1.0), 3).is_none());
         // L L' = A, and the solve inverts it
         let l = cholesky(&a, n).unwrap();
+        let l: Vec<f64> = (0..n * n).map(|i| if i % n >= i / n { l[i] } else { 0.0 }).collect();
         let lt: Vec<f64> = (0..n * n).map(|i| l[i / n + (i % n) * n]).collect();
         let llt = matmul(&l, &lt, n);
         assert!(llt.iter().zip(&a).all(|(x, y)| (x - y).abs() < 1e-12));
@@ -414,27 +454,39 @@ mod tests {
         cholesky_solve(&l, &mut x, n);
         assert!(x.iter().zip(&want).all(|(u, v)| (u - v).abs() < 1e-10), "{x:?}");
         assert!(cholesky(&identity(3, -1.0), 3).is_none());
-        // The step to the boundary leaves A + α D singular.
+        // The step is the one to the boundary, read on the short side within STEP_RTOL:
+        // A + α D stays positive definite, A + α (1 + 2 STEP_RTOL) D does not.
         let d = random_sym(n, 10);
-        let alpha = max_step(&a, &linv, &d, n);
+        let alpha = max_step(&a, &linv, &d, n, &mut Vec::new());
         assert!(alpha.is_finite());
-        let mut at = a.clone();
-        axpy(&mut at, alpha, &d);
-        assert!(min_eigenvalue(at, n).abs() < 1e-9);
-        assert_eq!(max_step(&a, &linv, &identity(n, 1.0), n), f64::INFINITY);
+        let along = |t: f64| {
+            let mut at = a.clone();
+            axpy(&mut at, t, &d);
+            min_eigenvalue(at, n)
+        };
+        assert!(along(alpha) > 0.0 && along(alpha * (1.0 + 2.0 * STEP_RTOL)) < 0.0);
+        assert_eq!(
+            max_step(&a, &linv, &identity(n, 1.0), n, &mut Vec::new()),
+            f64::INFINITY
+        );
         // A step the Cholesky pre-test lets through is one the eigenvalue would not limit
         // (α ≥ 1/0.9), and one it stops is decided by the eigenvalue.
         for (scale, seed) in [(0.01, 11), (0.3, 12), (1.0, 13), (5.0, 14)] {
             let mut dd = random_sym(n, seed);
             dd.iter_mut().for_each(|v| *v *= scale);
-            let lmin = min_eigenvalue(congruence_lower(&linv, &dd, n), n);
+            let (mut h, mut g) = (vec![0.0; n * n], vec![0.0; n * n]);
+            congruence(&linv, &dd, n, &mut h, &mut g);
+            let lmin = min_eigenvalue(g, n);
             let want = if lmin >= NEVER_LIMITS {
                 f64::INFINITY
             } else {
                 -1.0 / lmin
             };
-            let got = max_step(&a, &linv, &dd, n);
-            assert!(got == want || (got - want).abs() < 1e-8 * want, "{got} vs {want}");
+            let got = max_step(&a, &linv, &dd, n, &mut Vec::new());
+            assert!(
+                got == want || (got <= want && want - got < 2.0 * STEP_RTOL * want),
+                "{got} vs {want}"
+            );
         }
     }
 }

@@ -538,9 +538,10 @@ impl<'a> Newton<'a> {
     fn steps(&self, s: &[Vec<f64>], ds: &[Vec<f64>], dz: &[Vec<f64>]) -> (f64, f64) {
         let mut ap = f64::INFINITY;
         let mut ad = f64::INFINITY;
+        let mut work = Vec::new();
         for (i, b) in self.blocks.iter().enumerate() {
-            ap = ap.min(max_step(&s[i], &self.fac[i].s_linv, &ds[i], b.n));
-            ad = ad.min(max_step(&self.z[i], &self.fac[i].z_linv, &dz[i], b.n));
+            ap = ap.min(max_step(&s[i], &self.fac[i].s_linv, &ds[i], b.n, &mut work));
+            ad = ad.min(max_step(&self.z[i], &self.fac[i].z_linv, &dz[i], b.n, &mut work));
         }
         (ap, ad)
     }
