@@ -203,6 +203,31 @@ pub fn check(req: &RequiredLmi) -> LmiCheck {
     }
 }
 
+/// Whether a required matrix passes [`check`]'s test, decided by one Cholesky factorization
+/// of the matrix shifted by the tolerance instead of by its eigenvalues: `λmin ≥ −t` exactly
+/// when `M + t I ⪰ 0` (and `λmax < −t` when `−M − t I ≻ 0`). Why: the online verifier checks a
+/// dozen blocks at every sample and needs only the verdict; at 21×21 faer's eigenvalues take
+/// about 40 µs, a Cholesky factorization about 1 µs. The factorization is backward stable (the
+/// computed factor is exact for `M + E` with `|E| ≤ (n + 1) u |L||L'|`, Higham Thm 10.3), an
+/// error of the eigensolver's order and far below the tolerances.
+pub fn passes(req: &RequiredLmi) -> bool {
+    let m = &req.matrix;
+    let n = m.nrows();
+    if n == 0 || m.ncols() != n || !(0..n).all(|j| (0..n).all(|i| m[(i, j)].is_finite())) {
+        return false;
+    }
+    let scale = req.scale.max(f64::MIN_POSITIVE);
+    let (sign, shift) = match req.kind {
+        Definiteness::PositiveSemidefinite => (1.0, PSD_TOLERANCE * scale),
+        Definiteness::PositiveDefinite => (1.0, -RELATIVE_TOLERANCE * scale),
+        Definiteness::NegativeDefinite => (-1.0, -RELATIVE_TOLERANCE * scale),
+    };
+    let shifted = Mat::from_fn(n, n, |i, j| {
+        sign * 0.5 * (m[(i, j)] + m[(j, i)]) + if i == j { shift } else { 0.0 }
+    });
+    shifted.llt(faer::Side::Lower).is_ok()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -230,6 +255,57 @@ mod tests {
         assert_eq!(names(&pdlf(3)), ["Q1", "Q2", "Q3", "U"]);
         assert!(pdlf(2).x().is_none());
         assert_eq!(quadratic().x().map(|x| x.nrows()), Some(2));
+    }
+
+    /// The Cholesky verdict agrees with the eigenvalue check on either side of each
+    /// tolerance, for every kind, and rejects non-finite and empty matrices.
+    #[test]
+    fn the_cholesky_verdict_agrees_with_the_eigenvalues() {
+        let n = 7;
+        // an orthogonal Q from the eigenvectors of a fixed symmetric matrix
+        let g = Mat::from_fn(n, n, |i, j| {
+            ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 9.0 } else { 0.0 }
+        });
+        let q = crate::linalg::symmetrize(g.as_ref())
+            .self_adjoint_eigen(faer::Side::Lower)
+            .unwrap()
+            .U()
+            .to_owned();
+        let scale = 40.0;
+        let with_extreme = |lmin: f64, negate: bool| {
+            let d = Mat::from_fn(n, n, |i, j| if i == j { lmin + 3.0 * i as f64 } else { 0.0 });
+            let m = &q * &d * q.transpose();
+            if negate { -m } else { m }
+        };
+        for (kind, threshold, negate) in [
+            (Definiteness::PositiveSemidefinite, -PSD_TOLERANCE * scale, false),
+            (Definiteness::PositiveDefinite, RELATIVE_TOLERANCE * scale, false),
+            (Definiteness::NegativeDefinite, RELATIVE_TOLERANCE * scale, true),
+        ] {
+            for delta in [-0.5, -0.1, 0.1, 0.5, 1e6] {
+                let lmin = threshold + delta * threshold.abs();
+                let req = RequiredLmi {
+                    label: "m".into(),
+                    matrix: with_extreme(lmin, negate),
+                    kind,
+                    scale,
+                };
+                assert_eq!(passes(&req), check(&req).passed, "{kind:?} with extreme {lmin:e}");
+            }
+        }
+        for matrix in [
+            Mat::from_fn(2, 2, |_, _| f64::NAN),
+            Mat::zeros(0, 0),
+            Mat::identity(2, 3),
+        ] {
+            let req = RequiredLmi {
+                label: "m".into(),
+                matrix,
+                kind: Definiteness::PositiveSemidefinite,
+                scale: 1.0,
+            };
+            assert!(!passes(&req));
+        }
     }
 
     #[test]

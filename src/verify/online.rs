@@ -4,7 +4,7 @@
 //! `u` itself — formed by `verify::vertex`, not by the code that built the step's SDP.
 use super::vertex::{self, Blocks, norm};
 use crate::certificate::{Claim, Claimed, MpcClaim};
-use crate::certificate::{Definiteness, Lyapunov, RequiredLmi, check};
+use crate::certificate::{Definiteness, Lyapunov, RequiredLmi, passes};
 use crate::linalg::sym_sqrt;
 use crate::theorems::feng_mpc::{OnlineMpc, OnlineStep};
 use faer::Mat;
@@ -126,7 +126,8 @@ impl OnlineVerifier {
             scale: norm(step.lyapunov),
         });
         reqs.extend(vertex::mpc_cost(&claim, &weights, step.lyapunov, step.gamma));
-        failures.extend(reqs.iter().map(check).filter(|c| !c.passed).map(|c| c.label));
+        // the verdict only (no margins are reported per sample): a Cholesky test per block
+        failures.extend(reqs.into_iter().filter(|r| !passes(r)).map(|r| r.label));
         // The normalized problem bounds the ellipsoid peaks by u_max/‖x‖.
         let bounds = vertex::ellipsoid_bounds(&claim, &weights, step.lyapunov, s);
         failures.extend(bounds.into_iter().filter(|b| !b.passed).map(|b| b.label));
