@@ -179,9 +179,18 @@ fn col_of(m: &[f64], i: usize, n: usize) -> &[f64] {
     &m[i * n..(i + 1) * n]
 }
 
-/// Adds `S⁻¹ (u e_a' + e_a u') Z` to the column-major `n × n` matrix `t`, for symmetric
+/// Adds `S⁻¹ (u e_a' + e_a u') Z` to the column-major `n × n` matrix `t` (writes it over `t`
+/// when `FIRST`: a coefficient's first arrow, so that `t` needs no zeroing), for symmetric
 /// `S⁻¹` and `Z`; `su` and `zu` are scratch vectors of length n.
-pub fn add_product(t: &mut [f64], arrow: &Arrow, s_inv: &[f64], z: &[f64], n: usize, su: &mut [f64], zu: &mut [f64]) {
+pub fn add_product<const FIRST: bool>(
+    t: &mut [f64],
+    arrow: &Arrow,
+    s_inv: &[f64],
+    z: &[f64],
+    n: usize,
+    su: &mut [f64],
+    zu: &mut [f64],
+) {
     let a = arrow.centre;
     let (sa, za) = (col_of(s_inv, a, n), col_of(z, a, n));
     if let ([p], [v]) = (arrow.pos, arrow.val) {
@@ -191,7 +200,7 @@ pub fn add_product(t: &mut [f64], arrow: &Arrow, s_inv: &[f64], z: &[f64], n: us
             let w = 2.0 * v;
             for (col, &zp) in t.chunks_exact_mut(n).zip(za) {
                 let c = w * zp;
-                col.iter_mut().zip(sa).for_each(|(x, s)| *x += c * s);
+                col.iter_mut().zip(sa).for_each(|(x, s)| put::<FIRST>(x, c * s));
             }
         } else {
             // one entry: v S⁻¹[:, i] Z[a, :] + v S⁻¹[:, a] Z[i, :], without forming S⁻¹u
@@ -199,7 +208,7 @@ pub fn add_product(t: &mut [f64], arrow: &Arrow, s_inv: &[f64], z: &[f64], n: us
             for ((col, &zap), &zip) in t.chunks_exact_mut(n).zip(za).zip(zi) {
                 let (c1, c2) = (v * zap, v * zip);
                 for ((x, &s1), &s2) in col.iter_mut().zip(si).zip(sa) {
-                    *x += c1 * s1 + c2 * s2;
+                    put::<FIRST>(x, c1 * s1 + c2 * s2);
                 }
             }
         }
@@ -215,9 +224,15 @@ pub fn add_product(t: &mut [f64], arrow: &Arrow, s_inv: &[f64], z: &[f64], n: us
     // column p of T gains Z[a, p] S⁻¹u + (Z u)[p] S⁻¹[:, a]
     for ((col, &zap), &zup) in t.chunks_exact_mut(n).zip(za).zip(zu.iter()) {
         for ((x, &s1), &s2) in col.iter_mut().zip(su.iter()).zip(sa) {
-            *x += zap * s1 + zup * s2;
+            put::<FIRST>(x, zap * s1 + zup * s2);
         }
     }
+}
+
+/// `x = v` for a coefficient's first arrow, `x += v` after it.
+#[inline(always)]
+fn put<const FIRST: bool>(x: &mut f64, v: f64) {
+    if FIRST { *x = v } else { *x += v }
 }
 
 #[cfg(test)]
@@ -286,7 +301,7 @@ mod tests {
             let mut t = vec![0.0; n * n];
             let (mut su, mut zu) = (vec![0.0; n], vec![0.0; n]);
             for arrow in coef.arrows() {
-                add_product(&mut t, &arrow, &s_inv, &z, n, &mut su, &mut zu);
+                add_product::<false>(&mut t, &arrow, &s_inv, &z, n, &mut su, &mut zu);
             }
             let want = matmul(&matmul(&s_inv, f, n), &z, n);
             let err = t.iter().zip(&want).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max);

@@ -661,10 +661,14 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) 
     let (mut su, mut zu) = (vec![0.0; n], vec![0.0; n]);
     let coefs: Vec<(usize, Coef)> = b.coefs().collect();
     for (lj, &(j, ej)) in coefs.iter().enumerate() {
-        // T = S⁻¹ F_j Z, two rank-one terms per arrow of F_j
-        t.iter_mut().for_each(|v| *v = 0.0);
-        for a in ej.arrows() {
-            arrow::add_product(&mut t, &a, s_inv, z, n, &mut su, &mut zu);
+        // T = S⁻¹ F_j Z, two rank-one terms per arrow of F_j (the first writes T over)
+        let mut arrows = ej.arrows();
+        match arrows.next() {
+            Some(a) => arrow::add_product::<true>(&mut t, &a, s_inv, z, n, &mut su, &mut zu),
+            None => t.iter_mut().for_each(|v| *v = 0.0),
+        }
+        for a in arrows {
+            arrow::add_product::<false>(&mut t, &a, s_inv, z, n, &mut su, &mut zu);
         }
         // M_kj += ⟨F_k, T⟩ for k ≤ j within the block
         for &(k, ek) in &coefs[..=lj] {
