@@ -3,7 +3,7 @@
 //! matrix. A leaf beneath `theorems` (which produces certificates and required
 //! matrices) and `verify` (which checks them), so neither depends on the other.
 mod claim;
-use crate::linalg::sym_eigenvalues;
+use crate::linalg::{sym_eigenvalues, symmetrize};
 pub use claim::{Claim, Claimed, EllipsoidLimits, MpcClaim};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
@@ -187,10 +187,11 @@ pub fn check(req: &RequiredLmi) -> LmiCheck {
     };
     let scale = req.scale.max(f64::MIN_POSITIVE);
     let relative_margin = margin / scale;
+    let least = least_relative_margin(req.kind);
     let passed = all_finite
         && match req.kind {
-            Definiteness::PositiveSemidefinite => relative_margin >= -PSD_TOLERANCE,
-            _ => relative_margin > RELATIVE_TOLERANCE,
+            Definiteness::PositiveSemidefinite => relative_margin >= least,
+            _ => relative_margin > least,
         };
     LmiCheck {
         label: req.label.clone(),
@@ -216,16 +217,27 @@ pub fn passes(req: &RequiredLmi) -> bool {
     if n == 0 || m.ncols() != n || !(0..n).all(|j| (0..n).all(|i| m[(i, j)].is_finite())) {
         return false;
     }
-    let scale = req.scale.max(f64::MIN_POSITIVE);
-    let (sign, shift) = match req.kind {
-        Definiteness::PositiveSemidefinite => (1.0, PSD_TOLERANCE * scale),
-        Definiteness::PositiveDefinite => (1.0, -RELATIVE_TOLERANCE * scale),
-        Definiteness::NegativeDefinite => (-1.0, -RELATIVE_TOLERANCE * scale),
+    // the margin is λmin (λmax negated for "< 0"); it must exceed least · scale
+    let sign = if req.kind == Definiteness::NegativeDefinite {
+        -1.0
+    } else {
+        1.0
     };
-    let shifted = Mat::from_fn(n, n, |i, j| {
-        sign * 0.5 * (m[(i, j)] + m[(j, i)]) + if i == j { shift } else { 0.0 }
-    });
+    let mut shifted = symmetrize(m.as_ref()) * faer::Scale(sign);
+    let shift = least_relative_margin(req.kind) * req.scale.max(f64::MIN_POSITIVE);
+    for i in 0..n {
+        shifted[(i, i)] -= shift;
+    }
     shifted.llt(faer::Side::Lower).is_ok()
+}
+
+/// The relative margin a condition must reach ([`check`] and [`passes`] share it): at least
+/// `−PSD_TOLERANCE` for "⪰ 0", above `RELATIVE_TOLERANCE` for the strict kinds.
+fn least_relative_margin(kind: Definiteness) -> f64 {
+    match kind {
+        Definiteness::PositiveSemidefinite => -PSD_TOLERANCE,
+        Definiteness::PositiveDefinite | Definiteness::NegativeDefinite => RELATIVE_TOLERANCE,
+    }
 }
 
 #[cfg(test)]
@@ -266,7 +278,7 @@ mod tests {
         let g = Mat::from_fn(n, n, |i, j| {
             ((i * 7 + j * 3) % 11) as f64 - 5.0 + if i == j { 9.0 } else { 0.0 }
         });
-        let q = crate::linalg::symmetrize(g.as_ref())
+        let q = symmetrize(g.as_ref())
             .self_adjoint_eigen(faer::Side::Lower)
             .unwrap()
             .U()
