@@ -62,30 +62,109 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[2]) + (acc[1] + acc[3]) + tail
 }
 
-/// The lower Cholesky factor of a symmetric positive definite `m` (column-major, lower
-/// triangle read; the strict upper triangle of the result is left as `m`'s, and
-/// [`cholesky_solve`] never reads it), or `None`: faer's factorization (the one large dense
-/// kernel of an iteration), in place in a copy of `m`. Why in place: faer's `llt` allocates
-/// its own n × n factor, which our copy then duplicated (5 MB each at the 790 variables of a
-/// 64-rule model), and at n = 97 it takes 39 µs against 44 µs (this machine).
-pub fn cholesky(m: &[f64], n: usize) -> Option<Vec<f64>> {
-    use faer::dyn_stack::{MemBuffer, MemStack};
-    use faer::linalg::cholesky::llt::factor;
-    let mut l = m.to_vec();
-    let mut scratch = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
-        n,
-        faer::Par::Seq,
-        Default::default(),
-    ));
-    factor::cholesky_in_place(
-        faer::MatMut::from_column_major_slice_mut(&mut l, n, n),
-        Default::default(),
-        faer::Par::Seq,
-        MemStack::new(&mut scratch),
-        Default::default(),
-    )
-    .ok()?;
-    Some(l)
+/// The Schur matrix M and its Cholesky factor: M's upper triangle packed by columns (for
+/// products with M and for a retry with a shift), the factor in an n² buffer. Why: the
+/// earlier copy of M, a copy for the factor and two more for a shifted retry took 5 MB each
+/// at the 790 variables of a 64-rule model, past the memory target of issue 16; now 1.5 n²
+/// values in all. The factorization is faer's, in place (at n = 97 it takes 39 µs, faer's
+/// allocating `llt` 44 µs, this machine); it reads the lower triangle and uses the upper one
+/// as workspace.
+pub struct SchurFactor {
+    l: Vec<f64>,
+    packed: Vec<f64>,
+    n: usize,
+}
+
+/// Where column j of a packed upper triangle starts.
+fn packed_start(j: usize) -> usize {
+    j * (j + 1) / 2
+}
+
+impl SchurFactor {
+    /// M given by the upper triangle and diagonal of `m` (column-major n × n); the buffer
+    /// becomes the factor's.
+    pub fn new(m: Vec<f64>, n: usize) -> Self {
+        let mut packed = Vec::with_capacity(packed_start(n));
+        for j in 0..n {
+            packed.extend_from_slice(&m[j * n..j * n + j + 1]);
+        }
+        SchurFactor { l: m, packed, n }
+    }
+
+    /// The largest diagonal entry of M.
+    pub fn top(&self) -> f64 {
+        (0..self.n)
+            .map(|j| self.packed[packed_start(j) + j])
+            .fold(0.0, f64::max)
+    }
+
+    /// Factors `M + shift I`; `false` when that is not numerically positive definite (it
+    /// can be factored again with another shift).
+    pub fn factor(&mut self, shift: f64) -> bool {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::linalg::cholesky::llt::factor;
+        let n = self.n;
+        // the lower triangle of column j is row j of the upper, M_ij = packed(col i, row j),
+        // copied in tiles so that the strided side stays in cache
+        const TILE: usize = 32;
+        for jt in (0..n).step_by(TILE) {
+            for it in (jt..n).step_by(TILE) {
+                for i in it..(it + TILE).min(n) {
+                    let col = &self.packed[packed_start(i)..packed_start(i + 1)];
+                    for (j, &v) in col.iter().enumerate().take(jt + TILE).skip(jt) {
+                        self.l[i + j * n] = v;
+                    }
+                }
+            }
+        }
+        for j in 0..n {
+            self.l[j + j * n] += shift;
+        }
+        let mut scratch = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
+            n,
+            faer::Par::Seq,
+            Default::default(),
+        ));
+        factor::cholesky_in_place(
+            faer::MatMut::from_column_major_slice_mut(&mut self.l, n, n),
+            Default::default(),
+            faer::Par::Seq,
+            MemStack::new(&mut scratch),
+            Default::default(),
+        )
+        .is_ok()
+    }
+
+    /// Solves `(M + shift I) x = b` in place with the factor.
+    pub fn solve(&self, b: &mut [f64]) {
+        cholesky_solve(&self.l, b, self.n);
+    }
+
+    /// `M x` (without the shift), with every entry summed in the order of a column-by-column
+    /// product of the full M (`out_i = Σ_j M_ij x_j`, j ascending, zeros of x skipped): the
+    /// refined steps are bit-identical to those from a full copy of M.
+    pub fn apply(&self, x: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; self.n];
+        for (j, &xj) in x.iter().enumerate() {
+            let col = &self.packed[packed_start(j)..packed_start(j + 1)];
+            let (upper, diag) = col.split_at(j);
+            // the terms k < j of out_j (M_jk = M_kj), then its diagonal term
+            let mut sj = 0.0;
+            for (m, &xk) in upper.iter().zip(&x[..j]) {
+                if xk != 0.0 {
+                    sj += xk * m;
+                }
+            }
+            if xj != 0.0 {
+                out[j] = sj + xj * diag[0];
+                // the terms j of out_k for k < j
+                axpy(&mut out[..j], xj, upper);
+            } else {
+                out[j] = sj;
+            }
+        }
+        out
+    }
 }
 
 /// Solves `L L' x = b` in place for a lower-triangular `L` (column-major, n × n).
@@ -103,6 +182,7 @@ pub fn cholesky_solve(l: &[f64], b: &mut [f64], n: usize) {
 }
 
 /// `M x` for a column-major n × n matrix.
+#[cfg(test)]
 pub fn matvec(m: &[f64], x: &[f64], n: usize) -> Vec<f64> {
     let mut out = vec![0.0; n];
     for (j, &xj) in x.iter().enumerate() {
@@ -441,19 +521,27 @@ mod tests {
             }
         }
         assert!(cholesky_inverse_factor(&identity(3, -1.0), 3).is_none());
-        // L L' = A, and the solve inverts it
-        let l = cholesky(&a, n).unwrap();
-        let l: Vec<f64> = (0..n * n).map(|i| if i % n >= i / n { l[i] } else { 0.0 }).collect();
+        // M from its upper triangle alone: L L' = M, the solve inverts M, the product is M's
+        let upper: Vec<f64> = (0..n * n)
+            .map(|i| if i % n <= i / n { a[i] } else { f64::NAN })
+            .collect();
+        let mut sf = SchurFactor::new(upper, n);
+        assert!(sf.factor(0.0));
+        let l: Vec<f64> = (0..n * n).map(|i| if i % n >= i / n { sf.l[i] } else { 0.0 }).collect();
         let lt: Vec<f64> = (0..n * n).map(|i| l[i / n + (i % n) * n]).collect();
         let llt = matmul(&l, &lt, n);
         assert!(llt.iter().zip(&a).all(|(x, y)| (x - y).abs() < 1e-12));
         let mut x: Vec<f64> = (0..n).map(|i| i as f64 - 2.0).collect();
         let b = matvec(&a, &x, n);
+        assert_eq!(sf.apply(&x), b, "bit-identical to the full product");
         let want = x.clone();
         x.copy_from_slice(&b);
-        cholesky_solve(&l, &mut x, n);
+        sf.solve(&mut x);
         assert!(x.iter().zip(&want).all(|(u, v)| (u - v).abs() < 1e-10), "{x:?}");
-        assert!(cholesky(&identity(3, -1.0), 3).is_none());
+        // an indefinite M fails, and factors once shifted past its smallest eigenvalue
+        let mut neg = SchurFactor::new(identity(3, -1.0), 3);
+        assert!(!neg.factor(0.0));
+        assert!(neg.factor(1.5));
         // The step is the one to the boundary, read on the short side within STEP_RTOL:
         // A + α D stays positive definite, A + α (1 + 2 STEP_RTOL) D does not.
         let d = random_sym(n, 10);
@@ -488,5 +576,28 @@ mod tests {
                 "{got} vs {want}"
             );
         }
+    }
+
+    /// At a size where faer's factorization is blocked (and uses the upper triangle as
+    /// workspace), a failed factorization leaves M intact: the retry with a shift solves
+    /// `(M + shift I) x = b`, and the product is still M's.
+    #[test]
+    fn a_shifted_retry_of_the_schur_factor_uses_the_original_matrix() {
+        let n = 120;
+        let b = random_sym(n, 21);
+        let mut a = matmul(&b, &b, n);
+        axpy(&mut a, 1.0, &identity(n, 0.1));
+        let shift = 1.0 + min_eigenvalue(a.clone(), n);
+        let mut m = a.clone();
+        axpy(&mut m, -1.0, &identity(n, shift));
+        let mut sf = SchurFactor::new(m.clone(), n);
+        assert!(!sf.factor(0.0), "M has a negative eigenvalue");
+        assert!(sf.factor(shift));
+        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin()).collect();
+        let mut y = matvec(&a, &x, n);
+        sf.solve(&mut y);
+        assert!(y.iter().zip(&x).all(|(u, v)| (u - v).abs() < 1e-8));
+        let mx = matvec(&m, &x, n);
+        assert!(sf.apply(&x).iter().zip(&mx).all(|(u, v)| (u - v).abs() < 1e-10));
     }
 }

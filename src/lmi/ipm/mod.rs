@@ -25,8 +25,8 @@ use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use crate::error::Result;
 use arrow::{Arrows, Coef};
 use dense::{
-    add_transpose, axpy, cholesky, cholesky_inverse_factor, cholesky_solve, dot, identity, inverse_from_factor, matmul,
-    matvec, max_step, symmetrize,
+    SchurFactor, add_transpose, axpy, cholesky_inverse_factor, dot, identity, inverse_from_factor, matmul, max_step,
+    symmetrize,
 };
 use faer::Mat;
 use std::sync::Mutex;
@@ -427,10 +427,9 @@ struct Newton<'a> {
     rd: &'a [Vec<f64>],
     z: &'a [Vec<f64>],
     fac: Vec<Factored>,
-    /// M (column-major, both triangles) and its lower Cholesky factor (of M plus a tiny
-    /// diagonal shift when M is numerically indefinite).
-    m: Vec<f64>,
-    m_factor: Vec<f64>,
+    /// M and its Cholesky factor (of M plus a tiny diagonal shift when M is numerically
+    /// indefinite).
+    m: SchurFactor,
     /// `S⁻¹ Rd Z` per block (the base right-hand side).
     s_rd_z: Vec<Vec<f64>>,
 }
@@ -465,14 +464,10 @@ impl<'a> Newton<'a> {
         // Near the optimum M is ill-conditioned and round-off can make it numerically
         // indefinite: factor it with a tiny diagonal shift then, and refine each solve
         // against the unshifted M.
-        let m_factor = cholesky(&m, nvar).or_else(|| {
-            let top = (0..nvar).map(|k| m[k + k * nvar]).fold(0.0, f64::max);
-            let mut shifted = m.clone();
-            for k in 0..nvar {
-                shifted[k + k * nvar] += 1e-13 * top;
-            }
-            cholesky(&shifted, nvar)
-        })?;
+        let mut m = SchurFactor::new(m, nvar);
+        if !m.factor(0.0) && !m.factor(1e-13 * m.top()) {
+            return None;
+        }
         let s_rd_z: Vec<Vec<f64>> = blocks
             .iter()
             .zip(&fac)
@@ -486,7 +481,6 @@ impl<'a> Newton<'a> {
             z,
             fac,
             m,
-            m_factor,
             s_rd_z,
         })
     }
@@ -494,7 +488,7 @@ impl<'a> Newton<'a> {
     /// The HKM direction for the centring target `σμ` and an optional second-order
     /// correction; the right-hand side is `Σ⟨F_k, −S⁻¹ Rd Z + σμ S⁻¹ − corr⟩ − c_k`.
     fn direction(&self, sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Direction {
-        let (blocks, fac, nvar) = (self.blocks, &self.fac, self.c.len());
+        let (blocks, fac) = (self.blocks, &self.fac);
         let mut rhs: Vec<f64> = self.c.iter().map(|v| -v).collect();
         for (i, b) in blocks.iter().enumerate() {
             let mut g = self.s_rd_z[i].iter().map(|v| -v).collect::<Vec<f64>>();
@@ -505,11 +499,11 @@ impl<'a> Newton<'a> {
             b.adjoint_into(&g, 1.0, &mut rhs);
         }
         let mut dy = rhs.clone();
-        cholesky_solve(&self.m_factor, &mut dy, nvar);
+        self.m.solve(&mut dy);
         for _ in 0..2 {
-            let mut residual = matvec(&self.m, &dy, nvar);
+            let mut residual = self.m.apply(&dy);
             residual.iter_mut().zip(&rhs).for_each(|(r, b)| *r = b - *r);
-            cholesky_solve(&self.m_factor, &mut residual, nvar);
+            self.m.solve(&mut residual);
             axpy(&mut dy, 1.0, &residual);
         }
         let mut ds = Vec::with_capacity(blocks.len());
@@ -654,7 +648,7 @@ fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
     }
 }
 
-/// Adds block b's contribution `⟨F_k, S⁻¹ F_j Z⟩` to M (both triangles).
+/// Adds block b's contribution `⟨F_k, S⁻¹ F_j Z⟩` to M's upper triangle.
 fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) {
     let n = b.n;
     let mut t = vec![0.0; n * n];
@@ -670,13 +664,14 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) 
         for a in arrows {
             arrow::add_product::<false>(&mut t, &a, s_inv, z, n, &mut su, &mut zu);
         }
-        // M_kj += ⟨F_k, T⟩ for k ≤ j within the block
+        // M_kj += ⟨F_k, T⟩ for the block's pairs, into the upper triangle only (all that
+        // SchurFactor reads): a column of M takes the block's variables in a few runs of
+        // adjacent rows, where the mirrored writes fell on one cache line each. On the
+        // 64-rule model (a 5 MB M) `run`, where this loop is inlined, went from 28 % to 23 %
+        // of the samples in `perf`; M is bit-identical.
         for &(k, ek) in &coefs[..=lj] {
             let v = ek.dot(&t);
-            m[k + j * nvar] += v;
-            if k != j {
-                m[j + k * nvar] += v;
-            }
+            m[k.min(j) + k.max(j) * nvar] += v;
         }
     }
 }
