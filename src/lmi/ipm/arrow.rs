@@ -119,6 +119,19 @@ impl Arrows {
         })
     }
 
+    /// Releases the spare capacity of the arrays once every coefficient is in. Why: they
+    /// grow by doubling, and on a 64-rule model (1.3 M nonzeros in 2,082 blocks) the slack
+    /// was a few MB of the peak (issue 16's memory target).
+    pub fn shrink_to_fit(&mut self) {
+        self.first.shrink_to_fit();
+        self.entries.shrink_to_fit();
+        self.centre.shrink_to_fit();
+        self.u_off.shrink_to_fit();
+        self.pos.shrink_to_fit();
+        self.mirror.shrink_to_fit();
+        self.val.shrink_to_fit();
+    }
+
     /// Multiplies every coefficient by `k` (as the block's data is scaled).
     pub fn scale(&mut self, k: f64) {
         self.val.iter_mut().for_each(|v| *v *= k);

@@ -104,6 +104,8 @@ impl Block {
                 b.vars.push(k);
             }
         }
+        b.arrows.shrink_to_fit();
+        b.vars.shrink_to_fit();
         b
     }
 
