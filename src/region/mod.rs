@@ -172,7 +172,10 @@ impl CertifiedRegion {
                 .iter()
                 .filter_map(|e| e.max_abs.map(|v| format!("{} {v:.4}", e.state)))
                 .collect();
-            if starts.is_empty() {
+            if starts.is_empty() && self.level.is_none() {
+                // nothing bounds the set (a vertex-only model): the level's words say why
+                "every initial error".to_string()
+            } else if starts.is_empty() {
                 "no state whose step is an equilibrium".to_string()
             } else {
                 format!(

@@ -133,3 +133,39 @@ fn premises_on_other_signals_become_assumptions() {
     );
     assert!(r.scope.contains("conditional on"));
 }
+
+/// A set nothing bounds (a vertex-only model: no premise box, no limits) is stated as
+/// covering every initial error, not as covering "no state".
+#[test]
+fn an_unbounded_set_is_summarized_as_every_initial_error() {
+    let r = CertifiedRegion {
+        lyapunov: "V = e' X^-1 e".into(),
+        level: None,
+        binding: None,
+        constraints: vec![],
+        assumptions: vec![],
+        steps: vec![],
+        peak_inputs: vec![],
+        extents: vec![],
+        initial_errors: vec![StateExtent {
+            state: "x1".into(),
+            max_abs: None,
+        }],
+        cascade: vec![],
+        scope: String::new(),
+    };
+    assert_eq!(
+        r.summary(),
+        "certified for every initial error (V = e' X^-1 e, level unbounded by the premises and limits)"
+    );
+    let bounded = CertifiedRegion {
+        level: Some(2.0),
+        binding: Some("premise z".into()),
+        ..r
+    };
+    assert!(
+        bounded
+            .summary()
+            .starts_with("certified for no state whose step is an equilibrium")
+    );
+}

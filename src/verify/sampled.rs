@@ -79,10 +79,30 @@ fn blended(c: &Claim, h: &[f64]) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
     (&a - &b * &k, k, g_abs)
 }
 
+/// A membership vector for a label: in full up to [`FULL_H`] rules; beyond, its nonzero
+/// weights by rule number (`h3 = 0.500`), the largest [`FULL_H`] of them when there are more
+/// (a 64-rule label listed 64 weights on one summary line).
 fn fmt_h(h: &[f64]) -> String {
-    let v: Vec<String> = h.iter().map(|w| format!("{w:.3}")).collect();
-    format!("[{}]", v.join(", "))
+    if h.len() <= FULL_H {
+        let v: Vec<String> = h.iter().map(|w| format!("{w:.3}")).collect();
+        return format!("[{}]", v.join(", "));
+    }
+    let mut nonzero: Vec<(usize, f64)> = h.iter().copied().enumerate().filter(|(_, w)| *w != 0.0).collect();
+    let all = nonzero.len();
+    nonzero.sort_by(|a, b| b.1.total_cmp(&a.1));
+    nonzero.truncate(FULL_H);
+    let least = nonzero.last().map_or(0.0, |e| e.1);
+    nonzero.sort_by_key(|e| e.0);
+    let v: Vec<String> = nonzero.iter().map(|(i, w)| format!("h{} = {w:.3}", i + 1)).collect();
+    let rest = match all - nonzero.len() {
+        0 => String::new(),
+        more => format!(", and {more} more of at most {least:.3}"),
+    };
+    format!("[{}{rest}; the other rules 0]", v.join(", "))
 }
+
+/// Rules up to which a membership vector is shown in full.
+const FULL_H: usize = 8;
 
 /// The decrease conditions at one sample: `(what, matrices)`.
 /// `Q½`, `R½` of an MPC claim (computed once per check).
@@ -236,6 +256,19 @@ pub(crate) fn check_samples(c: &Claim) -> SampledCheck {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn long_membership_vectors_are_shown_by_their_largest_weights() {
+        assert_eq!(fmt_h(&[0.25, 0.75]), "[0.250, 0.750]");
+        let mut corner = vec![0.0; 64];
+        corner[2] = 0.5;
+        corner[40] = 0.5;
+        assert_eq!(fmt_h(&corner), "[h3 = 0.500, h41 = 0.500; the other rules 0]");
+        let spread: Vec<f64> = (0..20).map(|i| (i + 1) as f64 / 210.0).collect();
+        let label = fmt_h(&spread);
+        assert!(label.starts_with("[h13 = 0.062, h14 = 0.067"), "{label}");
+        assert!(label.contains("h20 = 0.095, and 12 more of at most 0.062"), "{label}");
+    }
 
     #[test]
     fn samples_cover_corners_midpoints_and_the_simplex() {
