@@ -251,15 +251,7 @@ fn put<const FIRST: bool>(x: &mut f64, v: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::lmi::ipm::dense::{add_transpose, identity, matmul};
-
-    fn lcg(seed: u64) -> impl FnMut() -> f64 {
-        let mut s = seed;
-        move || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        }
-    }
+    use crate::lmi::ipm::dense::{add_transpose, identity, lcg, matmul};
 
     fn spd(n: usize, seed: u64) -> Vec<f64> {
         let mut next = lcg(seed);

@@ -350,6 +350,17 @@ fn congruence(l: &[f64], d: &[f64], n: usize, h: &mut [f64], g: &mut [f64]) {
 }
 
 /// Smallest eigenvalue of a symmetric matrix (relative accuracy ~1e-12).
+/// A reproducible stream of uniform numbers in [−0.5, 0.5) for the solver's tests (a
+/// 64-bit LCG).
+#[cfg(test)]
+pub fn lcg(seed: u64) -> impl FnMut() -> f64 {
+    let mut s = seed;
+    move || {
+        s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+    }
+}
+
 #[cfg(test)]
 pub fn min_eigenvalue(mut a: Vec<f64>, n: usize) -> f64 {
     let mut vectors = vec![0.0; 5 * n];
@@ -477,11 +488,7 @@ mod tests {
     use faer::Mat;
 
     fn random_sym(n: usize, seed: u64) -> Vec<f64> {
-        let mut s = seed;
-        let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
-        };
+        let mut next = lcg(seed);
         let mut a: Vec<f64> = (0..n * n).map(|_| next()).collect();
         symmetrize(&mut a, n);
         a
