@@ -670,7 +670,8 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) 
         // SchurFactor reads): a column of M takes the block's variables in a few runs of
         // adjacent rows, where the mirrored writes fell on one cache line each. On the
         // 64-rule model (a 5 MB M) `run`, where this loop is inlined, went from 28 % to 23 %
-        // of the samples in `perf`; M is bit-identical.
+        // of the samples in `perf`, though the solve's wall time did not change measurably
+        // (half the writes, and SchurFactor keeps only the upper triangle). M is bit-identical.
         for &(k, ek) in &coefs[..=lj] {
             let v = ek.dot(&t);
             m[k.min(j) + k.max(j) * nvar] += v;
