@@ -98,7 +98,8 @@ fn fmt_h(h: &[f64]) -> String {
         0 => String::new(),
         more => format!(", and {more} more of at most {least:.3}"),
     };
-    format!("[{}{rest}; the other rules 0]", v.join(", "))
+    let zeros = if all < h.len() { "; the other rules 0" } else { "" };
+    format!("[{}{rest}{zeros}]", v.join(", "))
 }
 
 /// Rules up to which a membership vector is shown in full.
@@ -267,7 +268,7 @@ mod tests {
         let spread: Vec<f64> = (0..20).map(|i| (i + 1) as f64 / 210.0).collect();
         let label = fmt_h(&spread);
         assert!(label.starts_with("[h13 = 0.062, h14 = 0.067"), "{label}");
-        assert!(label.contains("h20 = 0.095, and 12 more of at most 0.062"), "{label}");
+        assert!(label.ends_with("h20 = 0.095, and 12 more of at most 0.062]"), "{label}");
     }
 
     #[test]
