@@ -349,7 +349,6 @@ fn congruence(l: &[f64], d: &[f64], n: usize, h: &mut [f64], g: &mut [f64]) {
     }
 }
 
-/// Smallest eigenvalue of a symmetric matrix (relative accuracy ~1e-12).
 /// A reproducible stream of uniform numbers in [−0.5, 0.5) for the solver's tests (a
 /// 64-bit LCG).
 #[cfg(test)]
@@ -361,6 +360,7 @@ pub fn lcg(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// Smallest eigenvalue of a symmetric matrix (relative accuracy ~1e-12).
 #[cfg(test)]
 pub fn min_eigenvalue(mut a: Vec<f64>, n: usize) -> f64 {
     let mut vectors = vec![0.0; 5 * n];
