@@ -206,6 +206,29 @@ fn interior_point_solver_agrees_with_clarabel_on_the_quad_designs() {
     assert!(compared >= 15, "only {compared} objectives compared");
 }
 
+/// Two PDLF designs whose last iterations used to leave the dual residual at 1e-7 (the
+/// Schur matrix numerically indefinite, its shifted factor refined too little): tsfc-ipm
+/// now meets its full tolerances on them (solved, not almost-solved) and agrees with
+/// Clarabel's objective.
+#[test]
+fn interior_point_solver_meets_full_tolerance_where_the_schur_matrix_is_ill_conditioned() {
+    for (file, name) in [
+        ("examples/minimal_discrete.toml", "pdlf"),
+        ("specs/quad.toml", "attitude2_pdlf"),
+    ] {
+        let s = spec::load(Path::new(file)).unwrap();
+        let names = [name.to_string()];
+        let ipm = &synth::run(&s, &names, &tsfc::lmi::ipm::InteriorPointSolver::default())
+            .unwrap()
+            .designs[0];
+        let clarabel = &synth::run(&s, &names, &ClarabelSolver::default()).unwrap().designs[0];
+        assert_eq!(ipm.solver.status, SolverStatus::Solved, "{name}: {:?}", ipm.solver);
+        assert!(ipm.feasible, "{name}");
+        let (a, b) = (clarabel.solver.objective, ipm.solver.objective);
+        assert!((a - b).abs() <= 1e-6 * a.abs().max(1.0), "{name}: {a} vs {b}");
+    }
+}
+
 /// A fast path whose "solved" answer is garbage (zero gains and Lyapunov matrix): the
 /// independent verification rejects it, Clarabel re-solves, and the result names Clarabel
 /// and says why.

@@ -73,6 +73,8 @@ pub struct SchurFactor {
     l: Vec<f64>,
     packed: Vec<f64>,
     n: usize,
+    /// The factor is of `M + shift I` with a nonzero shift.
+    shifted: bool,
 }
 
 /// Where column j of a packed upper triangle starts.
@@ -88,7 +90,17 @@ impl SchurFactor {
         for j in 0..n {
             packed.extend_from_slice(&m[j * n..j * n + j + 1]);
         }
-        SchurFactor { l: m, packed, n }
+        SchurFactor {
+            l: m,
+            packed,
+            n,
+            shifted: false,
+        }
+    }
+
+    /// Whether the factor is of M plus a nonzero shift.
+    pub fn shifted(&self) -> bool {
+        self.shifted
     }
 
     /// The largest diagonal entry of M.
@@ -120,6 +132,7 @@ impl SchurFactor {
         for j in 0..n {
             self.l[j + j * n] += shift;
         }
+        self.shifted = shift != 0.0;
         let mut scratch = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
             n,
             faer::Par::Seq,
@@ -138,6 +151,81 @@ impl SchurFactor {
     /// Solves `(M + shift I) x = b` in place with the factor.
     pub fn solve(&self, b: &mut [f64]) {
         cholesky_solve(&self.l, b, self.n);
+    }
+
+    /// `x` with `M x ≈ b`, refined against M itself. With an unshifted factor two steps of
+    /// iterative refinement reach round-off. A shifted factor (M numerically indefinite) is
+    /// off by the shift in M's smallest eigenvalues, where refinement converges at
+    /// `shift / (λ + shift)` per step: on the 64-rule model's last iterations two steps left
+    /// `|M x − b|` at 1e-6 |b|, which went straight into the dual residual (3e-7 where 1e-8 is
+    /// asked for). There, when `enough` is given, the factor preconditions conjugate
+    /// gradients instead, until the residual is below `enough` or M's round-off (at most 30 steps; the 64-rule solve
+    /// takes about 490 in its 39 iterations). It keeps the best iterate, since a numerically
+    /// indefinite M can make the method stall or break down.
+    pub fn solve_refined(&self, b: &[f64], enough: Option<f64>) -> Vec<f64> {
+        let mut x = b.to_vec();
+        self.solve(&mut x);
+        let residual = |x: &[f64]| -> Vec<f64> {
+            let mut r = self.apply(x);
+            r.iter_mut().zip(b).for_each(|(r, b)| *r = b - *r);
+            r
+        };
+        let Some(enough) = enough.filter(|_| self.shifted) else {
+            for _ in 0..2 {
+                let mut r = residual(&x);
+                self.solve(&mut r);
+                axpy(&mut x, 1.0, &r);
+            }
+            return x;
+        };
+        self.conjugate_gradients(b, x, residual, enough)
+    }
+
+    /// Preconditioned conjugate gradients from `x` (see [`SchurFactor::solve_refined`]).
+    fn conjugate_gradients(
+        &self,
+        b: &[f64],
+        mut x: Vec<f64>,
+        residual: impl Fn(&[f64]) -> Vec<f64>,
+        enough: f64,
+    ) -> Vec<f64> {
+        const MAX_STEPS: usize = 30;
+        let mut r = residual(&x);
+        let mut best = (dot(&r, &r), x.clone());
+        // below this |r|² the residual is round-off of M's products
+        let floor = (1e-15 * (self.top() * dot(&x, &x).sqrt() + dot(b, b).sqrt()))
+            .max(enough)
+            .powi(2);
+        let mut pr = r.clone();
+        self.solve(&mut pr);
+        let mut p = pr.clone();
+        let mut rz = dot(&r, &pr);
+        for _ in 0..MAX_STEPS {
+            if best.0 <= floor || rz.is_nan() || rz <= 0.0 {
+                break;
+            }
+            let q = self.apply(&p);
+            let pq = dot(&p, &q);
+            if pq.is_nan() || pq <= 0.0 {
+                break;
+            }
+            let a = rz / pq;
+            axpy(&mut x, a, &p);
+            axpy(&mut r, -a, &q);
+            let rr = dot(&r, &r);
+            if rr < best.0 {
+                best = (rr, x.clone());
+            } else if rr > 100.0 * best.0 {
+                break;
+            }
+            pr.copy_from_slice(&r);
+            self.solve(&mut pr);
+            let rz_next = dot(&r, &pr);
+            let beta = rz_next / rz;
+            rz = rz_next;
+            p.iter_mut().zip(&pr).for_each(|(p, z)| *p = z + beta * *p);
+        }
+        best.1
     }
 
     /// `M x` (without the shift), with every entry summed in the order of a column-by-column
@@ -606,5 +694,60 @@ mod tests {
         assert!(y.iter().zip(&x).all(|(u, v)| (u - v).abs() < 1e-8));
         let mx = matvec(&m, &x, n);
         assert!(sf.apply(&x).iter().zip(&mx).all(|(u, v)| (u - v).abs() < 1e-10));
+    }
+
+    /// With a shifted factor (M numerically indefinite near the optimum) the refined solve
+    /// still reaches M's own residual, where two steps of refinement from the shifted factor
+    /// leave M's small eigenvalues almost untouched; and on an indefinite M it returns
+    /// nothing worse than where it started.
+    #[test]
+    fn a_refined_solve_from_a_shifted_factor_reaches_the_residual_of_m() {
+        let n = 60;
+        let r = random_sym(n, 31);
+        let evd = Mat::from_fn(n, n, |i, j| r[i + j * n])
+            .self_adjoint_eigen(faer::Side::Lower)
+            .unwrap();
+        let v = evd.U();
+        // eigenvalues 1 … 1e-11, a sixth of them below the shift (1e-9)
+        let lambda: Vec<f64> = (0..n).map(|k| 10f64.powf(-11.0 * k as f64 / (n - 1) as f64)).collect();
+        let m: Vec<f64> = (0..n * n)
+            .map(|p| (0..n).map(|k| v[(p % n, k)] * lambda[k] * v[(p / n, k)]).sum())
+            .collect();
+        let b = matvec(&m, &(0..n).map(|i| (i as f64).cos()).collect::<Vec<_>>(), n);
+        let residual = |m: &[f64], y: &[f64]| {
+            let my = matvec(m, y, n);
+            my.iter().zip(&b).map(|(u, w)| (u - w).powi(2)).sum::<f64>().sqrt()
+        };
+        let stationary = |sf: &SchurFactor| {
+            let mut y = b.clone();
+            sf.solve(&mut y);
+            for _ in 0..2 {
+                let mut r = sf.apply(&y);
+                r.iter_mut().zip(&b).for_each(|(r, b)| *r = b - *r);
+                sf.solve(&mut r);
+                axpy(&mut y, 1.0, &r);
+            }
+            y
+        };
+        let mut sf = SchurFactor::new(m.clone(), n);
+        assert!(sf.factor(1e-9));
+        let (two_steps, refined) = (
+            residual(&m, &stationary(&sf)),
+            residual(&m, &sf.solve_refined(&b, Some(0.0))),
+        );
+        assert!(refined < 1e-3 * two_steps, "{refined:e} vs {two_steps:e}");
+        assert!(refined < 1e-12, "{refined:e}");
+        // unshifted: the two steps of refinement, unchanged
+        assert!(sf.factor(0.0));
+        assert_eq!(sf.solve_refined(&b, Some(0.0)), stationary(&sf));
+        // an indefinite M (one eigenvalue −1e-6) factored with a shift: no worse than the
+        // shifted solve itself
+        let mut neg = m.clone();
+        (0..n * n).for_each(|p| neg[p] -= (1.0 + 1e-6) * v[(p % n, 0)] * v[(p / n, 0)]);
+        let mut sf = SchurFactor::new(neg.clone(), n);
+        assert!(!sf.factor(0.0) && sf.factor(1e-3));
+        let mut plain = b.clone();
+        sf.solve(&mut plain);
+        assert!(residual(&neg, &sf.solve_refined(&b, Some(0.0))) <= residual(&neg, &plain));
     }
 }

@@ -307,7 +307,9 @@ impl InteriorPointSolver {
                     _ => done(status, y, iter, None),
                 };
             }
-            let Some(newton) = Newton::new(blocks, c, &s, &z, &ms.rd, nvar) else {
+            let rp: Vec<f64> = c.iter().zip(&ms.az).map(|(ck, a)| ck - a).collect();
+            let enough = ENOUGH * (self.tol_feas * (1.0 + scales.0)).max(ENOUGH_REL * norm2(&rp).sqrt());
+            let Some(newton) = Newton::new(blocks, c, &s, &z, &ms.rd, nvar, (rp, enough)) else {
                 return stop(SolverStatus::NumericalError, y, saved);
             };
             let ((dy, ds, dz), ap, ad) = newton.predictor_corrector(&s, &z, ms.gap, ms.mu);
@@ -418,6 +420,14 @@ impl Measures {
     }
 }
 
+/// Corrections of a direction's Δy against its ΔZ at most (see `Newton::consistent`).
+const CONSISTENCY_STEPS: usize = 2;
+/// A mismatch `A* ΔZ − (c − A* Z)` that is small enough: [`ENOUGH`] times the larger of the
+/// dual residual's stopping tolerance and [`ENOUGH_REL`] times the residual itself (a step
+/// leaves `(1 − α)` of it, so a mismatch far below it changes nothing).
+const ENOUGH: f64 = 0.1;
+const ENOUGH_REL: f64 = 0.1;
+
 /// A search direction `(Δy, ΔS, ΔZ)`.
 type Direction = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
 
@@ -434,6 +444,10 @@ struct Newton<'a> {
     m: SchurFactor,
     /// `S⁻¹ Rd Z` per block (the base right-hand side).
     s_rd_z: Vec<Vec<f64>>,
+    /// The dual residual `c − A* Z` that a full step removes, and the mismatch that is
+    /// small enough ([`ENOUGH`]).
+    rp: Vec<f64>,
+    enough: f64,
 }
 
 impl<'a> Newton<'a> {
@@ -445,6 +459,7 @@ impl<'a> Newton<'a> {
         z: &'a [Vec<f64>],
         rd: &'a [Vec<f64>],
         nvar: usize,
+        (rp, enough): (Vec<f64>, f64),
     ) -> Option<Self> {
         let mut fac = Vec::with_capacity(blocks.len());
         for ((b, sb), zb) in blocks.iter().zip(s).zip(z) {
@@ -484,11 +499,17 @@ impl<'a> Newton<'a> {
             fac,
             m,
             s_rd_z,
+            rp,
+            enough,
         })
     }
 
     /// The HKM direction for the centring target `σμ` and an optional second-order
     /// correction; the right-hand side is `Σ⟨F_k, −S⁻¹ Rd Z + σμ S⁻¹ − corr⟩ − c_k`.
+    /// Only the corrected direction (the step taken) is made consistent; the predictor sets
+    /// σ and the second-order term, which need less. On the hybrid run (online MPC, 201
+    /// attitude steps of 8 iterations at the median) doing both took the attitude step's
+    /// median from 4.8 to 5.1 ms; the corrected direction alone, to 4.9 ms.
     fn direction(&self, sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Direction {
         let (blocks, fac) = (self.blocks, &self.fac);
         let mut rhs: Vec<f64> = self.c.iter().map(|v| -v).collect();
@@ -500,19 +521,72 @@ impl<'a> Newton<'a> {
             }
             b.adjoint_into(&g, 1.0, &mut rhs);
         }
-        let mut dy = rhs.clone();
-        self.m.solve(&mut dy);
-        for _ in 0..2 {
-            let mut residual = self.m.apply(&dy);
-            residual.iter_mut().zip(&rhs).for_each(|(r, b)| *r = b - *r);
-            self.m.solve(&mut residual);
-            axpy(&mut dy, 1.0, &residual);
+        match corr {
+            None => {
+                let dy = self.m.solve_refined(&rhs, None);
+                let (ds, dz) = self.slacks(&dy, sigma_mu, None);
+                (dy, ds, dz)
+            }
+            Some(_) => self.consistent(&rhs, sigma_mu, corr),
         }
+    }
+
+    /// The step's direction from `rhs`, with `A* ΔZ` brought close to the dual residual
+    /// `c − A* Z` as measured (the next iteration's dual residual is `(1 − α)` times this one
+    /// plus that mismatch). Why: `M Δy = rhs` holds to the accuracy of M's factor, but ΔZ is
+    /// formed from the blocks, and once M is ill-conditioned the two part by up to 1e-6
+    /// (minimal_discrete's PDLF design, the 64-rule model) while the residual left to remove
+    /// is 1e-8. From the refined solve, while the mismatch is above [`ENOUGH`]: conjugate
+    /// gradients when M's factor is shifted, then corrections `Δy += M⁻¹ (A* ΔZ − r)`, each
+    /// kept only if it shrinks the mismatch (a solve can do worse: on one step of the hybrid
+    /// run conjugate gradients left a mismatch of 1e-4 where refinement had left 1e-7, and
+    /// the warm start failed). Checking costs one adjoint per block.
+    fn consistent(&self, rhs: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Direction {
+        let candidate = |dy: Vec<f64>| {
+            let (ds, dz) = self.slacks(&dy, sigma_mu, corr);
+            let mut e: Vec<f64> = self.rp.iter().map(|v| -v).collect();
+            for (b, dzb) in self.blocks.iter().zip(&dz) {
+                b.adjoint_into(dzb, 1.0, &mut e);
+            }
+            let size = norm2(&e).sqrt();
+            ((dy, ds, dz), e, size)
+        };
+        let mut best = candidate(self.m.solve_refined(rhs, None));
+        if best.2 > self.enough && self.m.shifted() {
+            let cg = candidate(self.m.solve_refined(rhs, Some(self.enough)));
+            if cg.2 < best.2 {
+                best = cg;
+            }
+        }
+        for _ in 0..CONSISTENCY_STEPS {
+            if best.2 <= self.enough {
+                break;
+            }
+            // A* ΔZ(Δy + δ) = A* ΔZ(Δy) − M δ
+            let mut dy = best.0.0.clone();
+            axpy(&mut dy, 1.0, &self.m.solve_refined(&best.1, Some(self.enough)));
+            let next = candidate(dy);
+            // Less than halved: the mismatch is the round-off of forming ΔZ (S⁻¹ large),
+            // which another solve with M does not remove.
+            let halved = next.2 <= 0.5 * best.2;
+            if next.2 < best.2 {
+                best = next;
+            }
+            if !halved {
+                break;
+            }
+        }
+        best.0
+    }
+
+    /// `ΔS = Σ F_k Δy_k + Rd` and the HKM `ΔZ = σμ S⁻¹ − Z − sym(S⁻¹ ΔS Z + corr)` per block.
+    fn slacks(&self, dy: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+        let (blocks, fac) = (self.blocks, &self.fac);
         let mut ds = Vec::with_capacity(blocks.len());
         let mut dz = Vec::with_capacity(blocks.len());
         for (i, b) in blocks.iter().enumerate() {
             let n = b.n;
-            let mut dsb = b.linear(&dy);
+            let mut dsb = b.linear(dy);
             axpy(&mut dsb, 1.0, &self.rd[i]);
             let mut dzb = matmul(&matmul(&fac[i].s_inv, &dsb, n), &self.z[i], n);
             if let Some(cr) = corr {
@@ -527,7 +601,7 @@ impl<'a> Newton<'a> {
             ds.push(dsb);
             dz.push(dzb);
         }
-        (dy, ds, dz)
+        (ds, dz)
     }
 
     /// The longest primal and dual steps that keep S and Z positive definite.
