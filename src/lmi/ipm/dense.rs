@@ -156,12 +156,12 @@ impl SchurFactor {
     /// `x` with `M x ≈ b`, refined against M itself. With an unshifted factor two steps of
     /// iterative refinement reach round-off. A shifted factor (M numerically indefinite) is
     /// off by the shift in M's smallest eigenvalues, where refinement converges at
-    /// `shift / (λ + shift)` per step: on the 64-rule model's last iterations two steps left
-    /// `|M x − b|` at 1e-6 |b|, which went straight into the dual residual (3e-7 where 1e-8 is
-    /// asked for). There, when `enough` is given, the factor preconditions conjugate
-    /// gradients instead, until the residual is below `enough` or M's round-off (at most 30 steps; the 64-rule solve
-    /// takes about 490 in its 39 iterations). It keeps the best iterate, since a numerically
-    /// indefinite M can make the method stall or break down.
+    /// `shift / (λ + shift)` per step: on `minimal_discrete`'s PDLF design two steps left
+    /// `|M x − b|` at 2e-6 |b|, which went straight into the dual residual (1e-6 where 1e-8
+    /// is asked for). There, when `enough` is given, the factor preconditions conjugate
+    /// gradients instead, until the residual is below `enough` or M's round-off (at most 30
+    /// steps). It keeps the best iterate, since a numerically indefinite M can make the
+    /// method stall or break down.
     pub fn solve_refined(&self, b: &[f64], enough: Option<f64>) -> Vec<f64> {
         let mut x = b.to_vec();
         self.solve(&mut x);
