@@ -307,9 +307,8 @@ impl InteriorPointSolver {
                     _ => done(status, y, iter, None),
                 };
             }
-            let rp: Vec<f64> = c.iter().zip(&ms.az).map(|(ck, a)| ck - a).collect();
-            let enough = ENOUGH * (self.tol_feas * (1.0 + scales.0)).max(ENOUGH_REL * norm2(&rp).sqrt());
-            let Some(newton) = Newton::new(blocks, c, &s, &z, &ms.rd, nvar, (rp, enough)) else {
+            let enough = ENOUGH * (self.tol_feas * (1.0 + scales.0)).max(ENOUGH_REL * norm2(&ms.rp).sqrt());
+            let Some(newton) = Newton::new(blocks, c, &s, &z, &ms.rd, nvar, (&ms.rp, enough)) else {
                 return stop(SolverStatus::NumericalError, y, saved);
             };
             let ((dy, ds, dz), ap, ad) = newton.predictor_corrector(&s, &z, ms.gap, ms.mu);
@@ -365,6 +364,8 @@ struct Measures {
     rd: Vec<Vec<f64>>,
     /// `Σ_b ⟨F_bk, Z_b⟩` per scalar.
     az: Vec<f64>,
+    /// The dual residual `c − A* Z` per scalar.
+    rp: Vec<f64>,
     gap: f64,
     mu: f64,
     pobj: f64,
@@ -409,6 +410,7 @@ impl Measures {
         Measures {
             rd,
             az,
+            rp,
             gap,
             mu: gap / total as f64,
             pobj,
@@ -446,7 +448,7 @@ struct Newton<'a> {
     s_rd_z: Vec<Vec<f64>>,
     /// The dual residual `c − A* Z` that a full step removes, and the mismatch that is
     /// small enough ([`ENOUGH`]).
-    rp: Vec<f64>,
+    rp: &'a [f64],
     enough: f64,
 }
 
@@ -459,7 +461,7 @@ impl<'a> Newton<'a> {
         z: &'a [Vec<f64>],
         rd: &'a [Vec<f64>],
         nvar: usize,
-        (rp, enough): (Vec<f64>, f64),
+        (rp, enough): (&'a [f64], f64),
     ) -> Option<Self> {
         let mut fac = Vec::with_capacity(blocks.len());
         for ((b, sb), zb) in blocks.iter().zip(s).zip(z) {
