@@ -5,7 +5,6 @@
 use super::vertex::{self, Blocks, norm};
 use crate::certificate::{Claim, Claimed, MpcClaim};
 use crate::certificate::{Definiteness, Lyapunov, RequiredLmi, passes};
-use crate::linalg::sym_sqrt;
 use crate::theorems::feng_mpc::{OnlineMpc, OnlineStep};
 use faer::Mat;
 
@@ -33,6 +32,9 @@ pub struct OnlineVerifier {
     a: Vec<Mat<f64>>,
     b: Vec<Mat<f64>>,
     weights: MpcClaim,
+    /// `(Q½, R½)`, computed once (`None`: a weight is not positive semidefinite, and every
+    /// step fails).
+    roots: Option<(Mat<f64>, Mat<f64>)>,
 }
 
 /// The outcome of one step's check.
@@ -48,7 +50,8 @@ impl OnlineVerifier {
     /// For vertex models `(A_i, B_i)` and the MPC weights, input and output bounds
     /// (`x0` and the stated cost bound of `weights` are not used).
     pub fn new(a: Vec<Mat<f64>>, b: Vec<Mat<f64>>, weights: MpcClaim) -> Self {
-        OnlineVerifier { a, b, weights }
+        let roots = vertex::weight_roots(&weights);
+        OnlineVerifier { a, b, weights, roots }
     }
 
     /// The check of an online problem's steps, from its vertex models and weights.
@@ -118,14 +121,19 @@ impl OnlineVerifier {
                 failures,
             };
         }
-        let mut reqs = vec![one_step_cost(&claim, &weights, h, step)];
+        let mut reqs = vec![one_step_cost(&claim, self.roots.as_ref(), h, step)];
         reqs.push(RequiredLmi {
             label: "X > 0".into(),
             matrix: step.lyapunov.clone(),
             kind: Definiteness::PositiveDefinite,
             scale: norm(step.lyapunov),
         });
-        reqs.extend(vertex::mpc_cost(&claim, &weights, step.lyapunov, step.gamma));
+        reqs.extend(vertex::mpc_cost_with(
+            &claim,
+            self.roots.as_ref(),
+            step.lyapunov,
+            step.gamma,
+        ));
         // the verdict only (no margins are reported per sample): a Cholesky test per block
         failures.extend(reqs.into_iter().filter(|r| !passes(r)).map(|r| r.label));
         // The normalized problem bounds the ellipsoid peaks by u_max/‖x‖.
@@ -145,7 +153,7 @@ impl OnlineVerifier {
 }
 
 /// (a'): `[1, *; A(h)x + B(h)u, X; Q½ x, 0, γI; R½ u, 0, 0, γI] ⪰ 0` at the normalized state.
-fn one_step_cost(c: &Claim, w: &MpcClaim, h: &[f64], step: &StepAnswer) -> RequiredLmi {
+fn one_step_cost(c: &Claim, roots: Option<&(Mat<f64>, Mat<f64>)>, h: &[f64], step: &StepAnswer) -> RequiredLmi {
     let (n, m, _) = c.dims();
     let col = |v: &[f64]| Mat::from_fn(v.len(), 1, |i, _| v[i]);
     let (x, u) = (col(step.x_normalized), col(step.u_normalized));
@@ -153,10 +161,8 @@ fn one_step_cost(c: &Claim, w: &MpcClaim, h: &[f64], step: &StepAnswer) -> Requi
     for (k, hk) in h.iter().enumerate() {
         next += (&c.a[k] * &x + &c.b[k] * &u) * faer::Scale(*hk);
     }
-    let (qh, rh) = match (sym_sqrt(w.q.as_ref()), sym_sqrt(w.r.as_ref())) {
-        (Some(q), Some(r)) => (q, r),
-        _ => (Mat::from_fn(n, n, |_, _| f64::NAN), Mat::from_fn(m, m, |_, _| f64::NAN)),
-    };
+    let nan = |r: usize| Mat::from_fn(r, r, |_, _| f64::NAN);
+    let (qh, rh) = roots.cloned().unwrap_or_else(|| (nan(n), nan(m)));
     let mut blk = Blocks::new(&[1, n, n, m]);
     blk.set(0, 0, &Mat::identity(1, 1));
     blk.set(1, 0, &next);

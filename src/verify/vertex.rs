@@ -61,9 +61,24 @@ pub(crate) fn closed_loop(c: &Claim, i: usize, j: usize) -> (Mat<f64>, Mat<f64>)
     (&c.a[i] - &bk, abs(&c.a[i]) + abs(&c.b[i]) * abs(&c.gains[j]))
 }
 
-/// Frobenius norm.
+/// Frobenius norm. Why not always faer's `norm_l2`: it rescales to avoid overflow, which
+/// took 2.4 % of the hybrid online-MPC run (`perf`) in the per-sample check; the plain sum of
+/// squares is exact enough whenever no entry is near the overflow or underflow range, and
+/// faer's is used otherwise.
 pub(crate) fn norm(m: &Mat<f64>) -> f64 {
-    m.norm_l2()
+    let mut sum = 0.0;
+    let mut top = 0.0f64;
+    for j in 0..m.ncols() {
+        for v in m.col(j).iter() {
+            sum += v * v;
+            top = top.max(v.abs());
+        }
+    }
+    if (1e-100..=1e100).contains(&top) || top == 0.0 {
+        sum.sqrt()
+    } else {
+        m.norm_l2()
+    }
 }
 
 /// Entrywise absolute value.
@@ -255,8 +270,24 @@ pub(crate) fn initial_state(x0: &[f64], x: &Mat<f64>) -> RequiredLmi {
 /// Kothare block `[X, X S', X Q½, X K̄' R½; S X, X, 0, 0; Q½ X, 0, γI, 0; R½ K̄ X, 0, 0, γI] ⪰ 0`,
 /// and the strict decrease `X − S X S' > 0` (the Schur form of `S' X⁻¹ S < X⁻¹`).
 pub(crate) fn mpc_cost(c: &Claim, m: &MpcClaim, x: &Mat<f64>, gamma: f64) -> Vec<RequiredLmi> {
+    mpc_cost_with(c, weight_roots(m).as_ref(), x, gamma)
+}
+
+/// `(Q½, R½)` of MPC weights, `None` when one is not positive semidefinite.
+pub(crate) fn weight_roots(m: &MpcClaim) -> Option<(Mat<f64>, Mat<f64>)> {
+    sym_sqrt(m.q.as_ref()).zip(sym_sqrt(m.r.as_ref()))
+}
+
+/// [`mpc_cost`] with the weights' square roots given (the online check computes them once
+/// for every sample).
+pub(crate) fn mpc_cost_with(
+    c: &Claim,
+    roots: Option<&(Mat<f64>, Mat<f64>)>,
+    x: &Mat<f64>,
+    gamma: f64,
+) -> Vec<RequiredLmi> {
     let (n, mm, r) = c.dims();
-    let (Some(qh), Some(rh)) = (sym_sqrt(m.q.as_ref()), sym_sqrt(m.r.as_ref())) else {
+    let Some((qh, rh)) = roots else {
         return vec![RequiredLmi {
             label: "the weights Q and R must be positive semidefinite".into(),
             matrix: Mat::from_fn(1, 1, |_, _| f64::NAN),
@@ -272,12 +303,12 @@ pub(crate) fn mpc_cost(c: &Claim, m: &MpcClaim, x: &Mat<f64>, gamma: f64) -> Vec
             let s = (&g1 + &g2) * faer::Scale(0.5);
             let s_abs = (a1 + a2) * faer::Scale(0.5);
             let kbar = (&c.gains[j] + &c.gains[l]) * faer::Scale(0.5);
-            let (sx, qx, rkx) = (&s * x, &qh * x, &rh * &kbar * x);
+            let (sx, qx, rkx) = (&s * x, qh * x, rh * &kbar * x);
             let blk = kothare_block(x, &sx, &qx, &rkx, gamma);
             let scale = 2.0 * norm(x)
                 + 2.0 * abs_norm(&s_abs, x)
-                + abs_norm(&qh, x)
-                + norm(&(abs(&rh) * abs(&kbar) * abs(x)))
+                + abs_norm(qh, x)
+                + norm(&(abs(rh) * abs(&kbar) * abs(x)))
                 + gamma * ((n + mm) as f64).sqrt();
             let which = if j == l {
                 format!("rule {}", j + 1)
@@ -416,6 +447,23 @@ impl Blocks {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The plain sum of squares where it is safe, faer's rescaled norm where it is not: no
+    /// overflow to ∞ (which would make every tolerance infinite) or underflow to 0.
+    #[test]
+    fn the_frobenius_norm_survives_extreme_magnitudes() {
+        for scale in [1.0, 1e-200, 1e200, 1e-120, 1e120] {
+            let m = Mat::from_fn(2, 2, |i, j| [3.0, 4.0, 12.0, 0.0][i + 2 * j] * scale);
+            let got = norm(&m);
+            assert!((got / (13.0 * scale) - 1.0).abs() < 1e-14, "{got} at {scale}");
+        }
+        assert_eq!(norm(&Mat::zeros(3, 3)), 0.0);
+        let mut m = Mat::<f64>::identity(2, 2);
+        m[(0, 1)] = f64::NAN;
+        assert!(norm(&m).is_nan());
+        m[(0, 1)] = f64::INFINITY;
+        assert_eq!(norm(&m), f64::INFINITY);
+    }
 
     #[test]
     fn the_splits_list_every_condition_once() {
