@@ -74,7 +74,6 @@ impl SdpExport {
             objective: problem.objective.clone(),
             constraints: problem
                 .constraints()
-                .iter()
                 .map(|c| LmiExport {
                     name: c.name.clone(),
                     size: c.expr.rows(),
@@ -157,7 +156,7 @@ mod tests {
         assert!(rec.take().is_empty());
         let e = &exported[0];
         assert_eq!(e.variables, p.n_scalars());
-        for (c, lmi) in p.constraints().iter().zip(&e.constraints) {
+        for (c, lmi) in p.constraints().zip(&e.constraints) {
             let want = c.expr.eval(&sol.x);
             let mut got = faer::Mat::<f64>::zeros(lmi.size, lmi.size);
             for &(i, j, v) in &lmi.constant {

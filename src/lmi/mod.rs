@@ -13,6 +13,7 @@ pub(crate) mod test_problems;
 pub use expr::AffineMat;
 
 use faer::Mat;
+use std::sync::Arc;
 
 /// Handle to a matrix variable of an [`LmiProblem`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -61,10 +62,17 @@ pub struct LmiConstraint {
 }
 
 /// Variables, constraints `F_k(x) ⪰ 0`, objective `min c' x`.
+///
+/// Constraints can be *shared* ([`LmiProblem::share_constraints`]): they are kept behind an
+/// `Arc`, so that a clone of the problem does not copy them and a solver may keep what it
+/// derives from them for the next problem with the same `Arc` (the state-independent part of
+/// the online MPC problem, theory.md §7, is built once and solved with new constraints every
+/// sample).
 #[derive(Debug, Clone, Default)]
 pub struct LmiProblem {
     vars: Vec<VarBlock>,
     n_scalars: usize,
+    shared: Arc<[LmiConstraint]>,
     constraints: Vec<LmiConstraint>,
     objective: Vec<(usize, f64)>,
 }
@@ -171,8 +179,30 @@ impl LmiProblem {
         self.objective.push((self.vars[v.0].offset, weight));
     }
 
-    /// The constraints, in the order they were added.
-    pub fn constraints(&self) -> &[LmiConstraint] {
+    /// The constraints: the shared ones, then the others, each in the order they were added.
+    pub fn constraints(&self) -> impl Iterator<Item = &LmiConstraint> + '_ {
+        self.shared.iter().chain(&self.constraints)
+    }
+
+    /// The number of constraints.
+    pub fn n_constraints(&self) -> usize {
+        self.shared.len() + self.constraints.len()
+    }
+
+    /// Moves every constraint added so far into the shared part (see [`LmiProblem`]).
+    pub fn share_constraints(&mut self) {
+        let mut all: Vec<LmiConstraint> = self.shared.to_vec();
+        all.append(&mut self.constraints);
+        self.shared = all.into();
+    }
+
+    /// The shared constraints (the first of [`LmiProblem::constraints`]).
+    pub fn shared_constraints(&self) -> &Arc<[LmiConstraint]> {
+        &self.shared
+    }
+
+    /// The constraints after the shared ones.
+    pub fn own_constraints(&self) -> &[LmiConstraint] {
         &self.constraints
     }
 

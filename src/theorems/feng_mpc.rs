@@ -430,6 +430,8 @@ impl OnlineMpc {
         let (vars, _, _) = build_common(&mpc, model, &mut base);
         let u = base.full("u", model.inputs.len(), 1);
         base.minimize_scalar(vars.gamma, 1.0);
+        // a step's clone shares them, and the warm-started solver builds their blocks once
+        base.share_constraints();
         Ok(OnlineMpc {
             mpc,
             model: model.clone(),

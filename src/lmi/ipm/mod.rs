@@ -178,7 +178,7 @@ pub struct Iterate {
 }
 
 impl Iterate {
-    fn fits(&self, blocks: &[Block], nvar: usize) -> bool {
+    fn fits(&self, blocks: &[&Block], nvar: usize) -> bool {
         self.y.len() == nvar
             && self.s.len() == blocks.len()
             && blocks.iter().zip(&self.s).all(|(b, s)| s.len() == b.n * b.n)
@@ -203,7 +203,7 @@ const WARM_GAP: f64 = 1e-1;
 /// problem's residuals need room to be absorbed before Z reaches its boundary. Measured on
 /// the quad's hybrid scenario (201 attitude steps): 7.7 iterations per step on average,
 /// against 8.6 without the shift and 18 from the default point.
-fn recentred(it: &Iterate, blocks: &[Block]) -> Iterate {
+fn recentred(it: &Iterate, blocks: &[&Block]) -> Iterate {
     let mut it = it.clone();
     let total: usize = blocks.iter().map(|b| b.n).sum();
     let mu = it.s.iter().zip(&it.z).map(|(a, b)| dot(a, b)).sum::<f64>() / total as f64;
@@ -215,6 +215,14 @@ fn recentred(it: &Iterate, blocks: &[Block]) -> Iterate {
         }
     }
     it
+}
+
+/// The solver's blocks of some constraints.
+fn blocks_of(constraints: &[super::LmiConstraint]) -> Vec<Block> {
+    constraints
+        .iter()
+        .map(|c| Block::from_constraint(&c.expr).capped())
+        .collect()
 }
 
 impl SdpSolver for InteriorPointSolver {
@@ -234,12 +242,28 @@ impl InteriorPointSolver {
     /// Solves from `start` when it has the problem's shape (else from the default point),
     /// returning the solution and the iterate to warm-start the next, similar problem.
     pub fn solve_from(&self, problem: &LmiProblem, start: Option<&Iterate>) -> (SdpSolution, Option<Iterate>) {
+        self.solve_with(problem, start, None)
+    }
+
+    /// [`InteriorPointSolver::solve_from`], with the blocks of the problem's shared
+    /// constraints given when they were built before ([`blocks_of`]).
+    fn solve_with(
+        &self,
+        problem: &LmiProblem,
+        start: Option<&Iterate>,
+        shared: Option<&[Block]>,
+    ) -> (SdpSolution, Option<Iterate>) {
         let t0 = Instant::now();
-        let blocks: Vec<Block> = problem
-            .constraints()
-            .iter()
-            .map(|c| Block::from_constraint(&c.expr).capped())
-            .collect();
+        let built;
+        let shared = match shared {
+            Some(b) => b,
+            None => {
+                built = blocks_of(problem.shared_constraints());
+                &built
+            }
+        };
+        let own = blocks_of(problem.own_constraints());
+        let blocks: Vec<&Block> = shared.iter().chain(&own).collect();
         let c = problem.objective();
         let start = start.filter(|it| it.fits(&blocks, problem.n_scalars()));
         let run = self.run(&blocks, &c, problem.n_scalars(), start);
@@ -256,7 +280,7 @@ impl InteriorPointSolver {
         )
     }
 
-    fn run(&self, blocks: &[Block], c: &[f64], nvar: usize, start: Option<&Iterate>) -> Run {
+    fn run(&self, blocks: &[&Block], c: &[f64], nvar: usize, start: Option<&Iterate>) -> Run {
         let total: usize = blocks.iter().map(|b| b.n).sum();
         let done = |status, y, iterations, saved| Run {
             status,
@@ -379,7 +403,7 @@ struct Measures {
 
 impl Measures {
     fn at(
-        blocks: &[Block],
+        blocks: &[&Block],
         c: &[f64],
         y: &[f64],
         s: &[Vec<f64>],
@@ -436,7 +460,7 @@ type Direction = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
 /// The Newton system of one iteration: each block's factors, the Schur complement
 /// `M_kj = Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` and its Cholesky factor.
 struct Newton<'a> {
-    blocks: &'a [Block],
+    blocks: &'a [&'a Block],
     c: &'a [f64],
     rd: &'a [Vec<f64>],
     z: &'a [Vec<f64>],
@@ -455,7 +479,7 @@ struct Newton<'a> {
 impl<'a> Newton<'a> {
     /// `None` when a block or M cannot be factored.
     fn new(
-        blocks: &'a [Block],
+        blocks: &'a [&'a Block],
         c: &'a [f64],
         s: &[Vec<f64>],
         z: &'a [Vec<f64>],
@@ -661,6 +685,42 @@ struct WarmState {
     saved: Option<Iterate>,
     /// The last answer came from a warm start (not from the default point).
     answered_warm: bool,
+    /// The blocks of the last problem's shared constraints, kept with the `Arc` they were
+    /// built from (so that it cannot be freed and its address reused).
+    shared: Option<SharedBlocks>,
+}
+
+/// Blocks built from a problem's shared constraints. Why: rebuilding the state-independent
+/// blocks of the online MPC problem every sample took about 4 % of the hybrid run (`perf`),
+/// and copying them into each step's problem about as much again.
+struct SharedBlocks {
+    from: std::sync::Arc<[super::LmiConstraint]>,
+    blocks: Vec<Block>,
+}
+
+impl std::fmt::Debug for SharedBlocks {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "SharedBlocks({} blocks)", self.blocks.len())
+    }
+}
+
+impl WarmState {
+    /// The blocks of `problem`'s shared constraints, built only when they are not the last
+    /// problem's.
+    fn shared_blocks(&mut self, problem: &LmiProblem) -> &[Block] {
+        let current = problem.shared_constraints();
+        if !self
+            .shared
+            .as_ref()
+            .is_some_and(|s| std::sync::Arc::ptr_eq(&s.from, current))
+        {
+            self.shared = Some(SharedBlocks {
+                from: current.clone(),
+                blocks: blocks_of(current),
+            });
+        }
+        self.shared.as_ref().map_or(&[], |s| &s.blocks)
+    }
 }
 
 impl WarmStarted {
@@ -690,23 +750,27 @@ impl SdpSolver for WarmStarted {
     }
 
     fn solve(&self, problem: &LmiProblem) -> Result<SdpSolution> {
-        let mut state = self.state();
-        let (mut sol, mut next) = self.solver.solve_from(problem, state.saved.as_ref());
+        let mut guard = self.state();
+        let state = &mut *guard;
+        let saved = state.saved.take();
+        let shared = Some(state.shared_blocks(problem));
+        let (mut sol, mut next) = self.solver.solve_with(problem, saved.as_ref(), shared);
         let converged = |s: SolverStatus| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
-        state.answered_warm = state.saved.is_some();
-        if !converged(sol.status) && state.saved.is_some() {
+        let mut answered_warm = saved.is_some();
+        if !converged(sol.status) && saved.is_some() {
             let spent = sol.iterations;
-            (sol, next) = self.solver.solve_from(problem, None);
+            (sol, next) = self.solver.solve_with(problem, None, shared);
             sol.iterations += spent;
-            state.answered_warm = false;
+            answered_warm = false;
         }
+        state.answered_warm = answered_warm;
         state.saved = if converged(sol.status) { next } else { None };
         Ok(sol)
     }
 }
 
 /// Default starting point (after SDPT3): multiples of I scaled to the data of each block.
-fn default_start(blocks: &[Block], c: &[f64], nvar: usize) -> Iterate {
+fn default_start(blocks: &[&Block], c: &[f64], nvar: usize) -> Iterate {
     let mut s = Vec::with_capacity(blocks.len());
     let mut z = Vec::with_capacity(blocks.len());
     for b in blocks {
@@ -760,6 +824,8 @@ mod tests {
     use super::*;
     use crate::lmi::clarabel::ClarabelSolver;
     use crate::lmi::test_problems::{capped_step, lyapunov, stable_chain, tiny};
+    use crate::lmi::{AffineMat, VarId};
+    use std::sync::Arc;
 
     /// A block with a large constant (an inactive size cap) is scaled down before the run:
     /// the answer is the known one either way, and the capped run needs fewer iterations
@@ -768,7 +834,7 @@ mod tests {
     fn a_block_with_a_large_constant_is_scaled_down_without_changing_the_answer() {
         let p = capped_step(2.5e7);
         let blocks = |cap: bool| -> Vec<Block> {
-            let b = p.constraints().iter().map(|c| Block::from_constraint(&c.expr));
+            let b = p.constraints().map(|c| Block::from_constraint(&c.expr));
             b.map(|b| if cap { b.capped() } else { b }).collect()
         };
         let capped = blocks(true);
@@ -780,7 +846,7 @@ mod tests {
         let solver = InteriorPointSolver::default();
         let c = p.objective();
         let runs: Vec<Run> = [false, true]
-            .map(|cap| solver.run(&blocks(cap), &c, p.n_scalars(), None))
+            .map(|cap| solver.run(&blocks(cap).iter().collect::<Vec<_>>(), &c, p.n_scalars(), None))
             .into();
         for r in &runs {
             assert!(
@@ -827,6 +893,50 @@ mod tests {
             answered.push(warm.answered_warm());
         }
         assert_eq!(answered, [false, true, false]);
+    }
+
+    /// Problems that share constraints (one `Arc`) and add their own: the warm-started
+    /// solver builds the shared blocks once and answers each problem as a cold solve of the
+    /// same constraints, unshared, does; a problem with other shared constraints is not
+    /// answered from the kept blocks.
+    #[test]
+    fn shared_constraints_are_built_once_and_answer_like_unshared_ones() {
+        let floor = |p: &mut LmiProblem, t: VarId, v: f64| {
+            let konst = AffineMat::constant(Mat::from_fn(1, 1, |_, _| v));
+            p.require_psd("t >= v", p.var(t).minus(&konst));
+        };
+        let warm = WarmStarted::default();
+        let cold = InteriorPointSolver::default();
+        for coupling in [1.0, 3.0] {
+            let (mut base, _) = lyapunov(&stable_chain(3, coupling), true);
+            let t = VarId(1);
+            assert_eq!(base.var_name(t), "t");
+            let unshared = base.clone();
+            base.share_constraints();
+            assert_eq!(base.own_constraints().len(), 0);
+            assert_eq!(base.n_constraints(), unshared.n_constraints());
+            for v in [0.0, 20.0, 40.0] {
+                let (mut p, mut q) = (base.clone(), unshared.clone());
+                assert!(Arc::ptr_eq(p.shared_constraints(), base.shared_constraints()));
+                floor(&mut p, t, v);
+                floor(&mut q, t, v);
+                let names: Vec<&str> = p.constraints().map(|c| c.name.as_str()).collect();
+                assert_eq!(names, q.constraints().map(|c| c.name.as_str()).collect::<Vec<_>>());
+                let (ours, want) = (warm.solve(&p).unwrap(), cold.solve(&q).unwrap());
+                assert_eq!(ours.status, SolverStatus::Solved);
+                assert!(
+                    (ours.objective - want.objective).abs() < 1e-6 * (1.0 + want.objective.abs()),
+                    "coupling {coupling}, floor {v}: {} vs {}",
+                    ours.objective,
+                    want.objective
+                );
+                if v == 40.0 {
+                    assert!((ours.objective - 40.0).abs() < 1e-6, "{}", ours.objective);
+                }
+            }
+            let kept = warm.state().shared.as_ref().map(|s| s.from.clone()).unwrap();
+            assert!(Arc::ptr_eq(&kept, base.shared_constraints()));
+        }
     }
 
     /// Lyapunov LMIs: the same optimum as Clarabel for a stable A, a certificate of
