@@ -161,15 +161,23 @@ fn one_step_cost(c: &Claim, roots: Option<&(Mat<f64>, Mat<f64>)>, h: &[f64], ste
     for (k, hk) in h.iter().enumerate() {
         next += (&c.a[k] * &x + &c.b[k] * &u) * faer::Scale(*hk);
     }
+    // without roots (a weight is not positive semidefinite) the block is NaN and fails
     let nan = |r: usize| Mat::from_fn(r, r, |_, _| f64::NAN);
-    let (qh, rh) = roots.cloned().unwrap_or_else(|| (nan(n), nan(m)));
+    let missing;
+    let (qh, rh) = match roots {
+        Some((q, r)) => (q, r),
+        None => {
+            missing = (nan(n), nan(m));
+            (&missing.0, &missing.1)
+        }
+    };
     let mut blk = Blocks::new(&[1, n, n, m]);
     blk.set(0, 0, &Mat::identity(1, 1));
     blk.set(1, 0, &next);
     blk.set(1, 1, step.lyapunov);
-    blk.set(2, 0, &(&qh * &x));
+    blk.set(2, 0, &(qh * &x));
     blk.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(step.gamma)));
-    blk.set(3, 0, &(&rh * &u));
+    blk.set(3, 0, &(rh * &u));
     blk.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(step.gamma)));
     let scale = 1.0 + norm(&next) + norm(step.lyapunov) + step.gamma * ((n + m) as f64).sqrt();
     RequiredLmi {
