@@ -2,10 +2,10 @@
 //! every corner, every pair midpoint and random points of the simplex — checked against the
 //! Lyapunov decrease itself, not against any split of the double sum. For the PDLF the next
 //! memberships differ from the current ones (`V(k+1) = x' G' Q(h+)⁻¹ G x`).
-use super::vertex::{abs, abs_norm, kothare_block, norm};
+use super::vertex::{abs, abs_norm, kothare_block, norm, weight_roots};
 use crate::certificate::{Claim, Claimed};
 use crate::certificate::{Definiteness, Lyapunov, RequiredLmi, check};
-use crate::linalg::{sym_sqrt, symmetrize};
+use crate::linalg::symmetrize;
 use faer::Mat;
 use faer::Side;
 use faer::linalg::solvers::Solve;
@@ -223,7 +223,7 @@ pub(crate) fn check_samples(c: &Claim) -> SampledCheck {
     }
     // An MPC claim whose weights have no square root fails every sample (no check is formed).
     let roots = match &c.condition {
-        Claimed::Mpc(mc) => sym_sqrt(mc.q.as_ref()).zip(sym_sqrt(mc.r.as_ref())),
+        Claimed::Mpc(mc) => weight_roots(mc),
         _ => None,
     };
     let mut out = SampledCheck {

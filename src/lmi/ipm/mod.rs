@@ -709,17 +709,14 @@ impl WarmState {
     /// problem's.
     fn shared_blocks(&mut self, problem: &LmiProblem) -> &[Block] {
         let current = problem.shared_constraints();
-        if !self
-            .shared
-            .as_ref()
-            .is_some_and(|s| std::sync::Arc::ptr_eq(&s.from, current))
-        {
-            self.shared = Some(SharedBlocks {
+        let kept = match self.shared.take() {
+            Some(s) if std::sync::Arc::ptr_eq(&s.from, current) => s,
+            _ => SharedBlocks {
                 from: current.clone(),
                 blocks: blocks_of(current),
-            });
-        }
-        self.shared.as_ref().map_or(&[], |s| &s.blocks)
+            },
+        };
+        &self.shared.insert(kept).blocks
     }
 }
 
