@@ -14,14 +14,7 @@ use tsfc::lmi::clarabel::ClarabelSolver;
 use tsfc::map::{self, MapConfig};
 
 /// Benches `designs` of `file` over the two axes, as group `name`, with 1 and 2 threads.
-fn bench_map(
-    c: &mut Criterion,
-    name: &str,
-    file: &str,
-    axes: [&str; 2],
-    designs: &[&str],
-    solver: &(dyn SdpSolver + Sync),
-) {
+fn bench_map(c: &mut Criterion, name: &str, file: &str, axes: [&str; 2], designs: &[&str], solver: &dyn SdpSolver) {
     let src = std::fs::read_to_string(file).unwrap();
     let cfg = MapConfig {
         axes: axes.iter().map(|a| map::parse_axis(a).unwrap()).collect(),

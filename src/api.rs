@@ -86,7 +86,7 @@ pub fn simulate(
     spec: &Spec,
     scenario: Option<&str>,
     options: &SimulateOptions,
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
 ) -> Result<SimReport> {
     let mut scenario = crate::sim::find_scenario(spec, scenario)?.clone();
     for l in &options.runs {
@@ -249,7 +249,7 @@ pub fn sweep(
     spec: &Spec,
     config: &SweepConfig,
     shard: Option<(usize, usize)>,
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
     tick: &(dyn Fn() + Sync),
 ) -> Result<SweepResult> {
     crate::sweep::run(spec, config, shard, solver, tick)
@@ -262,7 +262,7 @@ pub fn map(
     src: &str,
     config: &MapConfig,
     shard: Option<(usize, usize)>,
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
     tick: &(dyn Fn() + Sync),
 ) -> Result<MapResult> {
     crate::map::run(path, src, config, shard, solver, tick)

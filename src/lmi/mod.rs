@@ -321,8 +321,9 @@ pub enum Factorization {
 }
 
 /// A semidefinite-programming backend. It describes itself: what the results file records
-/// comes from the solver that ran, never from the caller.
-pub trait SdpSolver {
+/// comes from the solver that ran, never from the caller. `Sync`: one solver answers the
+/// designs of a spec, the points of a sweep or map and the runs of a scenario in parallel.
+pub trait SdpSolver: Sync {
     /// The solver's name, as the results file records it.
     fn name(&self) -> &str;
     /// How it factors its Newton systems.

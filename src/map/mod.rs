@@ -134,7 +134,7 @@ fn evaluate(
     cfg: &MapConfig,
     index: usize,
     values: Vec<f64>,
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
 ) -> Result<MapPoint> {
     let overrides: Vec<(String, f64)> = cfg
         .axes
@@ -182,7 +182,7 @@ pub fn run(
     src: &str,
     cfg: &MapConfig,
     shard: Option<(usize, usize)>,
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
     tick: &(dyn Fn() + Sync),
 ) -> Result<MapResult> {
     crate::linalg::sequential_kernels();

@@ -293,7 +293,7 @@ impl Loop<'_> {
 /// Synthesizes the run's designs and simulates the scenario; runs are independent and run in
 /// parallel on the current rayon pool (output in the scenario's order). `solver` solves the
 /// offline designs and the online MPC steps.
-pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &(dyn SdpSolver + Sync)) -> Result<SimReport> {
+pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &dyn SdpSolver) -> Result<SimReport> {
     crate::linalg::sequential_kernels();
     use rayon::prelude::*;
     let plant = Plant::new(spec, &scenario.plant)?;

@@ -218,7 +218,7 @@ fn evaluate_point(
     design: &DesignSpec,
     eval: Evaluation,
     (idx, td, ta): (usize, f64, f64),
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
     sim: Option<&SimContext>,
 ) -> Result<SweepPoint> {
     let sub = &spec.subsystems[design.subsystem];
@@ -323,7 +323,7 @@ struct SimContext {
 }
 
 impl SimContext {
-    fn new(spec: &Spec, design: &DesignSpec, name: &str, solver: &(dyn SdpSolver + Sync)) -> Result<Self> {
+    fn new(spec: &Spec, design: &DesignSpec, name: &str, solver: &dyn SdpSolver) -> Result<Self> {
         let scenario = crate::sim::find_scenario(spec, Some(name))?.clone();
         let d = spec
             .designs
@@ -369,7 +369,7 @@ fn simulate_point(
     result: &crate::results::DesignResult,
     ta: f64,
     ctx: &SimContext,
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
 ) -> Result<SimCheck> {
     use crate::sim::controller::Controller;
     let refs: Vec<String> = ctx.scenario.references.iter().map(|r| r.signal.clone()).collect();
@@ -427,7 +427,7 @@ pub fn run(
     spec: &Spec,
     cfg: &SweepConfig,
     shard: Option<(usize, usize)>,
-    solver: &(dyn SdpSolver + Sync),
+    solver: &dyn SdpSolver,
     tick: &(dyn Fn() + Sync),
 ) -> Result<SweepResult> {
     crate::linalg::sequential_kernels();
