@@ -24,6 +24,10 @@ pub const MAX_STEPS: f64 = 1e8;
 /// 32,896 pair LMIs).
 pub const MAX_DESIGN_RULES: usize = 256;
 
+/// Cap on the worker threads of one run (`--threads`): beyond it the threads' stacks, not
+/// the cores, set the pace.
+pub const MAX_THREADS: usize = 1024;
+
 /// Cap on the grid points one `map` run evaluates (`--shard k/N` splits a larger grid).
 pub const MAX_MAP_POINTS: usize = 1_000_000;
 

@@ -8,6 +8,7 @@ use crate::spec::{Decay, DesignSpec, Relaxation, Spec, TheoremSpec};
 use crate::theorems::{Certificate, Condition, Lyapunov, condition, feng_mpc::FengMpc};
 use crate::verify::{Verification, verify};
 use indexmap::IndexMap;
+use rayon::prelude::*;
 
 /// Builds the TS model of every subsystem (each once).
 pub fn models(spec: &Spec) -> Result<Vec<TsModel>> {
@@ -75,9 +76,12 @@ pub fn run(spec: &Spec, names: &[String], solver: &dyn SdpSolver) -> Result<Resu
 pub fn run_with(spec: &Spec, names: &[String], solver: &dyn SdpSolver, options: &SynthOptions) -> Result<ResultsFile> {
     let selected = select(spec, names)?;
     let models = models(spec)?;
+    // One design per thread; the results (and the first error) in the spec's order.
     let mut designs = selected
-        .iter()
+        .par_iter()
         .map(|d| synthesize_capped(spec, d, &models[d.subsystem], solver, options.max_rules))
+        .collect::<Vec<Result<_>>>()
+        .into_iter()
         .collect::<Result<Vec<_>>>()?;
     if options.cross_loops == CrossLoops::Summary {
         designs

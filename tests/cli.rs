@@ -335,6 +335,13 @@ fn usage_errors_exit_2() {
         .stderr(predicate::str::contains("unknown design 'nope'"));
     tsfc().args(["synth"]).assert().code(2);
     tsfc().args(["frobnicate"]).assert().code(2);
+    for (cmd, n) in [("synth", "0"), ("sweep-ts", "2000"), ("map", "x")] {
+        tsfc()
+            .args([cmd, "specs/quad.toml", "--threads", n])
+            .assert()
+            .code(2)
+            .stderr(predicate::str::contains("expected a thread count from 1 to 1024"));
+    }
 }
 
 #[test]

@@ -293,3 +293,56 @@ fn the_default_solver_leaves_infeasibility_to_clarabel() {
         );
     }
 }
+
+/// The designs of a spec are synthesized in parallel: the results, and the first error in
+/// the spec's order, do not depend on the thread count (only the measured times do).
+#[test]
+fn the_thread_count_does_not_change_the_results() {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let names: Vec<String> = [
+        "attitude_tw",
+        "altitude_fly",
+        "attitude_pdlf",
+        "altitude_dr",
+        "altitude_mpc",
+    ]
+    .map(String::from)
+    .to_vec();
+    let on = |threads: usize, options: &synth::SynthOptions| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| synth::run_with(&s, &names, &tsfc::AutoSolver::default(), options))
+    };
+    let untimed = |r: tsfc::results::ResultsFile| {
+        let mut v = serde_json::to_value(&r.designs).unwrap();
+        strip_times(&mut v);
+        v
+    };
+    let options = synth::SynthOptions::default();
+    let one = untimed(on(1, &options).unwrap());
+    assert_eq!(one.as_array().unwrap().len(), names.len());
+    assert_eq!(
+        one,
+        untimed(on(2, &options).unwrap()),
+        "the thread count changed the designs"
+    );
+    let capped = synth::SynthOptions {
+        max_rules: 1,
+        ..Default::default()
+    };
+    for threads in [1, 2] {
+        let e = on(threads, &capped).unwrap_err().to_string();
+        assert!(e.contains("designs.attitude_tw:"), "{threads} threads: {e}");
+    }
+}
+
+/// Removes every measured duration (`*_time_s`) from a results value.
+fn strip_times(v: &mut serde_json::Value) {
+    match v {
+        serde_json::Value::Object(m) => {
+            m.retain(|k, _| !k.ends_with("time_s"));
+            m.values_mut().for_each(strip_times);
+        }
+        serde_json::Value::Array(a) => a.iter_mut().for_each(strip_times),
+        _ => {}
+    }
+}

@@ -165,6 +165,15 @@ pub struct SimulateArgs {
     pub signals: Vec<String>,
 }
 
+/// A thread count from 1 to [`tsfc::limits::MAX_THREADS`].
+fn parse_threads(s: &str) -> Result<usize, String> {
+    let max = tsfc::limits::MAX_THREADS;
+    match s.trim().parse::<usize>() {
+        Ok(n) if (1..=max).contains(&n) => Ok(n),
+        _ => Err(format!("expected a thread count from 1 to {max}, got '{s}'")),
+    }
+}
+
 /// `OUTPUT=TOL` with a finite TOL > 0.
 fn parse_tolerance(s: &str) -> Result<(String, f64), String> {
     let (name, v) = s
@@ -344,6 +353,9 @@ pub struct SynthArgs {
     /// real part and modulus and the least stable loop, or also every loop's poles.
     #[arg(long, value_enum, default_value_t = CrossLoopsArg::Summary)]
     pub cross_loops: CrossLoopsArg,
+    /// Worker threads, one design each (default: all cores); the results do not depend on it.
+    #[arg(long, value_parser = parse_threads)]
+    pub threads: Option<usize>,
 }
 
 /// `--cross-loops`.
@@ -376,7 +388,7 @@ pub struct CompletionsArgs {
 #[derive(Debug, clap::Args)]
 pub struct GridArgs {
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
     /// Run only slice k of N of the grid (deterministic) and write a partial result.
     #[arg(long, value_name = "k/N")]

@@ -75,7 +75,7 @@ fn synth(a: SynthArgs) -> Result<u8> {
             CrossLoopsArg::Full => tsfc::CrossLoops::Full,
         },
     };
-    let results = tsfc::synthesize_with(&spec, &a.designs, solver, &options)?;
+    let results = thread_pool(a.threads)?.install(|| tsfc::synthesize_with(&spec, &a.designs, solver, &options))?;
     let text = to_json(&results)?;
     if let Some(out) = &a.output {
         io::write_atomic(out, text.as_bytes())?;
