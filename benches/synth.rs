@@ -1,4 +1,4 @@
-//! Synthesis benchmarks (criterion): every design of specs/quad.toml end to end (SDP build,
+//! Synthesis benchmarks (criterion): the whole of specs/quad.toml on 1 and 2 threads, every design of specs/quad.toml end to end (SDP build,
 //! solve, verification; on Clarabel, and the decay searches also on the default solver), and the raw Clarabel solve of random Tanaka–Wang SDPs with 4 and 8
 //! vertices (6 states, 3 inputs, distinct B so all pair LMIs are present), with both KKT
 //! factorizations. Run: `cargo bench --bench synth`.
@@ -28,6 +28,22 @@ fn quad_designs(c: &mut Criterion) {
         let m = &models[d.subsystem];
         g.bench_function(&d.name, |b| {
             b.iter(|| black_box(synth::synthesize(&spec, d, m, &solver).unwrap()))
+        });
+    }
+    g.finish();
+}
+
+/// All 24 designs of specs/quad.toml on the default solver, as `tsfc synth specs/quad.toml`
+/// runs them (one design per thread), with 1 and 2 threads.
+fn whole_spec(c: &mut Criterion) {
+    let spec = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let auto = tsfc::AutoSolver::default();
+    let mut g = c.benchmark_group("synth/quad-spec");
+    g.sample_size(10);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        g.bench_function(format!("auto/{threads}-threads"), |b| {
+            b.iter(|| black_box(pool.install(|| synth::run(&spec, &[], &auto)).unwrap()))
         });
     }
     g.finish();
@@ -251,6 +267,7 @@ fn offline_solvers(c: &mut Criterion) {
 
 criterion_group!(
     benches,
+    whole_spec,
     quad_designs,
     decay_searches,
     constrained_designs,
