@@ -68,7 +68,7 @@ fn decay_searches(c: &mut Criterion) {
 }
 
 /// One solve and verification of a constrained design (theory.md §10) next to the same
-/// theorem at the same decay with the constraints removed: the cost of the limits per solve
+/// theorem at the same decay with the constraints removed, and the solve alone (`/solve`): the cost of the limits per solve
 /// (a decay search multiplies it by its solve count, reported by synth), on Clarabel and on
 /// the default solver (tsfc-ipm, Clarabel as fallback).
 fn constrained_designs(c: &mut Criterion) {
@@ -116,6 +116,10 @@ fn constrained_designs(c: &mut Criterion) {
                 );
                 g.bench_function(format!("{name}/{kind}/{sname}"), |b| {
                     b.iter(|| black_box(synth::attempt(m, cond.as_ref(), solver).unwrap()))
+                });
+                // the solve alone: the SDP built and solved, not verified
+                g.bench_function(format!("{name}/{kind}/{sname}/solve"), |b| {
+                    b.iter(|| black_box(solver.solve(&cond.build(m).problem).unwrap()))
                 });
             }
         }
