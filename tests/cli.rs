@@ -335,7 +335,7 @@ fn usage_errors_exit_2() {
         .stderr(predicate::str::contains("unknown design 'nope'"));
     tsfc().args(["synth"]).assert().code(2);
     tsfc().args(["frobnicate"]).assert().code(2);
-    for (cmd, n) in [("synth", "0"), ("sweep-ts", "2000"), ("map", "x")] {
+    for (cmd, n) in [("synth", "0"), ("sweep-ts", "2000"), ("map", "x"), ("simulate", "0")] {
         tsfc()
             .args([cmd, "specs/quad.toml", "--threads", n])
             .assert()
@@ -1133,4 +1133,38 @@ fn a_measured_actuator_replaces_the_estimate() {
         .assert()
         .code(2)
         .stderr(predicate::str::contains("scenarios.unmeasurable.measured_actuator"));
+}
+
+/// `simulate --threads`: the runs of a scenario go one per thread, and what they write does
+/// not depend on the count.
+#[test]
+fn simulate_writes_the_same_runs_on_one_thread_and_on_two() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = |n: &str| {
+        let d = dir.path().join(format!("t{n}"));
+        tsfc()
+            .args([
+                "simulate",
+                "examples/pendulum.toml",
+                "--scenario",
+                "from_60deg",
+                "--threads",
+                n,
+                "-o",
+            ])
+            .arg(&d)
+            .assert()
+            .success();
+        d
+    };
+    let (one, two) = (out("1"), out("2"));
+    for f in ["timeseries_tanaka-wang.csv", "timeseries_d-region.csv", "metrics.csv"] {
+        let a = std::fs::read(one.join(f)).unwrap();
+        assert!(!a.is_empty(), "{f} is empty");
+        assert_eq!(
+            a,
+            std::fs::read(two.join(f)).unwrap(),
+            "{f} differs between 1 and 2 threads"
+        );
+    }
 }

@@ -163,6 +163,9 @@ pub struct SimulateArgs {
     /// cmd.U, ...) in signals.svg, one panel each (needs -o).
     #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
     pub signals: Vec<String>,
+    /// Worker threads, one run each (default: all cores).
+    #[arg(long, value_parser = parse_threads)]
+    pub threads: Option<usize>,
 }
 
 /// A thread count from 1 to [`tsfc::limits::MAX_THREADS`].

@@ -145,7 +145,9 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
         max_rows: Some(a.max_rows),
         max_steps: Some(a.max_steps),
     };
-    let mut report = tsfc::simulate(&spec, a.scenario.as_deref(), &options, &tsfc::AutoSolver::default())?;
+    let solver = tsfc::AutoSolver::default();
+    let mut report =
+        thread_pool(a.threads)?.install(|| tsfc::simulate(&spec, a.scenario.as_deref(), &options, &solver))?;
     let extra = tsfc::spec::Requirements {
         tolerances: a.tolerances.clone(),
         settle: a.settle,
