@@ -20,8 +20,8 @@ pub const MAX_ROWS: f64 = 1e6;
 pub const MAX_STEPS: f64 = 1e8;
 
 /// Cap on the rules of a designed subsystem: the conditions pair every two rules, so the
-/// work grows with the square of the rules (64 rules: 2,082 LMIs, about 10 s; 256 rules:
-/// 32,896 pair LMIs).
+/// work grows with the square of the rules (64 rules: 2,082 LMIs, 3–6 s on tsfc-ipm on the
+/// project machine; 256 rules: 32,896 pair LMIs).
 pub const MAX_DESIGN_RULES: usize = 256;
 
 /// Cap on the worker threads of one run (`--threads`): beyond it the threads' stacks, not
