@@ -873,7 +873,7 @@ fn verify_rechecks_a_results_file_from_its_own_matrices() {
         .assert()
         .code(1)
         .stderr(predicate::str::contains(
-            "design tw: the results file's matrices do not verify",
+            "design tw: the results file does not verify from its own matrices",
         ));
     assert!(!out.exists(), "no code from a design that does not verify");
     let json = tsfc().args(["verify", "--json"]).arg(&bad).output().unwrap();
@@ -1167,4 +1167,57 @@ fn simulate_writes_the_same_runs_on_one_thread_and_on_two() {
             "{f} differs between 1 and 2 threads"
         );
     }
+}
+
+/// The certified region is a claim of the results file like the certificate: `verify` and
+/// `codegen` rebuild it from the file's own claim, premises and limits, and a stated region
+/// that is larger than that, or a premise box that does not keep its premise in bounds, fails
+/// (the box is the one the region's level rests on).
+#[test]
+fn verify_and_codegen_rebuild_the_certified_region() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    tsfc()
+        .args(["synth", "examples/pendulum.toml", "-o"])
+        .arg(&good)
+        .assert()
+        .code(0);
+    let read = || -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap() };
+    let tw_bounded = 1;
+    let cases = [
+        ("level.json", "tw_bounded: FAILED", "certified region: the level is"),
+        (
+            "box.json",
+            "tw: FAILED",
+            "certified region: premise p: its box does not keep it",
+        ),
+    ];
+    for (file, failed, why) in cases {
+        let mut r = read();
+        if file == "level.json" {
+            let l = &mut r["designs"][tw_bounded]["certified_region"]["level"];
+            *l = (1.5 * l.as_f64().unwrap()).into();
+        } else {
+            r["designs"][0]["premises"][0]["box"] = serde_json::json!({ "x1": [-3.0, 3.0] });
+        }
+        let bad = write(dir.path(), file, &serde_json::to_string(&r).unwrap());
+        tsfc()
+            .arg("verify")
+            .arg(&bad)
+            .assert()
+            .code(1)
+            .stdout(predicate::str::contains(failed))
+            .stdout(predicate::str::contains(why));
+        let out = dir.path().join(format!("gen-{file}"));
+        tsfc()
+            .args(["codegen", "--lang", "c", "-o"])
+            .arg(&out)
+            .arg(&bad)
+            .assert()
+            .code(1)
+            .stderr(predicate::str::contains(why));
+        assert!(!out.exists(), "{file}: code from a file whose region does not rebuild");
+    }
+    // the file as written passes
+    tsfc().arg("verify").arg(&good).assert().code(0);
 }

@@ -388,3 +388,29 @@ fn a_corruption_caught_only_by_the_pair_condition() {
     rejected(&bad, "pair (1, 2)");
     rejected(&bad, "blended closed loop failed");
 }
+
+/// A certified region that cannot be computed (here: a premise box, as a hand-edited file
+/// might state it, that does not keep the premise in bounds) leaves the design without a
+/// region and says why in its warnings; the other designs keep theirs.
+#[test]
+fn a_region_that_cannot_be_computed_is_a_warning_not_silence() {
+    let s = spec::load(Path::new("examples/pendulum.toml")).unwrap();
+    let mut r = synth::run(&s, &[], &ClarabelSolver::default()).unwrap();
+    assert!(
+        r.designs
+            .iter()
+            .all(|d| d.certified_region.is_some() && d.warnings.iter().all(|w| !w.contains("no certified region")))
+    );
+    let wide = [("x1".to_string(), [-3.0, 3.0])].into_iter().collect();
+    r.designs[0].premises[0].state_box = Some(wide);
+    tsfc::results::add_regions(&mut r);
+    let d = &r.designs[0];
+    assert!(d.certified_region.is_none());
+    let w = d
+        .warnings
+        .iter()
+        .find(|w| w.starts_with("no certified region:"))
+        .expect("a warning");
+    assert!(w.contains("premise p: its box does not keep it"), "{w}");
+    assert!(r.designs[1..].iter().all(|d| d.certified_region.is_some()));
+}

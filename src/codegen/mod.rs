@@ -698,10 +698,10 @@ pub fn generate(
     // generated: a hand-edited gain or a stale file never becomes embedded code.
     let mut margins = Vec::new();
     for d in &selected {
-        let check = crate::results::reverify(d)?;
+        let check = crate::results::reverify(d, &results.spec)?;
         if check.claims_verified && !check.passed {
             return Err(TsfcError::Refused(format!(
-                "design {}: the results file's matrices do not verify, refusing to generate code: {}",
+                "design {}: the results file does not verify from its own matrices, refusing to generate code: {}",
                 d.name,
                 check.failures.join("; ")
             )));
@@ -724,6 +724,7 @@ pub fn generate(
         }
         let warnings = missing_feedforward(d, &law);
         law.notes.extend(warnings.iter().map(|w| format!("WARNING: {w}")));
+        // reverify above refused a region that cannot be rebuilt
         if let Ok(Some(r)) = crate::results::region_of(d, &results.spec) {
             law.region = std::iter::once(r.summary()).chain(r.conditions()).collect();
         }

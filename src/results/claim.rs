@@ -140,8 +140,10 @@ pub struct DesignCheck {
     pub verification: Option<Verification>,
 }
 
-/// Re-verifies every design a results file claims verified, from the file's own matrices.
-pub fn reverify(d: &DesignResult) -> Result<DesignCheck> {
+/// Re-verifies every design a results file claims verified, from the file's own matrices,
+/// and rebuilds its certified region to check the one the file states
+/// ([`crate::results::region_mismatches`]).
+pub fn reverify(d: &DesignResult, spec: &super::SpecInfo) -> Result<DesignCheck> {
     let claims_verified = d.verdict == Verdict::Feasible;
     let mut check = DesignCheck {
         design: d.name.clone(),
@@ -170,5 +172,8 @@ pub fn reverify(d: &DesignResult) -> Result<DesignCheck> {
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
     }
+    let region = super::region::region_mismatches(d, spec);
+    check.passed &= region.is_empty();
+    check.failures.extend(region);
     Ok(check)
 }

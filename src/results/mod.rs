@@ -7,7 +7,7 @@ mod region;
 pub use check::check;
 pub use claim::{DesignCheck, claim_of, reverify};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
-pub use region::{add_regions, region_of};
+pub use region::{add_regions, region_mismatches, region_of};
 
 use crate::linalg::to_rows;
 use crate::lmi::SolverStatus;

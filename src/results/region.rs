@@ -113,17 +113,93 @@ pub fn region_of(d: &DesignResult, spec: &SpecInfo) -> Result<Option<CertifiedRe
     certified_region(&input).map(Some)
 }
 
-/// Sets every verified design's certified region, then the cascade checks: a premise on
-/// states of another design is checked against that design's certified set.
-pub fn add_regions(results: &mut ResultsFile) {
-    let regions: Vec<Option<CertifiedRegion>> = results
-        .designs
-        .iter()
-        .map(|d| region_of(d, &results.spec).unwrap_or(None))
-        .collect();
-    for (i, d) in results.designs.iter_mut().enumerate() {
-        d.certified_region = regions[i].clone();
+/// Where a verified design's stated certified region is not the one the file's own claim,
+/// premises and limits give (rebuilt here): each differing number (level, steps, initial
+/// errors, peak inputs, extents; relative 1e-6) or the reason the region cannot be rebuilt.
+/// Why: the region is a claim like the certificate; a hand-edited or stale one must not
+/// pass `verify` or reach generated code.
+pub fn region_mismatches(d: &DesignResult, spec: &SpecInfo) -> Vec<String> {
+    let rebuilt = match region_of(d, spec) {
+        Ok(Some(r)) => r,
+        Ok(None) => return Vec::new(),
+        Err(e) => return vec![format!("certified region: {e}")],
+    };
+    let Some(stated) = &d.certified_region else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    let mut compare = |what: String, a: Option<f64>, b: Option<f64>| {
+        let same = match (a, b) {
+            (Some(x), Some(y)) => (x - y).abs() <= 1e-6 * x.abs().max(y.abs()) + 1e-12,
+            (None, None) => true,
+            _ => false,
+        };
+        if !same {
+            out.push(format!(
+                "certified region: {what} is {} in the file, {} from its own claim",
+                shown(a),
+                shown(b)
+            ));
+        }
+    };
+    compare("the level".into(), stated.level, rebuilt.level);
+    let named = |v: &[(String, Option<f64>)], k: &str| v.iter().find(|(n, _)| n == k).and_then(|(_, x)| *x);
+    let groups = [
+        ("step", steps(&stated.steps), steps(&rebuilt.steps)),
+        (
+            "initial error",
+            extents(&stated.initial_errors),
+            extents(&rebuilt.initial_errors),
+        ),
+        ("peak input", peaks(&stated.peak_inputs), peaks(&rebuilt.peak_inputs)),
+        ("extent", extents(&stated.extents), extents(&rebuilt.extents)),
+    ];
+    for (what, a, b) in groups {
+        let names = a
+            .iter()
+            .chain(&b)
+            .map(|(n, _)| n.clone())
+            .collect::<indexmap::IndexSet<_>>();
+        for n in names {
+            compare(format!("the {what} of {n}"), named(&a, &n), named(&b, &n));
+        }
     }
+    out
+}
+
+fn shown(v: Option<f64>) -> String {
+    v.map_or("unbounded".into(), |x| format!("{x:.6e}"))
+}
+
+fn steps(v: &[crate::region::CertifiedStep]) -> Vec<(String, Option<f64>)> {
+    v.iter().map(|s| (s.state.clone(), s.max_step)).collect()
+}
+
+fn extents(v: &[crate::region::StateExtent]) -> Vec<(String, Option<f64>)> {
+    v.iter().map(|e| (e.state.clone(), e.max_abs)).collect()
+}
+
+fn peaks(v: &[crate::region::PeakInput]) -> Vec<(String, Option<f64>)> {
+    v.iter().map(|p| (p.input.clone(), p.peak)).collect()
+}
+
+/// Sets every verified design's certified region, then the cascade checks: a premise on
+/// states of another design is checked against that design's certified set. A region that
+/// cannot be computed is a warning on its design (the design stays verified; it states no
+/// region).
+pub fn add_regions(results: &mut ResultsFile) {
+    let regions: Vec<Result<Option<CertifiedRegion>, String>> =
+        results.designs.iter().map(|d| region_of(d, &results.spec)).collect();
+    let regions: Vec<Option<CertifiedRegion>> = (results.designs.iter_mut().zip(regions))
+        .map(|(d, r)| {
+            let r = r.unwrap_or_else(|e| {
+                d.warnings.push(format!("no certified region: {e}"));
+                None
+            });
+            d.certified_region = r.clone();
+            r
+        })
+        .collect();
     for i in 0..results.designs.len() {
         let Ok(ps) = premises(&results.designs[i], &results.spec) else {
             continue;

@@ -319,7 +319,7 @@ pub fn simulate(spec: &Spec, scenario: &Scenario, solver: &dyn SdpSolver) -> Res
                     &scenario.feedforward,
                     run.online.then_some(run.online_solver),
                 )?;
-                c.certified = certified_set(&result, &info);
+                c.certified = certified_set(&result, &info)?;
                 if scenario.measured_actuator {
                     let l = &plant.layout;
                     c.measure_actuator(l.n_states + l.n_derived);
@@ -359,18 +359,23 @@ fn input_limits(spec: &Spec, scenario: &Scenario) -> indexmap::IndexMap<String, 
         .collect()
 }
 
-/// A verified design's certified set and whether it is conditional on assumptions.
+/// A verified design's certified set and whether it is conditional on assumptions (`None`
+/// for a design that is not verified). The design was just synthesized and verified, so a
+/// region or set that cannot be formed is a tsfc error, not a run without its check.
 fn certified_set(
     result: &crate::results::DesignResult,
     info: &crate::results::SpecInfo,
-) -> Option<certificate::Certified> {
-    let region = crate::results::region_of(result, info).ok()??;
-    let claim = crate::results::claim_of(result).ok()?;
-    let set = crate::region::CertifiedSet::new(&claim, &region).ok()?;
-    Some(certificate::Certified {
+) -> Result<Option<certificate::Certified>> {
+    let internal = |e: String| TsfcError::Internal(format!("design {}: certified set: {e}", result.name));
+    let Some(region) = crate::results::region_of(result, info).map_err(internal)? else {
+        return Ok(None);
+    };
+    let claim = crate::results::claim_of(result).map_err(internal)?;
+    let set = crate::region::CertifiedSet::new(&claim, &region).map_err(internal)?;
+    Ok(Some(certificate::Certified {
         set,
         conditional: !region.assumptions.is_empty(),
-    })
+    }))
 }
 
 /// The time series as it is recorded: each group of columns is named by the code that

@@ -363,7 +363,8 @@ fn check_results(py: Python<'_>, text: String, name: PathBuf) -> PyResult<()> {
         .map_err(to_py)
 }
 
-/// Re-verifies every design of a results file (its JSON text) from its own matrices.
+/// Re-verifies every design of a results file (its JSON text) from its own matrices, its
+/// certified region included.
 #[pyfunction]
 fn verify(py: Python<'_>, text: String, name: PathBuf) -> PyResult<String> {
     let checks = py.detach(|| {
