@@ -1218,6 +1218,13 @@ fn verify_and_codegen_rebuild_the_certified_region() {
             .stderr(predicate::str::contains(why));
         assert!(!out.exists(), "{file}: code from a file whose region does not rebuild");
     }
-    // the file as written passes
+    // the file as written passes, and so does one that states less (an older file's region
+    // without initial errors)
     tsfc().arg("verify").arg(&good).assert().code(0);
+    let mut older = read();
+    for d in older["designs"].as_array_mut().unwrap() {
+        d["certified_region"].as_object_mut().unwrap().remove("initial_errors");
+    }
+    let older = write(dir.path(), "older.json", &serde_json::to_string(&older).unwrap());
+    tsfc().arg("verify").arg(&older).assert().code(0);
 }

@@ -114,8 +114,9 @@ pub fn region_of(d: &DesignResult, spec: &SpecInfo) -> Result<Option<CertifiedRe
 }
 
 /// Where a verified design's stated certified region is not the one the file's own claim,
-/// premises and limits give (rebuilt here): each differing number (level, steps, initial
-/// errors, peak inputs, extents; relative 1e-6) or the reason the region cannot be rebuilt.
+/// premises and limits give (rebuilt here): each number the file states that differs (level,
+/// steps, initial errors, peak inputs, extents; relative 1e-6) or the reason the region
+/// cannot be rebuilt.
 /// Why: the region is a claim like the certificate; a hand-edited or stale one must not
 /// pass `verify` or reach generated code.
 pub fn region_mismatches(d: &DesignResult, spec: &SpecInfo) -> Vec<String> {
@@ -127,23 +128,7 @@ pub fn region_mismatches(d: &DesignResult, spec: &SpecInfo) -> Vec<String> {
     let Some(stated) = &d.certified_region else {
         return Vec::new();
     };
-    let mut out = Vec::new();
-    let mut compare = |what: String, a: Option<f64>, b: Option<f64>| {
-        let same = match (a, b) {
-            (Some(x), Some(y)) => (x - y).abs() <= 1e-6 * x.abs().max(y.abs()) + 1e-12,
-            (None, None) => true,
-            _ => false,
-        };
-        if !same {
-            out.push(format!(
-                "certified region: {what} is {} in the file, {} from its own claim",
-                shown(a),
-                shown(b)
-            ));
-        }
-    };
-    compare("the level".into(), stated.level, rebuilt.level);
-    let named = |v: &[(String, Option<f64>)], k: &str| v.iter().find(|(n, _)| n == k).and_then(|(_, x)| *x);
+    let mut out: Vec<String> = differs("the level", stated.level, rebuilt.level).into_iter().collect();
     let groups = [
         ("step", steps(&stated.steps), steps(&rebuilt.steps)),
         (
@@ -154,17 +139,36 @@ pub fn region_mismatches(d: &DesignResult, spec: &SpecInfo) -> Vec<String> {
         ("peak input", peaks(&stated.peak_inputs), peaks(&rebuilt.peak_inputs)),
         ("extent", extents(&stated.extents), extents(&rebuilt.extents)),
     ];
+    // Only what the file states is compared: an entry it leaves out (an older file without
+    // initial errors, say) claims nothing.
     for (what, a, b) in groups {
-        let names = a
-            .iter()
-            .chain(&b)
-            .map(|(n, _)| n.clone())
-            .collect::<indexmap::IndexSet<_>>();
-        for n in names {
-            compare(format!("the {what} of {n}"), named(&a, &n), named(&b, &n));
+        for (n, v) in a {
+            out.extend(match b.iter().find(|(m, _)| *m == n) {
+                Some((_, w)) => differs(&format!("the {what} of {n}"), v, *w),
+                None => Some(format!(
+                    "certified region: the file states a {what} of {n}, which its claim does not give"
+                )),
+            });
         }
     }
     out
+}
+
+/// The failure when a stated number is not the rebuilt one (relative 1e-6; `None` is
+/// unbounded).
+fn differs(what: &str, stated: Option<f64>, rebuilt: Option<f64>) -> Option<String> {
+    let same = match (stated, rebuilt) {
+        (Some(x), Some(y)) => (x - y).abs() <= 1e-6 * x.abs().max(y.abs()) + 1e-12,
+        (None, None) => true,
+        _ => false,
+    };
+    (!same).then(|| {
+        format!(
+            "certified region: {what} is {} in the file, {} from its own claim",
+            shown(stated),
+            shown(rebuilt)
+        )
+    })
 }
 
 fn shown(v: Option<f64>) -> String {
