@@ -696,7 +696,7 @@ pub fn generate(
     }
     // Every selected design is re-verified from the file's own matrices before anything is
     // generated: a hand-edited gain or a stale file never becomes embedded code.
-    let mut margins = Vec::new();
+    let mut checks = Vec::new();
     for d in &selected {
         let check = crate::results::reverify(d, &results.spec)?;
         if check.claims_verified && !check.passed {
@@ -706,11 +706,12 @@ pub fn generate(
                 check.failures.join("; ")
             )));
         }
-        margins.push(check.verification.map(|v| v.worst_relative_margin));
+        checks.push(check);
     }
     check_period(&selected, o.period)?;
     let mut out = Vec::new();
-    for (d, margin) in selected.into_iter().zip(margins) {
+    for (d, check) in selected.into_iter().zip(checks) {
+        let margin = check.verification.as_ref().map(|v| v.worst_relative_margin);
         let mut law = PdcLaw::from_result(d, &results.spec.parameters, &o.feedforward, o.period)?;
         if let (Some(design), Some(given)) = (d.period, o.period)
             && !same_period(design, given)
@@ -724,8 +725,7 @@ pub fn generate(
         }
         let warnings = missing_feedforward(d, &law);
         law.notes.extend(warnings.iter().map(|w| format!("WARNING: {w}")));
-        // reverify above refused a region that cannot be rebuilt
-        if let Ok(Some(r)) = crate::results::region_of(d, &results.spec) {
+        if let Some(r) = &check.region {
             law.region = std::iter::once(r.summary()).chain(r.conditions()).collect();
         }
         let (a, b) = match o.lang {

@@ -138,6 +138,9 @@ pub struct DesignCheck {
     pub failures: Vec<String>,
     /// The verifier's full report (null when the claim could not be formed or was not made).
     pub verification: Option<Verification>,
+    /// The certified region rebuilt from the file (what `codegen` embeds; not printed).
+    #[serde(skip)]
+    pub region: Option<crate::region::CertifiedRegion>,
 }
 
 /// Re-verifies every design a results file claims verified, from the file's own matrices,
@@ -152,6 +155,7 @@ pub fn reverify(d: &DesignResult, spec: &super::SpecInfo) -> Result<DesignCheck>
         passed: false,
         failures: Vec::new(),
         verification: None,
+        region: None,
     };
     if !claims_verified {
         return Ok(check);
@@ -172,8 +176,15 @@ pub fn reverify(d: &DesignResult, spec: &super::SpecInfo) -> Result<DesignCheck>
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
     }
-    let region = super::region::region_mismatches(d, spec);
-    check.passed &= region.is_empty();
-    check.failures.extend(region);
+    let mismatches = match super::region_of(d, spec) {
+        Ok(rebuilt) => {
+            let stated = d.certified_region.as_ref().zip(rebuilt.as_ref());
+            check.region = rebuilt.clone();
+            stated.map_or(Vec::new(), |(s, r)| super::region_mismatches(s, r))
+        }
+        Err(e) => vec![format!("certified region: {e}")],
+    };
+    check.passed &= mismatches.is_empty();
+    check.failures.extend(mismatches);
     Ok(check)
 }

@@ -113,21 +113,12 @@ pub fn region_of(d: &DesignResult, spec: &SpecInfo) -> Result<Option<CertifiedRe
     certified_region(&input).map(Some)
 }
 
-/// Where a verified design's stated certified region is not the one the file's own claim,
-/// premises and limits give (rebuilt here): each number the file states that differs (level,
-/// steps, initial errors, peak inputs, extents; relative 1e-6) or the reason the region
-/// cannot be rebuilt.
-/// Why: the region is a claim like the certificate; a hand-edited or stale one must not
-/// pass `verify` or reach generated code.
-pub fn region_mismatches(d: &DesignResult, spec: &SpecInfo) -> Vec<String> {
-    let rebuilt = match region_of(d, spec) {
-        Ok(Some(r)) => r,
-        Ok(None) => return Vec::new(),
-        Err(e) => return vec![format!("certified region: {e}")],
-    };
-    let Some(stated) = &d.certified_region else {
-        return Vec::new();
-    };
+/// Where a design's stated certified region is not the one rebuilt from the file's own
+/// claim, premises and limits ([`region_of`]): each number the file states that differs
+/// (level, steps, initial errors, peak inputs, extents; relative 1e-6). Why: the region is a
+/// claim like the certificate; a hand-edited or stale one must not pass `verify` or reach
+/// generated code.
+pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion) -> Vec<String> {
     let mut out: Vec<String> = differs("the level", stated.level, rebuilt.level).into_iter().collect();
     let groups = [
         ("step", steps(&stated.steps), steps(&rebuilt.steps)),
