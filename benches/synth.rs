@@ -1,6 +1,8 @@
-//! Synthesis benchmarks (criterion): the whole of specs/quad.toml on 1 and 2 threads, every design of specs/quad.toml end to end (SDP build,
-//! solve, verification; on Clarabel, and the decay searches also on the default solver), and the raw Clarabel solve of random Tanaka–Wang SDPs with 4 and 8
-//! vertices (6 states, 3 inputs, distinct B so all pair LMIs are present), with both KKT
+//! Synthesis benchmarks (criterion): the whole of specs/quad.toml on 1 and 2 threads; every
+//! design of specs/quad.toml end to end (SDP build, solve, verification; on Clarabel, and the
+//! decay searches also on the default solver); the constrained designs next to unconstrained
+//! ones; the online MPC step; and the raw Clarabel solve of random Tanaka–Wang SDPs with 4 and
+//! 8 vertices (6 states, 3 inputs, distinct B so all pair LMIs are present), with both KKT
 //! factorizations. Run: `cargo bench --bench synth`.
 use criterion::{Criterion, criterion_group, criterion_main};
 use faer::Mat;
@@ -68,9 +70,10 @@ fn decay_searches(c: &mut Criterion) {
 }
 
 /// One solve and verification of a constrained design (theory.md §10) next to the same
-/// theorem at the same decay with the constraints removed, and the solve alone (`/solve`): the cost of the limits per solve
-/// (a decay search multiplies it by its solve count, reported by synth), on Clarabel and on
-/// the default solver (tsfc-ipm, Clarabel as fallback).
+/// theorem at the same decay with the constraints removed, and the solve alone (`/solve`):
+/// the cost of the limits per solve (a decay search multiplies it by its solve count,
+/// reported by synth), on Clarabel and on the default solver (tsfc-ipm, Clarabel as
+/// fallback).
 fn constrained_designs(c: &mut Criterion) {
     let spec = spec::load(Path::new("specs/quad.toml")).unwrap();
     let models = synth::models(&spec).unwrap();

@@ -178,9 +178,12 @@ pub fn reverify(d: &DesignResult, spec: &super::SpecInfo) -> Result<DesignCheck>
     }
     let mismatches = match super::region_of(d, spec) {
         Ok(rebuilt) => {
-            let stated = d.certified_region.as_ref().zip(rebuilt.as_ref());
-            check.region = rebuilt.clone();
-            stated.map_or(Vec::new(), |(s, r)| super::region_mismatches(s, r))
+            let found = match (&d.certified_region, &rebuilt) {
+                (Some(stated), Some(r)) => super::region_mismatches(stated, r),
+                _ => Vec::new(),
+            };
+            check.region = rebuilt;
+            found
         }
         Err(e) => vec![format!("certified region: {e}")],
     };

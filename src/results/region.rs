@@ -183,11 +183,10 @@ fn peaks(v: &[crate::region::PeakInput]) -> Vec<(String, Option<f64>)> {
 /// cannot be computed is a warning on its design (the design stays verified; it states no
 /// region).
 pub fn add_regions(results: &mut ResultsFile) {
-    let regions: Vec<Result<Option<CertifiedRegion>, String>> =
-        results.designs.iter().map(|d| region_of(d, &results.spec)).collect();
-    let regions: Vec<Option<CertifiedRegion>> = (results.designs.iter_mut().zip(regions))
-        .map(|(d, r)| {
-            let r = r.unwrap_or_else(|e| {
+    let spec = &results.spec;
+    let regions: Vec<Option<CertifiedRegion>> = (results.designs.iter_mut())
+        .map(|d| {
+            let r = region_of(d, spec).unwrap_or_else(|e| {
                 d.warnings.push(format!("no certified region: {e}"));
                 None
             });
