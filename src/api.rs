@@ -309,7 +309,7 @@ pub fn verify_results(results: &ResultsFile) -> Result<Vec<crate::results::Desig
     results
         .designs
         .iter()
-        .map(|d| crate::results::reverify(d, &results.spec))
+        .map(|d| crate::results::reverify(d, results))
         .collect()
 }
 

@@ -127,13 +127,13 @@ fn a_lag_aware_design_is_certified_where_a_lag_blind_one_fails() {
     let k: Vec<f64> = d.rules[0].k.clone().unwrap()[0].clone();
     let lam = max_real_eig(&closed_loop([k[0], k[1], k[2]]));
     assert!(lam < -2.0, "lag-aware closed loop: max Re = {lam}");
-    assert!(reverify(d, &r.spec).unwrap().passed);
+    assert!(reverify(d, &r).unwrap().passed);
     // Its certificate does not hold for the gain without the actuator column.
     let mut edited = d.clone();
     for rule in &mut edited.rules {
         rule.k.as_mut().unwrap()[0][2] = 0.0;
     }
-    let check = reverify(&edited, &r.spec).unwrap();
+    let check = reverify(&edited, &r).unwrap();
     assert!(!check.passed, "the edited gain was not caught");
 }
 

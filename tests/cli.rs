@@ -1174,7 +1174,7 @@ fn simulate_writes_the_same_runs_on_one_thread_and_on_two() {
 /// that is larger than that, or a premise box that does not keep its premise in bounds, fails
 /// (the box is the one the region's level rests on).
 #[test]
-fn verify_and_codegen_rebuild_the_certified_region() {
+fn verify_and_codegen_recheck_the_stated_region_and_verification() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.json");
     tsfc()
@@ -1183,23 +1183,37 @@ fn verify_and_codegen_rebuild_the_certified_region() {
         .assert()
         .code(0);
     let read = || -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap() };
-    let tw_bounded = 1;
-    let cases = [
-        ("level.json", "tw_bounded: FAILED", "certified region: the level is"),
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, &str, &str, Edit); 4] = [
+        (
+            "level.json",
+            "tw_bounded: FAILED",
+            "certified region: the level is",
+            |r| {
+                let l = &mut r["designs"][1]["certified_region"]["level"];
+                *l = (1.5 * l.as_f64().unwrap()).into();
+            },
+        ),
         (
             "box.json",
             "tw: FAILED",
             "certified region: premise p: its box does not keep it",
+            |r| r["designs"][0]["premises"][0]["box"] = serde_json::json!({ "x1": [-3.0, 3.0] }),
+        ),
+        ("margin.json", "tw: FAILED", "verification.worst_margin is", |r| {
+            let m = &mut r["designs"][0]["verification"]["worst_margin"];
+            *m = (2.0 * m.as_f64().unwrap()).into();
+        }),
+        (
+            "pole.json",
+            "tw: FAILED",
+            "verification.local_poles[0].max_real is 5.000000e-1 in the file",
+            |r| r["designs"][0]["verification"]["local_poles"][0]["max_real"] = 0.5.into(),
         ),
     ];
-    for (file, failed, why) in cases {
+    for (file, failed, why, edit) in cases {
         let mut r = read();
-        if file == "level.json" {
-            let l = &mut r["designs"][tw_bounded]["certified_region"]["level"];
-            *l = (1.5 * l.as_f64().unwrap()).into();
-        } else {
-            r["designs"][0]["premises"][0]["box"] = serde_json::json!({ "x1": [-3.0, 3.0] });
-        }
+        edit(&mut r);
         let bad = write(dir.path(), file, &serde_json::to_string(&r).unwrap());
         tsfc()
             .arg("verify")
@@ -1216,15 +1230,30 @@ fn verify_and_codegen_rebuild_the_certified_region() {
             .assert()
             .code(1)
             .stderr(predicate::str::contains(why));
-        assert!(!out.exists(), "{file}: code from a file whose region does not rebuild");
+        assert!(!out.exists(), "{file}: code from a file whose claims do not rebuild");
     }
     // the file as written passes, and so does one that states less (an older file's region
-    // without initial errors)
+    // without initial errors, a verification without the sampled check)
     tsfc().arg("verify").arg(&good).assert().code(0);
     let mut older = read();
     for d in older["designs"].as_array_mut().unwrap() {
         d["certified_region"].as_object_mut().unwrap().remove("initial_errors");
+        d["verification"]["sampled"] = serde_json::Value::Null;
     }
     let older = write(dir.path(), "older.json", &serde_json::to_string(&older).unwrap());
     tsfc().arg("verify").arg(&older).assert().code(0);
+    // another version's verification block is not compared (it may form other conditions),
+    // and the output says so; its matrices and region are still re-checked
+    let mut other = read();
+    other["tsfc_version"] = "0.0.9".into();
+    other["designs"][0]["verification"]["worst_margin"] = 1.0.into();
+    let other = write(dir.path(), "other.json", &serde_json::to_string(&other).unwrap());
+    tsfc()
+        .arg("verify")
+        .arg(&other)
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains(
+            "note: the stated verification block is not compared: the file was written by tsfc 0.0.9",
+        ));
 }

@@ -9,7 +9,7 @@ use tsfc::lmi::clarabel::ClarabelSolver;
 
 mod common;
 use common::ClaimsInfeasible;
-use tsfc::results::{DesignResult, ResultsFile, SpecInfo, Verdict, reverify};
+use tsfc::results::{DesignResult, ResultsFile, Verdict, reverify};
 use tsfc::{spec, synth};
 
 fn run(src: &str) -> ResultsFile {
@@ -187,10 +187,10 @@ maximize_step = "x1"
     );
 }
 
-fn corrupted(d: &DesignResult, spec: &SpecInfo, edit: impl Fn(&mut DesignResult)) -> Vec<String> {
+fn corrupted(d: &DesignResult, file: &ResultsFile, edit: impl Fn(&mut DesignResult)) -> Vec<String> {
     let mut d = d.clone();
     edit(&mut d);
-    let check = reverify(&d, spec).unwrap();
+    let check = reverify(&d, file).unwrap();
     assert!(!check.passed, "the edit was not caught");
     check.failures
 }
@@ -204,19 +204,19 @@ fn the_verifier_rejects_edited_limits() {
     );
     let r = run(&src);
     let d = design(&r, "b");
-    assert!(reverify(d, &r.spec).unwrap().passed);
-    let f = corrupted(d, &r.spec, |d| {
+    assert!(reverify(d, &r).unwrap().passed);
+    let f = corrupted(d, &r, |d| {
         let k = d.rules[0].k.as_mut().unwrap();
         k[0][0] *= 1.6;
     });
     assert!(f.iter().any(|m| m.contains("max |u1|")), "{f:#?}");
-    let f = corrupted(d, &r.spec, |d| {
+    let f = corrupted(d, &r, |d| {
         d.constraints.as_mut().unwrap().faces[0].bounds = [-0.1, 0.1];
     });
     assert!(f.iter().any(|m| m.contains("premise face")), "{f:#?}");
-    let f = corrupted(d, &r.spec, |d| d.constraints.as_mut().unwrap().steps[0].size = 5.0);
+    let f = corrupted(d, &r, |d| d.constraints.as_mut().unwrap().steps[0].size = 5.0);
     assert!(f.iter().any(|m| m.contains("required error")), "{f:#?}");
-    let f = corrupted(d, &r.spec, |d| {
+    let f = corrupted(d, &r, |d| {
         d.constraints.as_mut().unwrap().input_bounds[0].bounds = [-0.01, 0.01]
     });
     assert!(f.iter().any(|m| m.contains("max |u1|")), "{f:#?}");
@@ -348,13 +348,13 @@ fn theorem4_with_an_input_bound_has_the_hand_computed_boundary() {
     let v = d.verification.as_ref().unwrap();
     assert!(v.bounds.iter().any(|b| b.label.contains("max |u1|")) && v.bounds.iter().all(|b| b.passed));
     // Edited limits are rejected from the file.
-    assert!(reverify(d, &ok.spec).unwrap().passed);
-    let f = corrupted(d, &ok.spec, |d| {
+    assert!(reverify(d, &ok).unwrap().passed);
+    let f = corrupted(d, &ok, |d| {
         let k = d.rules[0].k.as_mut().unwrap();
         k[0][0] *= 1.3;
     });
     assert!(f.iter().any(|m| m.contains("max |u1|")), "{f:#?}");
-    let f = corrupted(d, &ok.spec, |d| d.constraints.as_mut().unwrap().steps[0].size = 2.0);
+    let f = corrupted(d, &ok, |d| d.constraints.as_mut().unwrap().steps[0].size = 2.0);
     assert!(f.iter().any(|m| m.contains("required error")), "{f:#?}");
 }
 
@@ -400,8 +400,8 @@ box = true
     }
     let next: Vec<_> = v.bounds.iter().filter(|b| b.label.contains("max |x(k+1)|")).collect();
     assert!(next.iter().all(|b| b.passed && b.peak <= 1.0 + 1e-6), "{next:?}");
-    assert!(reverify(d, &r.spec).unwrap().passed);
-    let f = corrupted(d, &r.spec, |d| {
+    assert!(reverify(d, &r).unwrap().passed);
+    let f = corrupted(d, &r, |d| {
         d.mpc.as_mut().unwrap().output_bounds.insert("x".into(), 0.05);
     });
     assert!(f.iter().any(|m| m.contains("max |x(k+1)|")), "{f:#?}");
@@ -459,8 +459,8 @@ box = {boxed}
         .collect();
     let peak = peaks.iter().copied().fold(0.0, f64::max);
     assert!(peaks.len() == 3 && (1.0 - 2e-5..=1.0).contains(&peak), "{peaks:?}");
-    assert!(reverify(b, &boxed.spec).unwrap().passed);
-    let f = corrupted(b, &boxed.spec, |d| {
+    assert!(reverify(b, &boxed).unwrap().passed);
+    let f = corrupted(b, &boxed, |d| {
         d.mpc.as_mut().unwrap().output_bounds.insert("x1".into(), 0.9999);
     });
     assert!(f.iter().any(|m| m.contains("max |x1(k+1)|")), "{f:#?}");

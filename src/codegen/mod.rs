@@ -698,7 +698,7 @@ pub fn generate(
     // generated: a hand-edited gain or a stale file never becomes embedded code.
     let mut checks = Vec::new();
     for d in &selected {
-        let check = crate::results::reverify(d, &results.spec)?;
+        let check = crate::results::reverify(d, results)?;
         if check.claims_verified && !check.passed {
             return Err(TsfcError::Refused(format!(
                 "design {}: the results file does not verify from its own matrices, refusing to generate code: {}",

@@ -141,12 +141,15 @@ pub struct DesignCheck {
     /// The certified region rebuilt from the file (what `codegen` embeds; not printed).
     #[serde(skip)]
     pub region: Option<crate::region::CertifiedRegion>,
+    /// What was not compared, and why (not failures).
+    pub notes: Vec<String>,
 }
 
-/// Re-verifies every design a results file claims verified, from the file's own matrices,
-/// and rebuilds its certified region to check the one the file states
-/// ([`crate::results::region_mismatches`]).
-pub fn reverify(d: &DesignResult, spec: &super::SpecInfo) -> Result<DesignCheck> {
+/// Re-verifies every design a results file claims verified, from the file's own matrices;
+/// checks the verification block the file states against the recomputed one
+/// ([`crate::results::verification_mismatches`]) and rebuilds its certified region to check
+/// the one the file states ([`crate::results::region_mismatches`]).
+pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignCheck> {
     let claims_verified = d.verdict == Verdict::Feasible;
     let mut check = DesignCheck {
         design: d.name.clone(),
@@ -156,6 +159,7 @@ pub fn reverify(d: &DesignResult, spec: &super::SpecInfo) -> Result<DesignCheck>
         failures: Vec::new(),
         verification: None,
         region: None,
+        notes: Vec::new(),
     };
     if !claims_verified {
         return Ok(check);
@@ -171,12 +175,26 @@ pub fn reverify(d: &DesignResult, spec: &super::SpecInfo) -> Result<DesignCheck>
         Ok(v) => {
             check.passed = v.passed;
             check.failures = v.failures();
+            match &d.verification {
+                // Another version may form other conditions (or word them otherwise).
+                Some(_) if file.tsfc_version != env!("CARGO_PKG_VERSION") => check.notes.push(format!(
+                    "the stated verification block is not compared: the file was written by tsfc {}, this is tsfc {}",
+                    file.tsfc_version,
+                    env!("CARGO_PKG_VERSION")
+                )),
+                Some(stated) => {
+                    let differ = super::verification_mismatches(stated, &v);
+                    check.passed &= differ.is_empty();
+                    check.failures.extend(differ);
+                }
+                None => {}
+            }
             check.verification = Some(v);
         }
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
     }
-    let mismatches = match super::region_of(d, spec) {
+    let mismatches = match super::region_of(d, &file.spec) {
         Ok(rebuilt) => {
             let found = match (&d.certified_region, &rebuilt) {
                 (Some(stated), Some(r)) => super::region_mismatches(stated, r),

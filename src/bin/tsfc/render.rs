@@ -626,6 +626,9 @@ pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> 
         for f in &c.failures {
             let _ = writeln!(s, "    {f}");
         }
+        for n in &c.notes {
+            let _ = writeln!(s, "    note: {n}");
+        }
     }
     let claimed = checks.iter().filter(|c| c.claims_verified).count();
     let passed = checks.iter().filter(|c| c.claims_verified && c.passed).count();

@@ -1,0 +1,237 @@
+//! The verification block a results file states, compared with the one `verify` recomputes
+//! from the file's own matrices. Why: margins, poles and bounds are claims a reader or a CI
+//! script takes from the raw JSON; a hand-edited or stale one must not pass `verify` or reach
+//! generated code, even though the verdict itself comes from the recomputation.
+use crate::verify::Verification;
+use serde_json::{Map, Value};
+
+/// At most this many differing numbers are named (a changed matrix changes them all).
+const MAX_NAMED: usize = 6;
+
+/// Where the stated verification differs from the recomputed one. Only what the file states
+/// is compared (a null or an absent entry claims nothing), except the theorem's own rebuild,
+/// which needs the theorem's builder and is recomputed by `synth` only.
+pub fn verification_mismatches(stated: &Verification, rebuilt: &Verification) -> Vec<String> {
+    let (Ok(mut a), Ok(b)) = (serde_json::to_value(stated), serde_json::to_value(rebuilt)) else {
+        return vec!["verification: cannot be compared (not serializable)".into()];
+    };
+    if let Some(o) = a.as_object_mut() {
+        o.remove("theorem_rebuild");
+    }
+    let mut out = Vec::new();
+    walk("verification", "", &a, &b, &Scales::default(), &mut out);
+    if out.len() > MAX_NAMED {
+        let more = out.len() - MAX_NAMED;
+        out.truncate(MAX_NAMED);
+        out.push(format!("verification: {more} more stated values differ"));
+    }
+    out
+}
+
+fn walk(path: &str, key: &str, a: &Value, b: &Value, rec: &Scales, out: &mut Vec<String>) {
+    match (a, b) {
+        (Value::Null, _) => {}
+        (Value::Object(x), Value::Object(y)) => {
+            let rec = Scales::of(y);
+            for (k, v) in x {
+                match y.get(k) {
+                    Some(w) => walk(&format!("{path}.{k}"), k, v, w, &rec, out),
+                    None => out.push(format!(
+                        "{path}.{k} is stated in the file but not computed by the verifier"
+                    )),
+                }
+            }
+        }
+        (Value::Array(x), Value::Array(y)) if x.len() == y.len() => {
+            for (i, (v, w)) in x.iter().zip(y).enumerate() {
+                walk(&format!("{path}[{i}]"), key, v, w, rec, out);
+            }
+        }
+        (Value::Array(x), Value::Array(y)) => out.push(format!(
+            "{path} has {} entries in the file, {} from its own matrices",
+            x.len(),
+            y.len()
+        )),
+        (Value::Number(x), Value::Number(y)) => {
+            let (x, y) = (x.as_f64().unwrap_or(f64::NAN), y.as_f64().unwrap_or(f64::NAN));
+            if !agree(key, x, y, rec) {
+                out.push(format!("{path} is {x:.6e} in the file, {y:.6e} from its own matrices"));
+            }
+        }
+        _ if a == b => {}
+        _ => out.push(format!(
+            "{path} is {} in the file, {} from its own matrices",
+            brief(a),
+            brief(b)
+        )),
+    }
+}
+
+/// A value as a message shows it (a list or an object by its kind, not its contents).
+fn brief(v: &Value) -> String {
+    match v {
+        Value::Array(a) => format!("a list of {}", a.len()),
+        Value::Object(_) => "an object".into(),
+        _ => v.to_string(),
+    }
+}
+
+/// Keys whose numbers are eigenvalues of a closed loop (or derived from them).
+const POLE_KEYS: [&str; 8] = [
+    "poles",
+    "max_real",
+    "max_modulus",
+    "max_local_real",
+    "max_cross_real",
+    "max_local_radius",
+    "max_cross_radius",
+    "max_distance_ratio",
+];
+
+/// Keys whose numbers are differences of the data (an eigenvalue of a condition, a margin).
+const MARGIN_KEYS: [&str; 5] = ["margin", "extreme_eigenvalue", "worst_margin", "peak", "bound"];
+
+/// The magnitudes of one JSON object, to which a number's round-off is relative.
+#[derive(Default)]
+struct Scales {
+    /// The object's `scale` (an LMI's), else its LMIs' largest (the verification's), else
+    /// its largest margin-like number (a bound's peak and bound).
+    data: f64,
+    /// The largest pole-like number in the object (nested pole lists included).
+    poles: f64,
+}
+
+impl Scales {
+    /// The scales of an object of the recomputed verification (never the file's own, which
+    /// could widen its tolerance).
+    fn of(o: &Map<String, Value>) -> Scales {
+        let of_lmis = o.get("lmis").and_then(Value::as_array).map(|l| {
+            l.iter()
+                .filter_map(|c| c.get("scale").and_then(Value::as_f64))
+                .fold(0.0, f64::max)
+        });
+        let margins = || {
+            MARGIN_KEYS
+                .iter()
+                .filter_map(|k| o.get(*k))
+                .map(largest)
+                .fold(0.0, f64::max)
+        };
+        let data = o
+            .get("scale")
+            .and_then(Value::as_f64)
+            .map(f64::abs)
+            .or(of_lmis)
+            .unwrap_or_else(margins);
+        let poles = POLE_KEYS
+            .iter()
+            .filter_map(|k| o.get(*k))
+            .map(largest)
+            .fold(0.0, f64::max);
+        Scales { data, poles }
+    }
+}
+
+fn largest(v: &Value) -> f64 {
+    match v {
+        Value::Array(a) => a.iter().map(largest).fold(0.0, f64::max),
+        _ => v.as_f64().map_or(0.0, f64::abs),
+    }
+}
+
+/// Whether a stated number is the recomputed one: relative 1e-6, with an absolute floor for
+/// the numbers round-off can move by more than that relative amount on another machine (an
+/// eigenvalue of a nearly defective loop moves by about ε^{1/3} of the loop's scale; a margin
+/// near zero by ε times the condition's scale).
+fn agree(key: &str, x: f64, y: f64, rec: &Scales) -> bool {
+    let floor = if POLE_KEYS.contains(&key) {
+        1e-5 * rec.poles
+    } else if MARGIN_KEYS.contains(&key) {
+        1e-9 * rec.data
+    } else if key.contains("relative_margin") {
+        1e-9
+    } else {
+        0.0
+    };
+    (x - y).abs() <= 1e-6 * x.abs().max(y.abs()) + floor + 1e-300
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::verify::LoopPoles;
+
+    fn poles(p: &[[f64; 2]]) -> LoopPoles {
+        LoopPoles {
+            rule: 1,
+            gain: 1,
+            poles: p.to_vec(),
+            max_real: p.iter().map(|z| z[0]).fold(f64::NEG_INFINITY, f64::max),
+            max_modulus: p.iter().map(|z| z[0].hypot(z[1])).fold(0.0, f64::max),
+        }
+    }
+
+    fn verification() -> Verification {
+        let v = serde_json::json!({
+            "passed": true, "relative_tolerance": 1e-11, "psd_tolerance": 1e-7,
+            "worst_margin": 2.5e-3, "worst_relative_margin": 1e-6, "worst_label": "pair (1, 2)",
+            "lmis_checked": 1,
+            "lmis": [{"label": "pair (1, 2)", "kind": "negative-definite", "extreme_eigenvalue": -2.5e-3,
+                      "margin": 2.5e-3, "scale": 2.5e3, "relative_margin": 1e-6, "passed": true}],
+            "sampled": null, "bounds": [], "local_poles": [], "cross_poles": null,
+            "worst_cross_loop": null, "max_local_real": -1.0, "max_cross_real": -1.0,
+            "max_local_radius": 1.0, "max_cross_radius": 1.0, "region": null
+        });
+        let mut v: Verification = serde_json::from_value(v).unwrap();
+        v.local_poles = vec![poles(&[[-100.0, 0.0], [-1.0, 0.0], [-1.0, 0.0]])];
+        v
+    }
+
+    #[test]
+    fn a_recomputed_verification_agrees_with_itself_and_with_round_off() {
+        let v = verification();
+        assert!(verification_mismatches(&v, &v).is_empty());
+        // A double pole splits by about √ε of the loop's scale on another machine.
+        let mut moved = v.clone();
+        moved.local_poles[0].poles[1] = [-1.0 + 1e-6, 1e-6];
+        moved.lmis[0].margin += 1e-7; // ε-sized next to the condition's scale 2.5e3
+        moved.lmis[0].relative_margin += 1e-12;
+        assert!(
+            verification_mismatches(&moved, &v).is_empty(),
+            "{:?}",
+            verification_mismatches(&moved, &v)
+        );
+    }
+
+    #[test]
+    fn an_edited_margin_pole_or_label_is_named() {
+        let v = verification();
+        let mut e = v.clone();
+        e.worst_margin *= 2.0;
+        e.local_poles[0].max_real = 0.5;
+        e.worst_label = "elsewhere".into();
+        let m = verification_mismatches(&e, &v);
+        assert_eq!(m.len(), 3, "{m:?}");
+        let margin = "verification.worst_margin is 5.000000e-3 in the file, 2.500000e-3 from its own matrices";
+        assert!(m.iter().any(|s| s == margin), "{m:?}");
+        assert!(m.iter().any(|s| s.contains("local_poles[0].max_real")), "{m:?}");
+        assert!(m.iter().any(|s| s.contains("worst_label")), "{m:?}");
+        let mut fewer = v.clone();
+        fewer.lmis.clear();
+        assert!(verification_mismatches(&v, &fewer)[0].contains("has 1 entries in the file, 0"));
+    }
+
+    #[test]
+    fn what_the_file_leaves_null_claims_nothing() {
+        let v = verification();
+        let mut rebuilt = v.clone();
+        rebuilt.cross_poles = Some(vec![poles(&[[-2.0, 0.0]])]);
+        assert!(verification_mismatches(&v, &rebuilt).is_empty());
+        // ... but a stated list must be the recomputed one
+        let m = verification_mismatches(&rebuilt, &v);
+        assert_eq!(
+            m,
+            ["verification.cross_poles is a list of 1 in the file, null from its own matrices"]
+        );
+    }
+}
