@@ -414,3 +414,31 @@ fn a_region_that_cannot_be_computed_is_a_warning_not_silence() {
     assert!(w.contains("premise p: its box does not keep it"), "{w}");
     assert!(r.designs[1..].iter().all(|d| d.certified_region.is_some()));
 }
+
+/// A Theorem 4 design's decay rate and pole radius are stated next to λ; `reverify` checks
+/// them against λ and the period, so an edited rate, radius or period fails with the number
+/// named (the certificate itself is checked with λ and still passes).
+#[test]
+fn a_stated_decay_that_its_lambda_does_not_give_fails_reverify() {
+    let s = spec::load(Path::new("examples/minimal_discrete.toml")).unwrap();
+    let r = synth::run(&s, &[], &ClarabelSolver::default()).unwrap();
+    let i = r
+        .designs
+        .iter()
+        .position(|d| d.decay.is_some())
+        .expect("a Theorem 4 design");
+    assert!(tsfc::results::reverify(&r.designs[i], &r).unwrap().passed);
+    let failures = |edit: fn(&mut tsfc::results::DesignResult)| {
+        let mut d = r.designs[i].clone();
+        edit(&mut d);
+        let check = tsfc::results::reverify(&d, &r).unwrap();
+        assert!(!check.passed, "{:?}", check.failures);
+        check.failures
+    };
+    let f = failures(|d| d.decay.as_mut().unwrap().alpha *= 2.0);
+    assert!(f.iter().any(|m| m.starts_with("decay.alpha is")), "{f:?}");
+    let f = failures(|d| d.decay.as_mut().unwrap().radius = 0.5);
+    assert!(f.iter().any(|m| m.starts_with("decay.radius is 5.000000e-1")), "{f:?}");
+    let f = failures(|d| d.period = d.period.map(|t| t / 2.0));
+    assert!(f.iter().any(|m| m.contains("from its lambda and period")), "{f:?}");
+}

@@ -147,7 +147,8 @@ pub struct DesignCheck {
 
 /// Re-verifies every design a results file claims verified, from the file's own matrices;
 /// checks the verification block the file states against the recomputed one
-/// ([`crate::results::verification_mismatches`]) and rebuilds its certified region to check
+/// ([`crate::results::verification_mismatches`]) and its stated decay against its λ
+/// ([`crate::results::decay_mismatches`]), and rebuilds its certified region to check
 /// the one the file states ([`crate::results::region_mismatches`]).
 pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignCheck> {
     let claims_verified = d.verdict == Verdict::Feasible;
@@ -193,6 +194,11 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
         }
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
+    }
+    if let Some(decay) = &d.decay {
+        let differ = super::decay_mismatches(decay, d.period);
+        check.passed &= differ.is_empty();
+        check.failures.extend(differ);
     }
     let mismatches = match super::region_of(d, &file.spec) {
         Ok(rebuilt) => {

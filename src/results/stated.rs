@@ -2,6 +2,7 @@
 //! from the file's own matrices. Why: margins, poles and bounds are claims a reader or a CI
 //! script takes from the raw JSON; a hand-edited or stale one must not pass `verify` or reach
 //! generated code, even though the verdict itself comes from the recomputation.
+use super::DecayInfo;
 use crate::verify::Verification;
 use serde_json::{Map, Value};
 
@@ -24,6 +25,29 @@ pub fn verification_mismatches(stated: &Verification, rebuilt: &Verification) ->
         let more = out.len() - MAX_NAMED;
         out.truncate(MAX_NAMED);
         out.push(format!("verification: {more} more stated values differ"));
+    }
+    out
+}
+
+/// Where a Theorem 4 design's stated decay is not what its λ (the number the certificate is
+/// checked with) gives: the pole radius `√λ` and the rate `α = −ln λ / (2T)` (theory.md §6).
+/// Why: a reader takes α from the file, and an edited α or radius would otherwise pass.
+pub fn decay_mismatches(decay: &DecayInfo, period: Option<f64>) -> Vec<String> {
+    let alpha = period.map_or(f64::NAN, |t| -decay.lambda.ln() / (2.0 * t));
+    let same = |x: f64, y: f64| (x.is_nan() && y.is_nan()) || (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
+    let mut out = Vec::new();
+    if !same(decay.radius, decay.lambda.sqrt()) {
+        out.push(format!(
+            "decay.radius is {:.6e} in the file, {:.6e} from its lambda (sqrt(lambda))",
+            decay.radius,
+            decay.lambda.sqrt()
+        ));
+    }
+    if !same(decay.alpha, alpha) {
+        out.push(format!(
+            "decay.alpha is {:.6e} in the file, {:.6e} from its lambda and period (-ln(lambda) / (2 T))",
+            decay.alpha, alpha
+        ));
     }
     out
 }
@@ -219,6 +243,29 @@ mod tests {
         let mut fewer = v.clone();
         fewer.lmis.clear();
         assert!(verification_mismatches(&v, &fewer)[0].contains("has 1 entries in the file, 0"));
+    }
+
+    #[test]
+    fn a_decay_rate_or_radius_that_its_lambda_does_not_give_is_named() {
+        let lambda = (-0.1f64).exp(); // α = 1 at T = 0.05 s
+        let decay = |radius: f64, alpha: f64| DecayInfo {
+            lambda,
+            radius,
+            alpha,
+            search_bracket: None,
+            search_solves: None,
+        };
+        assert!(decay_mismatches(&decay(lambda.sqrt(), 1.0), Some(0.05)).is_empty());
+        assert!(decay_mismatches(&decay(lambda.sqrt(), f64::NAN), None).is_empty());
+        let m = decay_mismatches(&decay(0.5, 5.0), Some(0.05));
+        assert_eq!(m.len(), 2, "{m:?}");
+        assert!(m[0].starts_with("decay.radius is 5.000000e-1 in the file"), "{m:?}");
+        assert!(
+            m[1].starts_with("decay.alpha is 5.000000e0 in the file, 1.000000e0"),
+            "{m:?}"
+        );
+        // the period is part of the rate: a file whose period was edited alone is caught here
+        assert_eq!(decay_mismatches(&decay(lambda.sqrt(), 1.0), Some(0.01)).len(), 1);
     }
 
     #[test]
