@@ -810,6 +810,7 @@ fn compensation_info(model: &TsModel) -> Option<CompensationInfo> {
             .map(|(i, g)| GammaRule {
                 index: i + 1,
                 gamma: rows_of(g),
+                g: model.rules[i].g.as_ref().map(rows_of),
             })
             .collect(),
         exact_for_blend: model.common_b(),

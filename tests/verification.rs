@@ -442,3 +442,39 @@ fn a_stated_decay_that_its_lambda_does_not_give_fails_reverify() {
     let f = failures(|d| d.period = d.period.map(|t| t / 2.0));
     assert!(f.iter().any(|m| m.contains("from its lambda and period")), "{f:?}");
 }
+
+/// The measured-input compensation Γ_i is part of the generated law; the file states the G_i
+/// it cancels, and `reverify` checks `B_i Γ_i = −G_i` from the file's own matrices, so an
+/// edited Γ_i fails (and a file without G_i passes with a note saying it was not checked).
+#[test]
+fn an_edited_compensation_fails_reverify() {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let r = synth::run(&s, &["attitude_pdlf".to_string()], &ClarabelSolver::default()).unwrap();
+    let d = &r.designs[0];
+    assert!(
+        d.compensation
+            .as_ref()
+            .is_some_and(|c| c.rules.iter().all(|g| g.g.is_some()))
+    );
+    let check = tsfc::results::reverify(d, &r).unwrap();
+    assert!(check.passed && check.notes.is_empty(), "{check:?}");
+    let mut edited = d.clone();
+    edited.compensation.as_mut().unwrap().rules[0].gamma[0][0] *= 1.01;
+    let check = tsfc::results::reverify(&edited, &r).unwrap();
+    assert!(!check.passed);
+    assert!(
+        check.failures[0].starts_with("compensation, rule 1: B_i Gamma_i = -G_i fails"),
+        "{:?}",
+        check.failures
+    );
+    for g in &mut edited.compensation.as_mut().unwrap().rules {
+        g.g = None;
+    }
+    let check = tsfc::results::reverify(&edited, &r).unwrap();
+    assert!(check.passed, "{:?}", check.failures);
+    assert!(
+        check.notes.iter().any(|n| n.contains("not re-checked")),
+        "{:?}",
+        check.notes
+    );
+}

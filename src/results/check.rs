@@ -63,6 +63,9 @@ fn check_design(d: &DesignResult) -> Result<(), String> {
         }
         for g in &c.rules {
             shape(&g.gamma, m, c.external.len()).map_err(|e| format!("rule {}: Gamma {e}", g.index))?;
+            if let Some(gm) = &g.g {
+                shape(gm, n, c.external.len()).map_err(|e| format!("rule {}: G {e}", g.index))?;
+            }
         }
     }
     if let Some(l) = &d.lyapunov {

@@ -147,8 +147,9 @@ pub struct DesignCheck {
 
 /// Re-verifies every design a results file claims verified, from the file's own matrices;
 /// checks the verification block the file states against the recomputed one
-/// ([`crate::results::verification_mismatches`]) and its stated decay against its λ
-/// ([`crate::results::decay_mismatches`]), and rebuilds its certified region to check
+/// ([`crate::results::verification_mismatches`]), its stated decay against its λ
+/// ([`crate::results::decay_mismatches`]) and its compensation against its G_i
+/// ([`crate::results::compensation_mismatches`]), and rebuilds its certified region to check
 /// the one the file states ([`crate::results::region_mismatches`]).
 pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignCheck> {
     let claims_verified = d.verdict == Verdict::Feasible;
@@ -194,6 +195,12 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
         }
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
+    }
+    if let Some(c) = &d.compensation {
+        let (differ, note) = super::compensation_mismatches(c, &d.rules);
+        check.passed &= differ.is_empty();
+        check.failures.extend(differ);
+        check.notes.extend(note);
     }
     if let Some(decay) = &d.decay {
         let differ = super::decay_mismatches(decay, d.period);

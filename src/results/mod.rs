@@ -9,7 +9,7 @@ pub use check::check;
 pub use claim::{DesignCheck, claim_of, reverify};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
 pub use region::{add_regions, region_mismatches, region_of};
-pub use stated::{decay_mismatches, verification_mismatches};
+pub use stated::{compensation_mismatches, decay_mismatches, verification_mismatches};
 
 use crate::linalg::to_rows;
 use crate::lmi::SolverStatus;
@@ -247,6 +247,10 @@ pub struct GammaRule {
     /// Γ_i (inputs × external), `u = ... + Σ h_i Γ_i w`.
     #[serde(rename = "Gamma")]
     pub gamma: Rows,
+    /// G_i (states × external) of the design model, the term Γ_i cancels: `verify` checks
+    /// `B_i Γ_i = −G_i` with it (null in files written before it was stated).
+    #[serde(rename = "G", default)]
+    pub g: Option<Rows>,
 }
 
 /// Measured-input compensation (theory.md §2): `B_i Γ_i = −G_i` per rule.

@@ -2,7 +2,7 @@
 //! from the file's own matrices. Why: margins, poles and bounds are claims a reader or a CI
 //! script takes from the raw JSON; a hand-edited or stale one must not pass `verify` or reach
 //! generated code, even though the verdict itself comes from the recomputation.
-use super::DecayInfo;
+use super::{CompensationInfo, DecayInfo, Rows, RuleResult};
 use crate::verify::Verification;
 use serde_json::{Map, Value};
 
@@ -50,6 +50,55 @@ pub fn decay_mismatches(decay: &DecayInfo, period: Option<f64>) -> Vec<String> {
         ));
     }
     out
+}
+
+/// The largest residual a matched compensation may have, as the model accepts it.
+const COMPENSATION_TOLERANCE: f64 = 1e-9;
+
+/// Where the measured-input compensation a file states does not cancel its own G_i:
+/// `max_i ‖B_i Γ_i + G_i‖ / (1 + ‖G_i‖)` (max-abs norms, theory.md §2) recomputed from the
+/// file's B_i, Γ_i and G_i must be matched and equal the stated `max_residual`. Why: Γ_i is
+/// part of the generated law, and an edited one would otherwise reach code. Returns the
+/// failures and, for a file without G_i (written before it was stated), a note.
+pub fn compensation_mismatches(c: &CompensationInfo, rules: &[RuleResult]) -> (Vec<String>, Option<String>) {
+    let mut worst: f64 = 0.0;
+    let mut out = Vec::new();
+    for (gr, rule) in c.rules.iter().zip(rules) {
+        let Some(g) = &gr.g else {
+            return (
+                Vec::new(),
+                Some("the compensation Gamma_i is not re-checked: the file states no G_i".into()),
+            );
+        };
+        let r = residual(&rule.b, &gr.gamma, g);
+        if r > COMPENSATION_TOLERANCE {
+            out.push(format!(
+                "compensation, rule {}: B_i Gamma_i = -G_i fails (residual {r:.3e} > {COMPENSATION_TOLERANCE:e})",
+                gr.index
+            ));
+        }
+        worst = worst.max(r);
+    }
+    if (c.max_residual - worst).abs() > 1e-6 * worst.max(c.max_residual) + 1e-14 {
+        out.push(format!(
+            "compensation.max_residual is {:.6e} in the file, {worst:.6e} from its own B_i, Gamma_i and G_i",
+            c.max_residual
+        ));
+    }
+    (out, None)
+}
+
+/// `max_abs(B Γ + G) / (1 + max_abs(G))`; the shapes were checked when the file was read.
+fn residual(b: &Rows, gamma: &Rows, g: &Rows) -> f64 {
+    let big_g = g.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let mut worst: f64 = 0.0;
+    for (b_row, g_row) in b.iter().zip(g) {
+        for (c, gv) in g_row.iter().enumerate() {
+            let bg: f64 = b_row.iter().zip(gamma).map(|(bk, gk)| bk * gk[c]).sum();
+            worst = worst.max((bg + gv).abs());
+        }
+    }
+    worst / (1.0 + big_g)
 }
 
 fn walk(path: &str, key: &str, a: &Value, b: &Value, rec: &Scales, out: &mut Vec<String>) {
@@ -266,6 +315,50 @@ mod tests {
         );
         // the period is part of the rate: a file whose period was edited alone is caught here
         assert_eq!(decay_mismatches(&decay(lambda.sqrt(), 1.0), Some(0.01)).len(), 1);
+    }
+
+    #[test]
+    fn a_compensation_that_does_not_cancel_its_g_is_named() {
+        use crate::results::{CompensationInfo, GammaRule};
+        // B = [0; 2], G = [0; -1]: Γ = 0.5 cancels exactly
+        let rule = |b: f64| RuleResult {
+            index: 1,
+            corner: Default::default(),
+            corner_side: Default::default(),
+            a: vec![vec![0.0, 1.0], vec![0.0, 0.0]],
+            b: vec![vec![0.0], vec![b]],
+            k: None,
+        };
+        let comp = |gamma: f64, g: Option<Rows>, max_residual: f64| CompensationInfo {
+            external: vec!["w".into()],
+            law: String::new(),
+            max_residual,
+            rules: vec![GammaRule {
+                index: 1,
+                gamma: vec![vec![gamma]],
+                g,
+            }],
+            exact_for_blend: true,
+        };
+        let g = || Some(vec![vec![0.0], vec![-1.0]]);
+        assert_eq!(
+            compensation_mismatches(&comp(0.5, g(), 0.0), &[rule(2.0)]),
+            (vec![], None)
+        );
+        // an edited Γ: residual |2·0.6 − 1| / (1 + 1) = 0.1, and the stated 0 understates it
+        let (f, _) = compensation_mismatches(&comp(0.6, g(), 0.0), &[rule(2.0)]);
+        assert_eq!(f.len(), 2, "{f:?}");
+        assert!(
+            f[0].starts_with("compensation, rule 1: B_i Gamma_i = -G_i fails (residual 1.000e-1"),
+            "{f:?}"
+        );
+        assert!(
+            f[1].starts_with("compensation.max_residual is 0.000000e0 in the file, 1.000000e-1"),
+            "{f:?}"
+        );
+        // an older file without G: not checked, and said so
+        let (f, note) = compensation_mismatches(&comp(0.6, None, 0.0), &[rule(2.0)]);
+        assert!(f.is_empty() && note.unwrap().contains("states no G_i"));
     }
 
     #[test]
