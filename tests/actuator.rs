@@ -161,3 +161,35 @@ fn design_keys_name_the_augmented_states_in_model_order() {
     let steps: Vec<(usize, &str)> = c.steps.iter().map(|(k, n, _)| (*k, n.as_str())).collect();
     assert_eq!(steps, [(3, "int_p"), (2, "act_u")]);
 }
+
+/// The lag a results file states (`model.actuator`) is what the generated law's actuator
+/// estimate runs; `reverify` checks it against the actuator rows of the file's own A_i, B_i
+/// in continuous time, after Euler and after ZOH, so an edited lag or gain is caught with
+/// the row named.
+#[test]
+fn a_stated_lag_that_the_matrices_do_not_have_fails_reverify() {
+    let tw = "[designs.d]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\n";
+    let pdlf = "[designs.d]\nsubsystem = \"s\"\ntheorem = \"klug-pdlf\"\n";
+    for (time, theorem) in [
+        ("time = \"continuous\"", tw),
+        ("time = \"discrete\"\nperiod = 0.05\ndiscretization = \"euler\"", pdlf),
+        ("time = \"discrete\"\nperiod = 0.05\ndiscretization = \"zoh\"", pdlf),
+    ] {
+        let r = run(&(double_integrator(time, "") + theorem));
+        let d = design(&r, "d");
+        assert_eq!(d.verdict, Verdict::Feasible, "{time}");
+        assert!(reverify(d, &r).unwrap().passed, "{time}");
+        let edits: [fn(&mut tsfc::results::LagInfo); 2] = [|l| l.lag = 0.1, |l| l.gain = 1.8];
+        for edit in edits {
+            let mut e = d.clone();
+            edit(e.model.actuator.as_mut().unwrap());
+            let check = reverify(&e, &r).unwrap();
+            assert!(!check.passed, "{time}");
+            assert!(
+                check.failures.iter().any(|f| f.contains("is not rule 1's act_u row")),
+                "{time}: {:?}",
+                check.failures
+            );
+        }
+    }
+}

@@ -1,8 +1,10 @@
-//! The verification block a results file states, compared with the one `verify` recomputes
-//! from the file's own matrices. Why: margins, poles and bounds are claims a reader or a CI
-//! script takes from the raw JSON; a hand-edited or stale one must not pass `verify` or reach
-//! generated code, even though the verdict itself comes from the recomputation.
-use super::{CompensationInfo, DecayInfo, Rows, RuleResult};
+//! What a results file states beside its certificate, compared with what its own matrices
+//! give: the verification block (recomputed by `verify`), a Theorem 4 decay (from λ), the
+//! measured-input compensation (from G_i) and the actuator lag (from the actuator rows). Why:
+//! these are claims a reader or a CI script takes from the raw JSON, and some reach generated
+//! code; a hand-edited or stale one must not pass `verify`, even though the verdict itself
+//! comes from the recomputation.
+use super::{CompensationInfo, DecayInfo, DesignResult, DiscretizationInfo, Rows, RuleResult};
 use crate::verify::Verification;
 use serde_json::{Map, Value};
 
@@ -99,6 +101,48 @@ fn residual(b: &Rows, gamma: &Rows, g: &Rows) -> f64 {
         }
     }
     worst / (1.0 + big_g)
+}
+
+/// Where the actuator lag a file states (`model.actuator`: time constant τ and gain g, which
+/// the generated law's actuator estimate runs) is not the one in its own matrices. Each
+/// input's actuator state `act_u` has the row `u̇_a = (−u_a + g u)/τ` (theory.md §11), so
+/// per rule: `A[a,a] = −1/τ`, `B[a,u] = g/τ` in continuous time; `1 − T/τ`, `T g/τ` after
+/// Euler; `e^{−T/τ}`, `g (1 − e^{−T/τ})` after ZOH. Why: an edited lag changes the generated
+/// estimator, not the certificate, and would otherwise reach code.
+pub fn actuator_mismatches(d: &DesignResult) -> Vec<String> {
+    let Some(lag) = &d.model.actuator else {
+        return Vec::new();
+    };
+    let (tau, gain) = (lag.lag, lag.gain);
+    let expected = match (&d.discretization, d.period) {
+        (None, _) => Some((-1.0 / tau, gain / tau)),
+        (Some(DiscretizationInfo::Euler), Some(t)) => Some((1.0 - t / tau, t * gain / tau)),
+        (Some(DiscretizationInfo::Zoh), Some(t)) => Some(((-t / tau).exp(), gain * (1.0 - (-t / tau).exp()))),
+        _ => None,
+    };
+    let Some((a_aa, b_au)) = expected else {
+        return vec!["model.actuator: a lag on a model without a continuous form cannot be re-checked".into()];
+    };
+    let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs()) + 1e-300;
+    let mut out = Vec::new();
+    for (j, u) in d.inputs.iter().enumerate() {
+        let name = format!("act_{u}");
+        let Some(a) = d.states.iter().position(|s| *s == name) else {
+            out.push(format!("model.actuator: no state {name} for input {u}"));
+            continue;
+        };
+        for r in &d.rules {
+            let (x, y) = (r.a[a][a], r.b[a][j]);
+            if !(same(x, a_aa) && same(y, b_au)) {
+                out.push(format!(
+                    "model.actuator (lag {tau}, gain {gain}) is not rule {}'s {name} row: A = {x:.6e}, B = {y:.6e}, expected {a_aa:.6e}, {b_au:.6e}",
+                    r.index
+                ));
+                return out;
+            }
+        }
+    }
+    out
 }
 
 fn walk(path: &str, key: &str, a: &Value, b: &Value, rec: &Scales, out: &mut Vec<String>) {
