@@ -781,7 +781,17 @@ fn corrupted_results_files_exit_2_naming_the_matrix_and_write_no_code() {
         .code(0);
     let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
     type Edit = fn(&mut serde_json::Value);
-    let cases: [(&str, Edit, &str); 5] = [
+    let cases: [(&str, Edit, &str); 7] = [
+        (
+            "moved corner",
+            |r| r["designs"][0]["rules"][0]["corner"]["x1sq"] = 1.0.into(),
+            "design pdlf, rule 1: corner of premise x1sq: expected its upper bound 4",
+        ),
+        (
+            "swapped corner side",
+            |r| r["designs"][0]["rules"][1]["corner_side"]["x1sq"] = "hi".into(),
+            "design pdlf, rule 2: corner of premise x1sq: expected its lower bound 0",
+        ),
         (
             "short K",
             |r| {

@@ -49,6 +49,7 @@ fn check_design(d: &DesignResult) -> Result<(), String> {
         if rule.index != i + 1 {
             return Err(at(&format!("index {}, expected {}", rule.index, i + 1)));
         }
+        corners(rule, &d.premises, i).map_err(|e| at(&e))?;
         shape(&rule.a, n, n).map_err(|e| at(&format!("A {e}")))?;
         shape(&rule.b, n, m).map_err(|e| at(&format!("B {e}")))?;
         match (&rule.k, feasible) {
@@ -88,6 +89,35 @@ fn shape(mat: &Rows, rows: usize, cols: usize) -> Result<(), String> {
         .find(|&(i, j)| !mat[i][j].is_finite())
     {
         return Err(format!("entry ({}, {}) is not finite", i + 1, j + 1));
+    }
+    Ok(())
+}
+
+/// Rule `i`'s corner: each premise at the bound the rule order gives (the first premise
+/// varies slowest, upper corner first; theory.md §1). Why: the corner is how a reader maps
+/// a rule to its vertex, and a file whose corners disagree with its own order is corrupt.
+fn corners(rule: &super::RuleResult, premises: &[super::PremiseInfo], i: usize) -> Result<(), String> {
+    use crate::model::CornerSide;
+    use crate::model::sector::corner_side;
+    let p = premises.len();
+    if rule.corner.len() != p || rule.corner_side.len() != p {
+        return Err(format!(
+            "corner names {} premises, expected the design's {p}",
+            rule.corner.len().max(rule.corner_side.len())
+        ));
+    }
+    for (j, pr) in premises.iter().enumerate() {
+        let side = corner_side(i, j, p);
+        let (bound, which) = match side {
+            CornerSide::Hi => (pr.bounds[1], "upper"),
+            CornerSide::Lo => (pr.bounds[0], "lower"),
+        };
+        if rule.corner_side.get(&pr.name) != Some(&side) || rule.corner.get(&pr.name) != Some(&bound) {
+            return Err(format!(
+                "corner of premise {}: expected its {which} bound {bound} (the first premise varies slowest, upper corner first)",
+                pr.name
+            ));
+        }
     }
     Ok(())
 }
