@@ -478,3 +478,33 @@ fn an_edited_compensation_fails_reverify() {
         check.notes
     );
 }
+
+/// A redundant premise's face is left out of the certified region, so the file's list of
+/// redundant premises is checked against its own rules: a premise whose rule pairs differ,
+/// or a name that is no premise, fails `reverify`.
+#[test]
+fn a_premise_wrongly_called_redundant_fails_reverify() {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let r = synth::run(&s, &["attitude_tw".to_string()], &ClarabelSolver::default()).unwrap();
+    let d = &r.designs[0];
+    assert_eq!(d.model.redundant_premises, ["dtheta"]);
+    assert!(tsfc::results::reverify(d, &r).unwrap().passed);
+    let mut edited = d.clone();
+    edited.model.redundant_premises = vec!["dtheta".into(), "dpsi".into(), "nope".into()];
+    let check = tsfc::results::reverify(&edited, &r).unwrap();
+    assert!(!check.passed);
+    let f = &check.failures;
+    assert!(
+        f.iter()
+            .any(|m| m.starts_with("model.redundant_premises: dpsi is not redundant")),
+        "{f:?}"
+    );
+    assert!(
+        f.iter().any(|m| m.contains("names nope, which is not a premise")),
+        "{f:?}"
+    );
+    assert!(
+        !f.iter().any(|m| m.starts_with("model.redundant_premises: dtheta")),
+        "{f:?}"
+    );
+}

@@ -9,7 +9,9 @@ pub use check::check;
 pub use claim::{DesignCheck, claim_of, reverify};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
 pub use region::{add_regions, region_mismatches, region_of};
-pub use stated::{actuator_mismatches, compensation_mismatches, decay_mismatches, verification_mismatches};
+pub use stated::{
+    actuator_mismatches, compensation_mismatches, decay_mismatches, redundancy_mismatches, verification_mismatches,
+};
 
 use crate::linalg::to_rows;
 use crate::lmi::SolverStatus;

@@ -145,6 +145,68 @@ pub fn actuator_mismatches(d: &DesignResult) -> Vec<String> {
     out
 }
 
+/// Where a premise the file calls redundant is not: its rules must come in pairs, the premise
+/// at its upper and its lower bound with every other premise fixed, whose A_i, B_i (and G_i
+/// and equilibrium inputs where stated) are the same (relative 1e-12, as the model decides
+/// it). Why: a redundant premise's face is left out of the certified region (the TS model is
+/// exact for any value of it), so a premise wrongly called redundant would enlarge the
+/// region beyond where the model is exact.
+pub fn redundancy_mismatches(d: &DesignResult) -> Vec<String> {
+    let p = d.premises.len();
+    let mut out = Vec::new();
+    for name in &d.model.redundant_premises {
+        let Some(j) = d.premises.iter().position(|pr| pr.name == *name) else {
+            out.push(format!(
+                "model.redundant_premises names {name}, which is not a premise of the design"
+            ));
+            continue;
+        };
+        let bit = 1usize << (p - 1 - j);
+        let differs = (0..d.rules.len())
+            .filter(|i| i & bit == 0)
+            .find(|&i| !same_vertex(d, i, i | bit));
+        if let Some(i) = differs {
+            out.push(format!(
+                "model.redundant_premises: {name} is not redundant (rules {} and {} differ)",
+                i + 1,
+                (i | bit) + 1
+            ));
+        }
+    }
+    out
+}
+
+/// Whether rules `i` and `k` of the file have the same vertex matrices.
+fn same_vertex(d: &DesignResult, i: usize, k: usize) -> bool {
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
+    let same = |x: &[Vec<f64>], y: &[Vec<f64>]| {
+        x.len() == y.len()
+            && x.iter()
+                .zip(y)
+                .all(|(r, s)| r.len() == s.len() && r.iter().zip(s).all(|(a, b)| close(*a, *b)))
+    };
+    let (Some(x), Some(y)) = (d.rules.get(i), d.rules.get(k)) else {
+        return false;
+    };
+    let g = |r: usize| {
+        d.compensation
+            .as_ref()
+            .and_then(|c| c.rules.get(r))
+            .and_then(|g| g.g.as_ref())
+    };
+    let eq = |r: usize| d.model.equilibrium_input.as_ref().and_then(|e| e.get(r));
+    same(&x.a, &y.a)
+        && same(&x.b, &y.b)
+        && match (g(i), g(k)) {
+            (Some(p), Some(q)) => same(p, q),
+            _ => true,
+        }
+        && match (eq(i), eq(k)) {
+            (Some(p), Some(q)) => same(std::slice::from_ref(p), std::slice::from_ref(q)),
+            _ => true,
+        }
+}
+
 fn walk(path: &str, key: &str, a: &Value, b: &Value, rec: &Scales, out: &mut Vec<String>) {
     match (a, b) {
         (Value::Null, _) => {}
