@@ -445,7 +445,8 @@ fn a_stated_decay_that_its_lambda_does_not_give_fails_reverify() {
 
 /// The measured-input compensation Γ_i is part of the generated law; the file states the G_i
 /// it cancels, and `reverify` checks `B_i Γ_i = −G_i` from the file's own matrices, so an
-/// edited Γ_i fails (and a file without G_i passes with a note saying it was not checked).
+/// edited Γ_i fails (and a file without G_i passes with a note saying it was not checked),
+/// and so do flipped `common_b` and `exact_for_blend` flags.
 #[test]
 fn an_edited_compensation_fails_reverify() {
     let s = spec::load(Path::new("specs/quad.toml")).unwrap();
@@ -466,6 +467,17 @@ fn an_edited_compensation_fails_reverify() {
         check.failures[0].starts_with("compensation, rule 1: B_i Gamma_i = -G_i fails"),
         "{:?}",
         check.failures
+    );
+    // the flags that follow from the B_i are checked too
+    let mut flags = d.clone();
+    flags.model.common_b = !d.model.common_b;
+    let c = flags.compensation.as_mut().unwrap();
+    c.exact_for_blend = !c.exact_for_blend;
+    let f = tsfc::results::reverify(&flags, &r).unwrap().failures;
+    assert!(f.iter().any(|m| m.starts_with("model.common_b is")), "{f:?}");
+    assert!(
+        f.iter().any(|m| m.starts_with("compensation.exact_for_blend is")),
+        "{f:?}"
     );
     for g in &mut edited.compensation.as_mut().unwrap().rules {
         g.g = None;

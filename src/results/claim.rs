@@ -149,9 +149,10 @@ pub struct DesignCheck {
 /// checks the verification block the file states against the recomputed one
 /// ([`crate::results::verification_mismatches`]), its stated decay against its λ
 /// ([`crate::results::decay_mismatches`]) and its compensation against its G_i
-/// ([`crate::results::compensation_mismatches`]), its actuator lag and redundant premises
-/// against its matrices ([`crate::results::actuator_mismatches`],
-/// [`crate::results::redundancy_mismatches`]), and rebuilds its certified region to check
+/// ([`crate::results::compensation_mismatches`]), its actuator lag, redundant premises and
+/// common-B flag against its matrices ([`crate::results::actuator_mismatches`],
+/// [`crate::results::redundancy_mismatches`], [`crate::results::common_b_mismatches`]), and
+/// rebuilds its certified region to check
 /// the one the file states ([`crate::results::region_mismatches`]).
 pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignCheck> {
     let claims_verified = d.verdict == Verdict::Feasible;
@@ -204,7 +205,12 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
         check.failures.extend(differ);
         check.notes.extend(note);
     }
-    let stated = [super::actuator_mismatches(d), super::redundancy_mismatches(d)].concat();
+    let stated = [
+        super::actuator_mismatches(d),
+        super::redundancy_mismatches(d),
+        super::common_b_mismatches(d),
+    ]
+    .concat();
     check.passed &= stated.is_empty();
     check.failures.extend(stated);
     if let Some(decay) = &d.decay {

@@ -10,7 +10,8 @@ pub use claim::{DesignCheck, claim_of, reverify};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
 pub use region::{add_regions, region_mismatches, region_of};
 pub use stated::{
-    actuator_mismatches, compensation_mismatches, decay_mismatches, redundancy_mismatches, verification_mismatches,
+    actuator_mismatches, common_b_mismatches, compensation_mismatches, decay_mismatches, redundancy_mismatches,
+    verification_mismatches,
 };
 
 use crate::linalg::to_rows;

@@ -176,15 +176,39 @@ pub fn redundancy_mismatches(d: &DesignResult) -> Vec<String> {
     out
 }
 
+/// Where `model.common_b` (every rule has the same B, so the pair conditions are implied) or
+/// the compensation's `exact_for_blend` (which follows from it) is not what the file's B_i
+/// give (relative 1e-12). Why: both are claims a reader takes about the model.
+pub fn common_b_mismatches(d: &DesignResult) -> Vec<String> {
+    let common = d.rules.windows(2).all(|w| same_rows(&w[0].b, &w[1].b));
+    let mut out = Vec::new();
+    if d.model.common_b != common {
+        out.push(format!(
+            "model.common_b is {} in the file, {common} from its own B_i",
+            d.model.common_b
+        ));
+    }
+    if let Some(c) = d.compensation.as_ref().filter(|c| c.exact_for_blend != common) {
+        out.push(format!(
+            "compensation.exact_for_blend is {} in the file, {common} from its own B_i",
+            c.exact_for_blend
+        ));
+    }
+    out
+}
+
+/// Whether two matrices (rows) are equal to relative 1e-12, as the model compares vertices.
+fn same_rows(x: &[Vec<f64>], y: &[Vec<f64>]) -> bool {
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
+    x.len() == y.len()
+        && x.iter()
+            .zip(y)
+            .all(|(r, s)| r.len() == s.len() && r.iter().zip(s).all(|(a, b)| close(*a, *b)))
+}
+
 /// Whether rules `i` and `k` of the file have the same vertex matrices.
 fn same_vertex(d: &DesignResult, i: usize, k: usize) -> bool {
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
-    let same = |x: &[Vec<f64>], y: &[Vec<f64>]| {
-        x.len() == y.len()
-            && x.iter()
-                .zip(y)
-                .all(|(r, s)| r.len() == s.len() && r.iter().zip(s).all(|(a, b)| close(*a, *b)))
-    };
+    let same = same_rows;
     let (Some(x), Some(y)) = (d.rules.get(i), d.rules.get(k)) else {
         return false;
     };
