@@ -1,6 +1,7 @@
 //! What a results file states beside its certificate, compared with what its own matrices
 //! give: the verification block (recomputed by `verify`), a Theorem 4 decay (from λ), the
-//! measured-input compensation (from G_i) and the actuator lag (from the actuator rows). Why:
+//! measured-input compensation (from G_i), the actuator lag (from the actuator rows), the
+//! redundant premises (from the rule pairs) and the common-B flag (from the B_i). Why:
 //! these are claims a reader or a CI script takes from the raw JSON, and some reach generated
 //! code; a hand-edited or stale one must not pass `verify`, even though the verdict itself
 //! comes from the recomputation.
