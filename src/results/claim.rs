@@ -199,25 +199,7 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
     }
-    if let Some(c) = &d.compensation {
-        let (differ, note) = super::compensation_mismatches(c, &d.rules);
-        check.passed &= differ.is_empty();
-        check.failures.extend(differ);
-        check.notes.extend(note);
-    }
-    let stated = [
-        super::actuator_mismatches(d),
-        super::redundancy_mismatches(d),
-        super::common_b_mismatches(d),
-    ]
-    .concat();
-    check.passed &= stated.is_empty();
-    check.failures.extend(stated);
-    if let Some(decay) = &d.decay {
-        let differ = super::decay_mismatches(decay, d.period);
-        check.passed &= differ.is_empty();
-        check.failures.extend(differ);
-    }
+    stated_claims(d, &mut check);
     let mismatches = match super::region_of(d, &file.spec) {
         Ok(rebuilt) => {
             let found = match (&d.certified_region, &rebuilt) {
@@ -232,4 +214,26 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
     check.passed &= mismatches.is_empty();
     check.failures.extend(mismatches);
     Ok(check)
+}
+
+/// The claims beside the certificate checked against the file's own matrices
+/// ([`super::stated`]): the compensation, the actuator lag, the redundant premises, the
+/// common-B flag and a Theorem 4 decay.
+fn stated_claims(d: &DesignResult, check: &mut DesignCheck) {
+    let mut failures = [
+        super::actuator_mismatches(d),
+        super::redundancy_mismatches(d),
+        super::common_b_mismatches(d),
+    ]
+    .concat();
+    if let Some(c) = &d.compensation {
+        let (differ, note) = super::compensation_mismatches(c, &d.rules);
+        failures.extend(differ);
+        check.notes.extend(note);
+    }
+    if let Some(decay) = &d.decay {
+        failures.extend(super::decay_mismatches(decay, d.period));
+    }
+    check.passed &= failures.is_empty();
+    check.failures.extend(failures);
 }
