@@ -149,7 +149,7 @@ pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion) ->
 /// unbounded).
 fn differs(what: &str, stated: Option<f64>, rebuilt: Option<f64>) -> Option<String> {
     let same = match (stated, rebuilt) {
-        (Some(x), Some(y)) => (x - y).abs() <= 1e-6 * x.abs().max(y.abs()) + 1e-12,
+        (Some(x), Some(y)) => super::stated::within(x, y, 1e-6, 1e-12),
         (None, None) => true,
         _ => false,
     };

@@ -9,6 +9,12 @@ use super::{CompensationInfo, DecayInfo, DesignResult, DiscretizationInfo, Rows,
 use crate::verify::Verification;
 use serde_json::{Map, Value};
 
+/// Whether `x` and `y` agree to `rel` of the larger magnitude plus `abs` (every comparison
+/// of a stated number with its recomputation here and in the region check).
+pub(super) fn within(x: f64, y: f64, rel: f64, abs: f64) -> bool {
+    (x - y).abs() <= rel * x.abs().max(y.abs()) + abs
+}
+
 /// At most this many differing numbers are named (a changed matrix changes them all).
 const MAX_NAMED: usize = 6;
 
@@ -37,7 +43,7 @@ pub fn verification_mismatches(stated: &Verification, rebuilt: &Verification) ->
 /// Why: a reader takes α from the file, and an edited α or radius would otherwise pass.
 pub fn decay_mismatches(decay: &DecayInfo, period: Option<f64>) -> Vec<String> {
     let alpha = period.map_or(f64::NAN, |t| -decay.lambda.ln() / (2.0 * t));
-    let same = |x: f64, y: f64| (x.is_nan() && y.is_nan()) || (x - y).abs() <= 1e-9 * x.abs().max(y.abs());
+    let same = |x: f64, y: f64| (x.is_nan() && y.is_nan()) || within(x, y, 1e-9, 0.0);
     let mut out = Vec::new();
     if !same(decay.radius, decay.lambda.sqrt()) {
         out.push(format!(
@@ -82,7 +88,7 @@ pub fn compensation_mismatches(c: &CompensationInfo, rules: &[RuleResult]) -> (V
         }
         worst = worst.max(r);
     }
-    if (c.max_residual - worst).abs() > 1e-6 * worst.max(c.max_residual) + 1e-14 {
+    if !within(c.max_residual, worst, 1e-6, 1e-14) {
         out.push(format!(
             "compensation.max_residual is {:.6e} in the file, {worst:.6e} from its own B_i, Gamma_i and G_i",
             c.max_residual
@@ -124,7 +130,7 @@ pub fn actuator_mismatches(d: &DesignResult) -> Vec<String> {
     let Some((a_aa, b_au)) = expected else {
         return vec!["model.actuator: a lag on a model without a continuous form cannot be re-checked".into()];
     };
-    let same = |x: f64, y: f64| (x - y).abs() <= 1e-9 * x.abs().max(y.abs()) + 1e-300;
+    let same = |x: f64, y: f64| within(x, y, 1e-9, 0.0);
     let mut out = Vec::new();
     for (j, u) in d.inputs.iter().enumerate() {
         let name = format!("act_{u}");
@@ -200,7 +206,7 @@ pub fn common_b_mismatches(d: &DesignResult) -> Vec<String> {
 
 /// Whether two matrices (rows) are equal to relative 1e-12, as the model compares vertices.
 fn same_rows(x: &[Vec<f64>], y: &[Vec<f64>]) -> bool {
-    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()));
+    let close = |a: f64, b: f64| within(a, b, 1e-12, 1e-12);
     x.len() == y.len()
         && x.iter()
             .zip(y)
@@ -357,7 +363,7 @@ fn agree(key: &str, x: f64, y: f64, rec: &Scales) -> bool {
     } else {
         0.0
     };
-    (x - y).abs() <= 1e-6 * x.abs().max(y.abs()) + floor + 1e-300
+    within(x, y, 1e-6, floor)
 }
 
 #[cfg(test)]
