@@ -133,7 +133,7 @@ pub fn actuator_mismatches(d: &DesignResult) -> Vec<String> {
     let same = |x: f64, y: f64| within(x, y, 1e-9, 0.0);
     let mut out = Vec::new();
     for (j, u) in d.inputs.iter().enumerate() {
-        let name = format!("act_{u}");
+        let name = crate::spec::Actuator::state_name(u);
         let Some(a) = d.states.iter().position(|s| *s == name) else {
             out.push(format!("model.actuator: no state {name} for input {u}"));
             continue;
