@@ -1267,3 +1267,35 @@ fn verify_and_codegen_recheck_the_stated_region_and_verification() {
             "note: the stated verification block is not compared: the file was written by tsfc 0.0.9",
         ));
 }
+
+/// An edited sampling period reaches neither `verify` nor generated code: the file states the
+/// continuous vertices it was sampled from, and the sampled matrices are re-derived from them.
+#[test]
+fn verify_and_codegen_refuse_an_edited_sampling_period() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    tsfc()
+        .args(["synth", "examples/minimal_discrete.toml", "-o"])
+        .arg(&good)
+        .assert()
+        .code(0);
+    let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    r["designs"][0]["period"] = 0.1.into();
+    let bad = write(dir.path(), "period.json", &serde_json::to_string(&r).unwrap());
+    let why = "from its continuous vertex sampled (euler) at period 0.1";
+    tsfc()
+        .arg("verify")
+        .arg(&bad)
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains(why));
+    let out = dir.path().join("gen");
+    tsfc()
+        .args(["codegen", "--lang", "c", "-o"])
+        .arg(&out)
+        .arg(&bad)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains(why));
+    assert!(!out.exists(), "code from a file whose period its matrices do not have");
+}

@@ -520,3 +520,82 @@ fn a_premise_wrongly_called_redundant_fails_reverify() {
         "{f:?}"
     );
 }
+
+/// A sampled design states the continuous vertices it was sampled from. The file carries
+/// the closed form of a sampled double integrator with integral action on p, and `reverify`
+/// re-derives the sampled matrices from the continuous vertex and the period, so an edited
+/// period (which `I + T A` alone would fit), continuous vertex or integral row fails, and a
+/// file without continuous vertices passes with a note saying the period was not checked.
+#[test]
+fn an_edited_period_or_sampled_matrix_fails_reverify() {
+    for method in ["euler", "zoh"] {
+        let src = format!(
+            r#"
+[signals]
+states = ["p", "v"]
+inputs = ["u"]
+[subsystems.s]
+time = "discrete"
+period = 0.1
+discretization = "{method}"
+states = ["p", "v"]
+inputs = ["u"]
+premises = [{{ name = "z", expr = "p", bounds = [-1, 1] }}]
+A = [[0, 1], [0, 0]]
+B = [[0], [1]]
+integral = {{ outputs = ["p"] }}
+[designs.d]
+subsystem = "s"
+theorem = "klug-pdlf"
+"#
+        );
+        let s = spec::parse(Path::new("inline.toml"), &src).unwrap();
+        let r = synth::run(&s, &[], &ClarabelSolver::default()).unwrap();
+        let d = &r.designs[0];
+        let rule = &d.rules[0];
+        let c = rule
+            .continuous
+            .as_ref()
+            .expect("a sampled rule states its continuous vertex");
+        assert_eq!(c.a, [[0.0, 1.0], [0.0, 0.0]]);
+        assert_eq!(c.b, [[0.0], [1.0]]);
+        // Closed forms at T = 0.1: ZOH B = [T²/2; T], Euler B = [0; T]; integral row [T 0 1].
+        let b0 = if method == "zoh" { 0.005 } else { 0.0 };
+        let want_a = [[1.0, 0.1, 0.0], [0.0, 1.0, 0.0], [0.1, 0.0, 1.0]];
+        let want_b = [b0, 0.1, 0.0];
+        let close = |x: &[f64], y: &[f64]| x.iter().zip(y).all(|(a, b)| (a - b).abs() < 1e-14);
+        for (i, (row, want)) in rule.a.iter().zip(&want_a).enumerate() {
+            assert!(close(row, want), "{method} A row {i}: {row:?}");
+            assert!(close(&rule.b[i], &want_b[i..=i]), "{method} B row {i}: {:?}", rule.b[i]);
+        }
+        assert_eq!(rule.a.len(), 3);
+        let check = tsfc::results::reverify(d, &r).unwrap();
+        assert!(check.passed && check.notes.is_empty(), "{method}: {check:?}");
+        let failures = |edit: &dyn Fn(&mut tsfc::results::DesignResult)| {
+            let mut e = d.clone();
+            edit(&mut e);
+            let check = tsfc::results::reverify(&e, &r).unwrap();
+            assert!(!check.passed, "{method}");
+            check.failures
+        };
+        let f = failures(&|e| e.period = Some(0.11));
+        let sampled = format!("from its continuous vertex sampled ({method}) at period 0.11");
+        assert!(f.iter().any(|m| m.contains(&sampled)), "{f:?}");
+        assert!(f.iter().any(|m| m.contains("the integral state int_p")), "{f:?}");
+        let f = failures(&|e| e.rules[1].continuous.as_mut().unwrap().b[1][0] = 1.1);
+        assert!(f.iter().any(|m| m.starts_with("rule 2: B (")), "{f:?}");
+        let f = failures(&|e| e.rules[0].a[2][0] = 0.2);
+        assert!(
+            f.iter().any(|m| m.starts_with("rule 1: the integral state int_p")),
+            "{f:?}"
+        );
+        let mut old = d.clone();
+        old.rules.iter_mut().for_each(|r| r.continuous = None);
+        let check = tsfc::results::reverify(&old, &r).unwrap();
+        assert!(check.passed, "{method}: {check:?}");
+        assert!(
+            check.notes.iter().any(|n| n.contains("period is not re-checked")),
+            "{check:?}"
+        );
+    }
+}

@@ -67,6 +67,11 @@ pub struct VertexModel {
     pub g: Option<Mat<f64>>,
     /// The constant term `c_i`, when the subsystem has c.
     pub c: Option<Vec<f64>>,
+    /// The continuous `(A_i, B_i)` this rule was sampled from (Euler or ZOH), with the
+    /// actuator states and without integral states; `None` when nothing was sampled. Why:
+    /// the results file states it, so that `verify` can re-derive the sampled matrices from
+    /// the period and catch an edited period (`A_d = I + T A` fits any T otherwise).
+    pub continuous: Option<(Mat<f64>, Mat<f64>)>,
 }
 
 /// The result of the exactness check (thesis Annex B).
@@ -254,6 +259,7 @@ pub fn build(sub: &Subsystem, file: &std::path::Path) -> Result<TsModel> {
             a: eval_matrix(&sub.a, &z),
             b: eval_matrix(&sub.b, &z),
             g: sub.g.as_ref().map(|g| eval_matrix(g, &z)),
+            continuous: None,
             c: sub.c.as_ref().map(|c| c.iter().map(|e| e.expr.eval(&z)).collect()),
         });
     }
@@ -377,6 +383,7 @@ fn from_explicit_vertices(
             b: eval_matrix(b, &[]),
             g: None,
             c: sub.c.as_ref().map(|c| c.iter().map(|e| e.expr.eval(&[])).collect()),
+            continuous: None,
         });
     }
     let mut model = TsModel {
@@ -443,7 +450,7 @@ fn discretize_vertex(r: &mut VertexModel, t: f64, method: Discretization) {
         Discretization::Euler => discretize::euler(&r.a, &e, t),
         Discretization::Zoh => discretize::zoh(&r.a, &e, t),
     };
-    r.a = ad;
+    r.continuous = Some((std::mem::replace(&mut r.a, ad), r.b.clone()));
     r.b = ed.as_ref().submatrix(0, 0, n, mb).to_owned();
     if let Some(g) = &mut r.g {
         *g = ed.as_ref().submatrix(0, mb, n, mg).to_owned();
@@ -741,6 +748,7 @@ impl TsModel {
                 b,
                 g: None,
                 c: None,
+                continuous: None,
             })
             .collect();
         TsModel {

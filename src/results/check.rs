@@ -52,6 +52,11 @@ fn check_design(d: &DesignResult) -> Result<(), String> {
         corners(rule, &d.premises, i).map_err(|e| at(&e))?;
         shape(&rule.a, n, n).map_err(|e| at(&format!("A {e}")))?;
         shape(&rule.b, n, m).map_err(|e| at(&format!("B {e}")))?;
+        if let Some(c) = &rule.continuous {
+            let nc = n.saturating_sub(d.model.integral_outputs.len());
+            shape(&c.a, nc, nc).map_err(|e| at(&format!("continuous A {e}")))?;
+            shape(&c.b, nc, m).map_err(|e| at(&format!("continuous B {e}")))?;
+        }
         match (&rule.k, feasible) {
             (Some(k), _) => shape(k, m, n).map_err(|e| at(&format!("K {e}")))?,
             (None, true) => return Err(at("K is missing from a feasible design")),

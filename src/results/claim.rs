@@ -218,7 +218,8 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
 
 /// The claims beside the certificate checked against the file's own matrices
 /// ([`super::stated`]): the compensation, the actuator lag, the redundant premises, the
-/// common-B flag and a Theorem 4 decay.
+/// common-B flag, a Theorem 4 decay, and the sampled matrices against the continuous
+/// vertices and the period (with the integral rows).
 fn stated_claims(d: &DesignResult, check: &mut DesignCheck) {
     let mut failures = [
         super::actuator_mismatches(d),
@@ -234,6 +235,9 @@ fn stated_claims(d: &DesignResult, check: &mut DesignCheck) {
     if let Some(decay) = &d.decay {
         failures.extend(super::decay_mismatches(decay, d.period));
     }
+    let (differ, note) = super::sampling_mismatches(d);
+    failures.extend(differ);
+    check.notes.extend(note);
     check.passed &= failures.is_empty();
     check.failures.extend(failures);
 }

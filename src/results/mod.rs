@@ -11,7 +11,7 @@ pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, St
 pub use region::{add_regions, region_mismatches, region_of};
 pub use stated::{
     actuator_mismatches, common_b_mismatches, compensation_mismatches, decay_mismatches, redundancy_mismatches,
-    verification_mismatches,
+    sampling_mismatches, verification_mismatches,
 };
 
 use crate::linalg::to_rows;
@@ -118,6 +118,23 @@ pub struct RuleResult {
     /// Gain for `u = −Σ h_i K_i x`; absent when no verified design exists.
     #[serde(rename = "K")]
     pub k: Option<Rows>,
+    /// The continuous vertex that `A`, `B` were sampled from (Euler or ZOH): plant and
+    /// actuator states, no integral states. `verify` re-derives the sampled matrices from it
+    /// and the period. Null when nothing was sampled (and in files written before it was
+    /// stated).
+    #[serde(default)]
+    pub continuous: Option<ContinuousVertex>,
+}
+
+/// A rule's continuous vertex, before sampling.
+#[derive(Debug, Clone, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct ContinuousVertex {
+    /// Continuous `A_i`.
+    #[serde(rename = "A")]
+    pub a: Rows,
+    /// Continuous `B_i`.
+    #[serde(rename = "B")]
+    pub b: Rows,
 }
 
 impl RuleResult {
@@ -130,6 +147,10 @@ impl RuleResult {
             a: to_rows(v.a.as_ref()),
             b: to_rows(v.b.as_ref()),
             k,
+            continuous: v.continuous.as_ref().map(|(a, b)| ContinuousVertex {
+                a: to_rows(a.as_ref()),
+                b: to_rows(b.as_ref()),
+            }),
         }
     }
 }

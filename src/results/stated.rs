@@ -204,6 +204,138 @@ pub fn common_b_mismatches(d: &DesignResult) -> Vec<String> {
     out
 }
 
+/// Where a design's sampled matrices are not what its continuous vertices and period give
+/// (`A_d = I + T A`, `B_d = T B` after Euler; the exact hold after ZOH), or its integral rows
+/// are not `[T C I]` in discrete time and `[C 0]` in continuous time (theory.md §3), with
+/// zero input rows. Why: the period is what generated code samples at, and `I + T A` fits
+/// any T, so an edited period would otherwise reach code with the rest of the file intact.
+/// Returns the failures and, for a sampled design whose file states no continuous vertices
+/// (written before they were stated), a note.
+pub fn sampling_mismatches(d: &DesignResult) -> (Vec<String>, Option<String>) {
+    let mut out = integral_mismatches(d);
+    let sampled = match (&d.discretization, d.period) {
+        (Some(DiscretizationInfo::Euler), Some(t)) => Some((crate::spec::Discretization::Euler, t)),
+        (Some(DiscretizationInfo::Zoh), Some(t)) => Some((crate::spec::Discretization::Zoh, t)),
+        _ => None,
+    };
+    let Some((method, t)) = sampled else {
+        if let Some(r) = d.rules.iter().find(|r| r.continuous.is_some()) {
+            out.push(format!(
+                "rule {} states a continuous vertex, but the design was not sampled from one",
+                r.index
+            ));
+        }
+        return (out, None);
+    };
+    if d.rules.iter().any(|r| r.continuous.is_none()) {
+        let note = "the sampling period is not re-checked: the file states no continuous vertices";
+        return (out, Some(note.into()));
+    }
+    for r in &d.rules {
+        if let Some(m) = sampled_mismatch(r, method, t) {
+            out.push(m);
+        }
+        if out.len() > MAX_NAMED {
+            break;
+        }
+    }
+    (out, None)
+}
+
+/// The first entry of rule `r`'s `A`, `B` (plant and actuator rows) that its continuous
+/// vertex, sampled at period `t`, does not give (relative 1e-9, with a round-off floor of
+/// 1e-12 of the recomputed matrices' largest entry).
+fn sampled_mismatch(r: &RuleResult, method: crate::spec::Discretization, t: f64) -> Option<String> {
+    use crate::model::discretize::{euler, zoh};
+    let c = r.continuous.as_ref()?;
+    let from_rows = |m: &Rows| crate::linalg::from_rows(m, m.first().map_or(0, Vec::len));
+    let (a, b) = (from_rows(&c.a), from_rows(&c.b));
+    let (ad, bd) = match method {
+        crate::spec::Discretization::Euler => euler(&a, &b, t),
+        crate::spec::Discretization::Zoh => zoh(&a, &b, t),
+    };
+    let (n, m) = (ad.nrows(), bd.ncols());
+    let largest = (0..n)
+        .flat_map(|i| (0..n).map(move |j| (i, j)))
+        .map(|(i, j)| ad[(i, j)].abs())
+        .chain(
+            (0..n)
+                .flat_map(|i| (0..m).map(move |j| (i, j)))
+                .map(|(i, j)| bd[(i, j)].abs()),
+        )
+        .fold(0.0, f64::max);
+    let same = |x: f64, y: f64| within(x, y, 1e-9, 1e-12 * largest);
+    let method = if method == crate::spec::Discretization::Euler {
+        "euler"
+    } else {
+        "zoh"
+    };
+    let differ = |what: &str, i: usize, j: usize, x: f64, y: f64| {
+        Some(format!(
+            "rule {}: {what} ({}, {}) is {x:.6e} in the file, {y:.6e} from its continuous vertex sampled ({method}) at period {t}",
+            r.index,
+            i + 1,
+            j + 1
+        ))
+    };
+    for i in 0..n {
+        for j in 0..n {
+            if !same(r.a[i][j], ad[(i, j)]) {
+                return differ("A", i, j, r.a[i][j], ad[(i, j)]);
+            }
+        }
+        for j in 0..m {
+            if !same(r.b[i][j], bd[(i, j)]) {
+                return differ("B", i, j, r.b[i][j], bd[(i, j)]);
+            }
+        }
+    }
+    None
+}
+
+/// Where an integral state's row is not `xi(k+1) = xi(k) + T y(k)` (discrete, any period
+/// source) or `xi' = y` (continuous), with no input, or a plant row depends on it.
+fn integral_mismatches(d: &DesignResult) -> Vec<String> {
+    let q = d.model.integral_outputs.len();
+    let n = d.states.len();
+    let Some(nc) = n.checked_sub(q) else {
+        return vec![format!("model.integral_outputs lists {q} outputs for {n} states")];
+    };
+    let (coupling, self_loop) = d.period.map_or((1.0, 0.0), |t| (t, 1.0));
+    let mut out = Vec::new();
+    for (k, y) in d.model.integral_outputs.iter().enumerate() {
+        let row = nc + k;
+        let Some(col) = d.states[..nc].iter().position(|s| s == y) else {
+            out.push(format!("model.integral_outputs names {y}, which is not a plant state"));
+            continue;
+        };
+        let expected = |j: usize| match j {
+            _ if j == col => coupling,
+            _ if j == row => self_loop,
+            _ => 0.0,
+        };
+        let bad = d.rules.iter().find(|r| {
+            (0..n).any(|j| !within(r.a[row][j], expected(j), 1e-12, 0.0))
+                || r.b[row].iter().any(|&v| v != 0.0)
+                || (0..nc).any(|i| r.a[i][row] != 0.0)
+        });
+        if let Some(r) = bad {
+            out.push(format!(
+                "rule {}: the integral state {} is not {} ({}, with no input and no plant row using it)",
+                r.index,
+                d.states[row],
+                if d.period.is_some() {
+                    "xi(k+1) = xi(k) + T y(k)"
+                } else {
+                    "xi' = y"
+                },
+                d.period.map_or("continuous".into(), |t| format!("T = {t}"))
+            ));
+        }
+    }
+    out
+}
+
 /// Whether two matrices (rows) are equal to relative 1e-12, as the model compares vertices.
 fn same_rows(x: &[Vec<f64>], y: &[Vec<f64>]) -> bool {
     let close = |a: f64, b: f64| within(a, b, 1e-12, 1e-12);
@@ -465,6 +597,7 @@ mod tests {
             a: vec![vec![0.0, 1.0], vec![0.0, 0.0]],
             b: vec![vec![0.0], vec![b]],
             k: None,
+            continuous: None,
         };
         let comp = |gamma: f64, g: Option<Rows>, max_residual: f64| CompensationInfo {
             external: vec!["w".into()],
