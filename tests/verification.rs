@@ -599,3 +599,65 @@ theorem = "klug-pdlf"
         );
     }
 }
+
+/// What a design states about its objective beside the certificate is checked against the
+/// certificate: a constrained design's τ (the certified step is read as 1/√τ; a larger τ
+/// claims less and passes) and its decay search's α (the α the certificate is checked
+/// with), an MPC design's imposed input bound (from its bounds and feedforward, which
+/// codegen adds) and its Y_j = −K_j X, and the control law's wording.
+#[test]
+fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
+    type Edit<'a> = &'a dyn Fn(&mut tsfc::results::DesignResult);
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let names = ["attitude_fly", "altitude_mpc"].map(String::from);
+    let r = synth::run(&s, &names, &ClarabelSolver::default()).unwrap();
+    let fails = |name: &str, edit: Edit, needle: &str| {
+        let mut d = r.designs.iter().find(|d| d.name == name).unwrap().clone();
+        assert!(tsfc::results::reverify(&d, &r).unwrap().passed, "{name}");
+        edit(&mut d);
+        let check = tsfc::results::reverify(&d, &r).unwrap();
+        let found = check.failures.iter().any(|f| f.contains(needle));
+        (check.passed, found, check.failures)
+    };
+    let cases: [(&str, Edit, &str); 5] = [
+        (
+            "attitude_fly",
+            &|d| d.constraints.as_mut().unwrap().tau = Some(0.5),
+            "constraints.tau is 5.000000e-1 in the file, but its certificate gives at least",
+        ),
+        (
+            "attitude_fly",
+            &|d| d.constraints.as_mut().unwrap().decay_search.as_mut().unwrap().alpha = 5.0,
+            "constraints.decay_search: alpha 5",
+        ),
+        (
+            "attitude_fly",
+            &|d| d.control_law = "u = +K x".into(),
+            "control_law is 'u = +K x'",
+        ),
+        (
+            "altitude_mpc",
+            &|d| d.mpc.as_mut().unwrap().feedforward[0] = 6.0,
+            "mpc.input_bound_imposed is [4.76766] in the file, [4.0]",
+        ),
+        (
+            "altitude_mpc",
+            &|d| d.mpc.as_mut().unwrap().y[0][0][0] *= 1.01,
+            "mpc.Y: Y1 is not -K1 X",
+        ),
+    ];
+    for (name, edit, needle) in cases {
+        let (passed, found, failures) = fails(name, edit, needle);
+        assert!(!passed && found, "{name} {needle}: {failures:?}");
+    }
+    // a larger τ claims a smaller certified step: honest, and it passes
+    let (passed, _, failures) = fails(
+        "attitude_fly",
+        &|d| {
+            let c = d.constraints.as_mut().unwrap();
+            c.tau = c.tau.map(|t| 2.0 * t);
+        },
+        "",
+    );
+    assert!(passed, "{failures:?}");
+}

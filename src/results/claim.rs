@@ -151,7 +151,10 @@ pub struct DesignCheck {
 /// ([`crate::results::decay_mismatches`]) and its compensation against its G_i
 /// ([`crate::results::compensation_mismatches`]), its actuator lag, redundant premises and
 /// common-B flag against its matrices ([`crate::results::actuator_mismatches`],
-/// [`crate::results::redundancy_mismatches`], [`crate::results::common_b_mismatches`]), and
+/// [`crate::results::redundancy_mismatches`], [`crate::results::common_b_mismatches`]), its
+/// sampled matrices against its continuous vertices and period
+/// ([`crate::results::sampling_mismatches`]), its objective, decay search, MPC bounds and
+/// law against its certificate ([`crate::results::objective_mismatches`]), and
 /// rebuilds its certified region to check
 /// the one the file states ([`crate::results::region_mismatches`]).
 pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignCheck> {
@@ -199,6 +202,9 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
     }
+    let beyond = super::objective_mismatches(d, &claim);
+    check.passed &= beyond.is_empty();
+    check.failures.extend(beyond);
     stated_claims(d, &mut check);
     let mismatches = match super::region_of(d, &file.spec) {
         Ok(rebuilt) => {

@@ -3,11 +3,13 @@
 mod check;
 mod claim;
 mod constraints;
+mod objective;
 mod region;
 mod stated;
 pub use check::check;
 pub use claim::{DesignCheck, claim_of, reverify};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
+pub use objective::objective_mismatches;
 pub use region::{add_regions, region_mismatches, region_of};
 pub use stated::{
     actuator_mismatches, common_b_mismatches, compensation_mismatches, decay_mismatches, redundancy_mismatches,

@@ -1,0 +1,147 @@
+//! What a design states about its objective and its search beside the certificate, compared
+//! with the certificate: a constrained design's τ (theory.md §10) and decay-rate search, and
+//! an MPC design's imposed input bound and `Y_j` (§7), and the control law's wording. Why:
+//! `synth` prints the certified step and the decay rate from these numbers and `codegen`
+//! adds the MPC feedforward the imposed bound was derived with, so an edited one would
+//! otherwise claim more than the certificate proves.
+use super::{DesignResult, Rows, stated::within};
+use crate::certificate::{Claim, Lyapunov};
+use faer::Mat;
+
+/// Where the objective and search a design states go beyond its certificate.
+pub fn objective_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
+    let mut out: Vec<String> = control_law_mismatch(d).into_iter().collect();
+    out.extend(decay_search_mismatch(d));
+    out.extend(tau_mismatch(d, claim));
+    out.extend(mpc_mismatches(d, claim));
+    out
+}
+
+/// The law tsfc writes for a design: `u = −Σ h_i K_i x`, plus `Σ h_i Γ_i w` with a
+/// measured-input compensation. The sign is the one every gain is checked with.
+fn control_law_mismatch(d: &DesignResult) -> Option<String> {
+    let mut law = super::CONTROL_LAW.to_string();
+    if d.compensation.is_some() {
+        law.push_str(" + sum_i h_i Gamma_i w");
+    }
+    (d.control_law != law).then(|| {
+        format!(
+            "control_law is '{}' in the file; the gains are checked for '{law}'",
+            d.control_law
+        )
+    })
+}
+
+/// The decay search's α must be the α the certificate is checked with (`settings.alpha`),
+/// and the lower end of its bracket.
+fn decay_search_mismatch(d: &DesignResult) -> Option<String> {
+    let s = d.constraints.as_ref()?.decay_search.as_ref()?;
+    let checked = d.settings.get("alpha").copied().unwrap_or(0.0);
+    let consistent = within(s.alpha, checked, 1e-12, 0.0) && s.bracket[0] == s.alpha && s.bracket[0] < s.bracket[1];
+    (!consistent).then(|| {
+        format!(
+            "constraints.decay_search: alpha {} (bracket [{}, {}]) is not the alpha the certificate is checked with, {checked}",
+            s.alpha, s.bracket[0], s.bracket[1]
+        )
+    })
+}
+
+/// The stated τ may not be below what the certificate gives: `v' S⁻¹ v` along the maximized
+/// direction, or `e0' S⁻¹ e0` of every required step, on every shape S (the certified step
+/// or scale is read as `1/√τ`, so a smaller τ would claim a larger step). The SDP's τ
+/// bounds these from above, to the solver's accuracy (relative 1e-6 is allowed for it).
+fn tau_mismatch(d: &DesignResult, claim: &Claim) -> Option<String> {
+    let c = d.constraints.as_ref()?;
+    let tau = c.tau?;
+    let n = d.states.len();
+    let unit = |k: usize| (0..n).map(|i| if i == k { 1.0 } else { 0.0 }).collect::<Vec<f64>>();
+    let directions: Vec<Vec<f64>> = match &c.maximize_step {
+        Some(name) => match d.states.iter().position(|s| s == name) {
+            Some(k) => vec![unit(k)],
+            None => {
+                return Some(format!(
+                    "constraints.maximize_step names '{name}', which is not a state"
+                ));
+            }
+        },
+        None => c.limits(d).ok()?.required,
+    };
+    let shapes: Vec<&Mat<f64>> = match &claim.lyapunov {
+        Lyapunov::Quadratic { x } | Lyapunov::Mpc { x, .. } => vec![x],
+        Lyapunov::Pdlf { q, .. } => q.iter().collect(),
+    };
+    let mut needed: f64 = 0.0;
+    for s in shapes {
+        let Some(p) = crate::linalg::inverse_spd(s.as_ref()) else {
+            return Some("constraints.tau: the certificate's shape is not positive definite".into());
+        };
+        for v in &directions {
+            let v = Mat::from_fn(n, 1, |i, _| v[i]);
+            needed = needed.max((v.transpose() * &p * &v)[(0, 0)]);
+        }
+    }
+    (!directions.is_empty() && tau < needed * (1.0 - 1e-6)).then(|| {
+        format!("constraints.tau is {tau:.6e} in the file, but its certificate gives at least {needed:.6e} (v' S^-1 v)")
+    })
+}
+
+/// An MPC design's imposed bound on the feedback part must be `min(hi − u_ff, u_ff − lo)` of
+/// its stated input bounds and feedforward (what `codegen` adds and clamps to), and the
+/// stated `Y_j` must be `−K_j X`.
+fn mpc_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
+    let Some(m) = &d.mpc else { return Vec::new() };
+    let mut out = Vec::new();
+    if let Some(bounds) = &m.input_bounds {
+        let room: Vec<f64> = bounds
+            .iter()
+            .zip(&m.feedforward)
+            .map(|(&[lo, hi], &ff)| f64::min(hi - ff, ff - lo))
+            .collect();
+        let agree = m
+            .input_bound_imposed
+            .as_ref()
+            .is_some_and(|b| b.len() == room.len() && b.iter().zip(&room).all(|(x, y)| within(*x, *y, 1e-12, 0.0)));
+        if !agree || room.len() != d.inputs.len() {
+            let stated = m
+                .input_bound_imposed
+                .as_ref()
+                .map_or("null".into(), |b| format!("{b:?}"));
+            out.push(format!(
+                "mpc.input_bound_imposed is {stated} in the file, {room:?} from its input_bounds and feedforward (min(hi - u_ff, u_ff - lo))"
+            ));
+        }
+    }
+    if let (Lyapunov::Mpc { x, .. }, false) = (&claim.lyapunov, m.y.is_empty()) {
+        if m.y.len() != claim.gains.len() {
+            out.push(format!(
+                "mpc.Y lists {} matrices for {} rules",
+                m.y.len(),
+                claim.gains.len()
+            ));
+        } else if let Some(j) = (0..m.y.len()).find(|&j| !same_y(&m.y[j], &claim.gains[j], x)) {
+            out.push(format!(
+                "mpc.Y: Y{} is not -K{} X from the file's gain and X",
+                j + 1,
+                j + 1
+            ));
+        }
+    }
+    out
+}
+
+/// Whether `y = −K X` to relative 1e-6 of its largest entry.
+fn same_y(y: &Rows, k: &Mat<f64>, x: &Mat<f64>) -> bool {
+    let want = k * x * faer::Scale(-1.0);
+    let top = (0..want.nrows())
+        .flat_map(|i| (0..want.ncols()).map(move |j| (i, j)))
+        .map(|(i, j)| want[(i, j)].abs())
+        .fold(0.0, f64::max);
+    y.len() == want.nrows()
+        && y.iter().enumerate().all(|(i, row)| {
+            row.len() == want.ncols()
+                && row
+                    .iter()
+                    .enumerate()
+                    .all(|(j, v)| within(*v, want[(i, j)], 1e-6, 1e-12 * top))
+        })
+}
