@@ -604,7 +604,8 @@ theorem = "klug-pdlf"
 /// certificate: a constrained design's τ (the certified step is read as 1/√τ; a larger τ
 /// claims less and passes) and its decay search's α (the α the certificate is checked
 /// with), an MPC design's imposed input bound (from its bounds and feedforward, which
-/// codegen adds) and its Y_j = −K_j X, and the control law's wording.
+/// codegen adds) and its Y_j = −K_j X, the stated P = X⁻¹ (γ X⁻¹ for MPC), and the control
+/// law's wording.
 #[test]
 fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
     type Edit<'a> = &'a dyn Fn(&mut tsfc::results::DesignResult);
@@ -619,7 +620,11 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
         let found = check.failures.iter().any(|f| f.contains(needle));
         (check.passed, found, check.failures)
     };
-    let cases: [(&str, Edit, &str); 5] = [
+    let scale_p = |d: &mut tsfc::results::DesignResult| {
+        let p = d.lyapunov.as_mut().unwrap().get_mut("P").unwrap();
+        p[0][0] *= 1.001;
+    };
+    let cases: [(&str, Edit, &str); 7] = [
         (
             "attitude_fly",
             &|d| d.constraints.as_mut().unwrap().tau = Some(0.5),
@@ -645,6 +650,8 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
             &|d| d.mpc.as_mut().unwrap().y[0][0][0] *= 1.01,
             "mpc.Y: Y1 is not -K1 X",
         ),
+        ("attitude_fly", &scale_p, "lyapunov.P is not X^-1 of the file's X"),
+        ("altitude_mpc", &scale_p, "lyapunov.P is not gamma X^-1 of the file's X"),
     ];
     for (name, edit, needle) in cases {
         let (passed, found, failures) = fails(name, edit, needle);

@@ -1,6 +1,7 @@
 //! What a design states about its objective and its search beside the certificate, compared
 //! with the certificate: a constrained design's τ (theory.md §10) and decay-rate search, and
-//! an MPC design's imposed input bound and `Y_j` (§7), and the control law's wording. Why:
+//! an MPC design's imposed input bound and `Y_j` (§7), `P = X⁻¹`, and the control law's
+//! wording. Why:
 //! `synth` prints the certified step and the decay rate from these numbers and `codegen`
 //! adds the MPC feedforward the imposed bound was derived with, so an edited one would
 //! otherwise claim more than the certificate proves.
@@ -14,7 +15,44 @@ pub fn objective_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
     out.extend(decay_search_mismatch(d));
     out.extend(tau_mismatch(d, claim));
     out.extend(mpc_mismatches(d, claim));
+    out.extend(inverse_mismatch(d, claim));
     out
+}
+
+/// The stated `P` must be `X⁻¹` (`γ X⁻¹` for MPC), to relative 1e-9 plus the inverse's
+/// round-off (`1e-14` of X's condition number): a reader takes `V = x' P x` from it.
+fn inverse_mismatch(d: &DesignResult, claim: &Claim) -> Option<String> {
+    let stated = d.lyapunov.as_ref()?.get("P")?;
+    let (x, gamma) = match &claim.lyapunov {
+        Lyapunov::Quadratic { x } => (x, 1.0),
+        Lyapunov::Mpc { x, gamma, .. } => (x, *gamma),
+        Lyapunov::Pdlf { .. } => return Some("lyapunov.P is stated for a Theorem 4 design, which has none".into()),
+    };
+    let Some(inv) = crate::linalg::inverse_spd(x.as_ref()) else {
+        return Some("lyapunov.X is not positive definite, so P = X^-1 cannot be checked".into());
+    };
+    let want = inv * faer::Scale(gamma);
+    let cond = largest(x) * largest(&want) / gamma.abs().max(f64::MIN_POSITIVE) * x.nrows() as f64;
+    let floor = 1e-14 * cond * largest(&want);
+    let n = want.nrows();
+    let bad = stated.len() != n
+        || (0..n).any(|i| stated[i].len() != n || (0..n).any(|j| !within(stated[i][j], want[(i, j)], 1e-9, floor)));
+    bad.then(|| {
+        let what = if matches!(claim.lyapunov, Lyapunov::Mpc { .. }) {
+            "gamma X^-1"
+        } else {
+            "X^-1"
+        };
+        format!("lyapunov.P is not {what} of the file's X")
+    })
+}
+
+/// The largest entry's magnitude.
+fn largest(m: &Mat<f64>) -> f64 {
+    (0..m.nrows())
+        .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
+        .map(|(i, j)| m[(i, j)].abs())
+        .fold(0.0, f64::max)
 }
 
 /// The law tsfc writes for a design: `u = −Σ h_i K_i x`, plus `Σ h_i Γ_i w` with a
@@ -132,10 +170,7 @@ fn mpc_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
 /// Whether `y = −K X` to relative 1e-6 of its largest entry.
 fn same_y(y: &Rows, k: &Mat<f64>, x: &Mat<f64>) -> bool {
     let want = k * x * faer::Scale(-1.0);
-    let top = (0..want.nrows())
-        .flat_map(|i| (0..want.ncols()).map(move |j| (i, j)))
-        .map(|(i, j)| want[(i, j)].abs())
-        .fold(0.0, f64::max);
+    let top = largest(&want);
     y.len() == want.nrows()
         && y.iter().enumerate().all(|(i, row)| {
             row.len() == want.ncols()
