@@ -781,7 +781,7 @@ fn corrupted_results_files_exit_2_naming_the_matrix_and_write_no_code() {
         .code(0);
     let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
     type Edit = fn(&mut serde_json::Value);
-    let cases: [(&str, Edit, &str); 7] = [
+    let cases: [(&str, Edit, &str); 9] = [
         (
             "moved corner",
             |r| r["designs"][0]["rules"][0]["corner"]["x1sq"] = 1.0.into(),
@@ -827,6 +827,16 @@ fn corrupted_results_files_exit_2_naming_the_matrix_and_write_no_code() {
                 r["designs"][0]["rules"][1]["K"] = serde_json::Value::Null;
             },
             "design pdlf, rule 2: K is missing from a feasible design",
+        ),
+        (
+            "relabelled continuous",
+            |r| r["designs"][0]["time"] = "continuous".into(),
+            "design pdlf, time is continuous, but theorem klug-pdlf is a discrete-time condition",
+        ),
+        (
+            "period removed",
+            |r| r["designs"][0]["period"] = serde_json::Value::Null,
+            "design pdlf, time is discrete with period None and discretization euler: expected a finite period > 0",
         ),
     ];
     for (what, edit, message) in cases {

@@ -604,13 +604,14 @@ theorem = "klug-pdlf"
 /// certificate: a constrained design's τ (the certified step is read as 1/√τ; a larger τ
 /// claims less and passes) and its decay search's α (the α the certificate is checked
 /// with), an MPC design's imposed input bound (from its bounds and feedforward, which
-/// codegen adds) and its Y_j = −K_j X, the stated P = X⁻¹ (γ X⁻¹ for MPC), and the control
-/// law's wording.
+/// codegen adds) and its Y_j = −K_j X, the stated P = X⁻¹ (γ X⁻¹ for MPC), a Theorem 4
+/// design's settings (α from λ, common Q) and decay-search bracket, and the control law's
+/// wording.
 #[test]
 fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
     type Edit<'a> = &'a dyn Fn(&mut tsfc::results::DesignResult);
     let s = spec::load(Path::new("specs/quad.toml")).unwrap();
-    let names = ["attitude_fly", "altitude_mpc"].map(String::from);
+    let names = ["attitude_fly", "altitude_mpc", "attitude_pdlf", "attitude_fastest"].map(String::from);
     let r = synth::run(&s, &names, &ClarabelSolver::default()).unwrap();
     let fails = |name: &str, edit: Edit, needle: &str| {
         let mut d = r.designs.iter().find(|d| d.name == name).unwrap().clone();
@@ -624,7 +625,7 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
         let p = d.lyapunov.as_mut().unwrap().get_mut("P").unwrap();
         p[0][0] *= 1.001;
     };
-    let cases: [(&str, Edit, &str); 7] = [
+    let cases: [(&str, Edit, &str); 10] = [
         (
             "attitude_fly",
             &|d| d.constraints.as_mut().unwrap().tau = Some(0.5),
@@ -651,6 +652,25 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
             "mpc.Y: Y1 is not -K1 X",
         ),
         ("attitude_fly", &scale_p, "lyapunov.P is not X^-1 of the file's X"),
+        (
+            "attitude_pdlf",
+            &|d| {
+                d.settings.insert("alpha".into(), 5.0);
+            },
+            "settings.alpha is 5 in the file, 2.000000e0 from its lambda and period",
+        ),
+        (
+            "attitude_pdlf",
+            &|d| {
+                d.settings.insert("common_q".into(), 1.0);
+            },
+            "settings.common_q is 1 in the file, but the certificate has 4 Q",
+        ),
+        (
+            "attitude_fastest",
+            &|d| d.decay.as_mut().unwrap().search_bracket.as_mut().unwrap()[1] = 0.5,
+            "decay.search_bracket [",
+        ),
         ("altitude_mpc", &scale_p, "lyapunov.P is not gamma X^-1 of the file's X"),
     ];
     for (name, edit, needle) in cases {

@@ -30,6 +30,7 @@ fn check_design(d: &DesignResult) -> Result<(), String> {
             ));
         }
     }
+    time_axis(d)?;
     let r = d.rules.len();
     if r != d.model.rules {
         return Err(format!("{r} rules listed, model.rules says {}", d.model.rules));
@@ -80,6 +81,40 @@ fn check_design(d: &DesignResult) -> Result<(), String> {
         }
     }
     Ok(())
+}
+
+/// The time axis agrees with itself and with the theorem: Theorems 4 and 5 are discrete,
+/// Theorems 1 and 3 continuous (as the spec enforces); a discrete design has a finite
+/// period > 0 and a discretization, a continuous one neither. Why: the period is what
+/// generated code samples at, and a design relabelled continuous would be turned into a
+/// continuous-time law.
+fn time_axis(d: &DesignResult) -> Result<(), String> {
+    use super::TimeKind;
+    use crate::spec::Theorem;
+    let discrete = d.time == TimeKind::Discrete;
+    let needs_discrete = matches!(d.theorem, Theorem::KlugPdlf | Theorem::FengMpc);
+    if discrete != needs_discrete {
+        return Err(format!(
+            "time is {}, but theorem {} is a {} condition",
+            d.time.as_str(),
+            d.theorem.as_str(),
+            if needs_discrete {
+                "discrete-time"
+            } else {
+                "continuous-time"
+            }
+        ));
+    }
+    match (discrete, d.period, d.discretization.is_some()) {
+        (true, Some(t), true) if t.is_finite() && t > 0.0 => Ok(()),
+        (false, None, false) => Ok(()),
+        (true, _, _) => Err(format!(
+            "time is discrete with period {:?} and discretization {}: expected a finite period > 0 and a discretization",
+            d.period,
+            d.discretization.map_or("null", |m| m.as_str())
+        )),
+        (false, _, _) => Err("time is continuous, but a period or discretization is stated".into()),
+    }
 }
 
 /// `rows × cols` with finite entries, or what is wrong with it.

@@ -1,7 +1,7 @@
 //! What a design states about its objective and its search beside the certificate, compared
 //! with the certificate: a constrained design's τ (theory.md §10) and decay-rate search, and
-//! an MPC design's imposed input bound and `Y_j` (§7), `P = X⁻¹`, and the control law's
-//! wording. Why:
+//! an MPC design's imposed input bound and `Y_j` (§7), `P = X⁻¹`, a Theorem 4 design's
+//! settings and decay search (§6), and the control law's wording. Why:
 //! `synth` prints the certified step and the decay rate from these numbers and `codegen`
 //! adds the MPC feedforward the imposed bound was derived with, so an edited one would
 //! otherwise claim more than the certificate proves.
@@ -16,6 +16,42 @@ pub fn objective_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
     out.extend(tau_mismatch(d, claim));
     out.extend(mpc_mismatches(d, claim));
     out.extend(inverse_mismatch(d, claim));
+    out.extend(pdlf_mismatches(d, claim));
+    out
+}
+
+/// A Theorem 4 design's settings and search against its certificate: `settings.alpha` is the
+/// rate its λ gives (`−ln λ / (2T)`, theory.md §6), `settings.common_q` says whether the
+/// certificate has one Q, and a decay search's bracket `[infeasible, feasible]` ends at λ.
+fn pdlf_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
+    let Lyapunov::Pdlf { q, lambda, .. } = &claim.lyapunov else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    if let (Some(&alpha), Some(t)) = (d.settings.get("alpha"), d.period) {
+        let from_lambda = -lambda.ln() / (2.0 * t);
+        if !within(alpha, from_lambda, 1e-9, 0.0) {
+            out.push(format!(
+                "settings.alpha is {alpha} in the file, {from_lambda:.6e} from its lambda and period"
+            ));
+        }
+    }
+    if let Some(&c) = d.settings.get("common_q") {
+        let common = q.len() == 1;
+        if (c != 0.0) != common {
+            out.push(format!(
+                "settings.common_q is {c} in the file, but the certificate has {} Q",
+                q.len()
+            ));
+        }
+    }
+    if let Some([lo, hi]) = d.decay.as_ref().and_then(|x| x.search_bracket)
+        && !(hi == *lambda && lo < hi)
+    {
+        out.push(format!(
+            "decay.search_bracket [{lo}, {hi}] does not end at the certificate's lambda {lambda} (expected [infeasible, feasible])"
+        ));
+    }
     out
 }
 
