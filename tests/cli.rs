@@ -1235,22 +1235,7 @@ fn verify_and_codegen_recheck_the_stated_region_and_verification() {
         let mut r = read();
         edit(&mut r);
         let bad = write(dir.path(), file, &serde_json::to_string(&r).unwrap());
-        tsfc()
-            .arg("verify")
-            .arg(&bad)
-            .assert()
-            .code(1)
-            .stdout(predicate::str::contains(failed))
-            .stdout(predicate::str::contains(why));
-        let out = dir.path().join(format!("gen-{file}"));
-        tsfc()
-            .args(["codegen", "--lang", "c", "-o"])
-            .arg(&out)
-            .arg(&bad)
-            .assert()
-            .code(1)
-            .stderr(predicate::str::contains(why));
-        assert!(!out.exists(), "{file}: code from a file whose claims do not rebuild");
+        verify_and_codegen_refuse(&bad, failed, why);
     }
     // the file as written passes, and so does one that states less (an older file's region
     // without initial errors, a verification without the sampled check)
@@ -1293,19 +1278,30 @@ fn verify_and_codegen_refuse_an_edited_sampling_period() {
     r["designs"][0]["period"] = 0.1.into();
     let bad = write(dir.path(), "period.json", &serde_json::to_string(&r).unwrap());
     let why = "from its continuous vertex sampled (euler) at period 0.1";
+    verify_and_codegen_refuse(&bad, "pdlf: FAILED", why);
+}
+
+/// `verify` exits 1 on `bad` saying `failed` and `why`, and `codegen` exits 1 saying `why`
+/// and writes nothing.
+fn verify_and_codegen_refuse(bad: &Path, failed: &str, why: &str) {
     tsfc()
         .arg("verify")
-        .arg(&bad)
+        .arg(bad)
         .assert()
         .code(1)
+        .stdout(predicate::str::contains(failed))
         .stdout(predicate::str::contains(why));
-    let out = dir.path().join("gen");
+    let out = bad.with_extension("gen");
     tsfc()
         .args(["codegen", "--lang", "c", "-o"])
         .arg(&out)
-        .arg(&bad)
+        .arg(bad)
         .assert()
         .code(1)
         .stderr(predicate::str::contains(why));
-    assert!(!out.exists(), "code from a file whose period its matrices do not have");
+    assert!(
+        !out.exists(),
+        "{}: code from a file whose claims do not rebuild",
+        bad.display()
+    );
 }
