@@ -802,7 +802,7 @@ fn compensation_info(model: &TsModel) -> Option<CompensationInfo> {
     let gs = c.gammas.as_ref()?;
     Some(CompensationInfo {
         external: model.external.clone(),
-        law: "u_comp = sum_i h_i Gamma_i w (B_i Gamma_i = -G_i)".into(),
+        law: crate::results::COMPENSATION_LAW.into(),
         max_residual: c.max_residual,
         rules: gs
             .iter()

@@ -625,7 +625,7 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
         let p = d.lyapunov.as_mut().unwrap().get_mut("P").unwrap();
         p[0][0] *= 1.001;
     };
-    let cases: [(&str, Edit, &str); 10] = [
+    let cases: [(&str, Edit, &str); 11] = [
         (
             "attitude_fly",
             &|d| d.constraints.as_mut().unwrap().tau = Some(0.5),
@@ -640,6 +640,11 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
             "attitude_fly",
             &|d| d.control_law = "u = +K x".into(),
             "control_law is 'u = +K x'",
+        ),
+        (
+            "attitude_pdlf",
+            &|d| d.compensation.as_mut().unwrap().law = "u_comp = -Gamma w".into(),
+            "compensation.law is 'u_comp = -Gamma w'",
         ),
         (
             "altitude_mpc",

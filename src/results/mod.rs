@@ -28,6 +28,8 @@ use serde::{Deserialize, Serialize};
 pub const SCHEMA_VERSION: u32 = 1;
 /// The control law every design's gains are for (compensation adds `+ sum_i h_i Gamma_i w`).
 pub const CONTROL_LAW: &str = "u = -sum_i h_i K_i x";
+/// The measured-input compensation's law (theory.md §2).
+pub const COMPENSATION_LAW: &str = "u_comp = sum_i h_i Gamma_i w (B_i Gamma_i = -G_i)";
 
 /// A matrix as row-major nested arrays (the JSON form of every matrix).
 pub type Rows = Vec<Vec<f64>>;

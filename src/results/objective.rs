@@ -11,7 +11,7 @@ use faer::Mat;
 
 /// Where the objective and search a design states go beyond its certificate.
 pub fn objective_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
-    let mut out: Vec<String> = control_law_mismatch(d).into_iter().collect();
+    let mut out = control_law_mismatch(d);
     out.extend(decay_search_mismatch(d));
     out.extend(tau_mismatch(d, claim));
     out.extend(mpc_mismatches(d, claim));
@@ -92,18 +92,28 @@ fn largest(m: &Mat<f64>) -> f64 {
 }
 
 /// The law tsfc writes for a design: `u = −Σ h_i K_i x`, plus `Σ h_i Γ_i w` with a
-/// measured-input compensation. The sign is the one every gain is checked with.
-fn control_law_mismatch(d: &DesignResult) -> Option<String> {
+/// measured-input compensation (and that compensation's own law). The signs are the ones
+/// every gain and Γ_i are checked with.
+fn control_law_mismatch(d: &DesignResult) -> Vec<String> {
     let mut law = super::CONTROL_LAW.to_string();
     if d.compensation.is_some() {
         law.push_str(" + sum_i h_i Gamma_i w");
     }
-    (d.control_law != law).then(|| {
-        format!(
+    let mut out = Vec::new();
+    if d.control_law != law {
+        out.push(format!(
             "control_law is '{}' in the file; the gains are checked for '{law}'",
             d.control_law
-        )
-    })
+        ));
+    }
+    if let Some(c) = d.compensation.as_ref().filter(|c| c.law != super::COMPENSATION_LAW) {
+        out.push(format!(
+            "compensation.law is '{}' in the file; Gamma_i is checked for '{}'",
+            c.law,
+            super::COMPENSATION_LAW
+        ));
+    }
+    out
 }
 
 /// The decay search's α must be the α the certificate is checked with (`settings.alpha`),
