@@ -693,3 +693,42 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
     );
     assert!(passed, "{failures:?}");
 }
+
+/// `model.uncontrollable_rules` is re-derived from the file's own A_i, B_i: a stable but
+/// uncontrollable mode (x1) makes both rules uncontrollable, the design still verifies, and
+/// a file that omits them (hiding synth's warning) fails.
+#[test]
+fn an_edited_list_of_uncontrollable_rules_fails_reverify() {
+    let src = r#"
+[signals]
+states = ["x1", "x2"]
+inputs = ["u"]
+[subsystems.s]
+states = ["x1", "x2"]
+inputs = ["u"]
+premises = [{ name = "p", expr = "x2", bounds = [-1, 1] }]
+A = [[-1, 0], [0, "p"]]
+B = [[0], [1]]
+[designs.d]
+subsystem = "s"
+theorem = "tanaka-wang"
+"#;
+    let s = spec::parse(Path::new("inline.toml"), src).unwrap();
+    let r = synth::run(&s, &[], &ClarabelSolver::default()).unwrap();
+    let d = &r.designs[0];
+    assert_eq!(d.model.uncontrollable_rules, [1, 2]);
+    let check = tsfc::results::reverify(d, &r).unwrap();
+    assert!(check.passed && check.notes.is_empty(), "{check:?}");
+    let mut hidden = d.clone();
+    hidden.model.uncontrollable_rules.clear();
+    let check = tsfc::results::reverify(&hidden, &r).unwrap();
+    assert!(!check.passed);
+    assert!(
+        check
+            .failures
+            .iter()
+            .any(|f| f.starts_with("model.uncontrollable_rules omits rule 1")),
+        "{:?}",
+        check.failures
+    );
+}

@@ -224,8 +224,8 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
 
 /// The claims beside the certificate checked against the file's own matrices
 /// ([`super::stated`]): the compensation, the actuator lag, the redundant premises, the
-/// common-B flag, a Theorem 4 decay, and the sampled matrices against the continuous
-/// vertices and the period (with the integral rows).
+/// common-B flag, a Theorem 4 decay, the sampled matrices against the continuous
+/// vertices and the period (with the integral rows), and the uncontrollable rules.
 fn stated_claims(d: &DesignResult, check: &mut DesignCheck) {
     let mut failures = [
         super::actuator_mismatches(d),
@@ -244,6 +244,9 @@ fn stated_claims(d: &DesignResult, check: &mut DesignCheck) {
     let (differ, note) = super::sampling_mismatches(d);
     failures.extend(differ);
     check.notes.extend(note);
+    let (differ, notes) = super::controllability_mismatches(d);
+    failures.extend(differ);
+    check.notes.extend(notes);
     check.passed &= failures.is_empty();
     check.failures.extend(failures);
 }

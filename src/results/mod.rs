@@ -12,8 +12,8 @@ pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, St
 pub use objective::objective_mismatches;
 pub use region::{add_regions, region_mismatches, region_of};
 pub use stated::{
-    actuator_mismatches, common_b_mismatches, compensation_mismatches, decay_mismatches, redundancy_mismatches,
-    sampling_mismatches, verification_mismatches,
+    actuator_mismatches, common_b_mismatches, compensation_mismatches, controllability_mismatches, decay_mismatches,
+    redundancy_mismatches, sampling_mismatches, verification_mismatches,
 };
 
 use crate::linalg::to_rows;

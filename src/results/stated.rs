@@ -336,6 +336,48 @@ fn integral_mismatches(d: &DesignResult) -> Vec<String> {
     out
 }
 
+/// Where `model.uncontrollable_rules` is not what the rank and PBH tests give on the file's
+/// own `A_i`, `B_i` (the tests `synth` ran, [`crate::model::controllability`]). Why: the list
+/// is where `synth` warns that a rule is not controllable, and an emptied list hides that.
+/// A rank decision whose deciding singular value lies within 100× of its tolerance can fall
+/// either way on another machine: a disagreement there is a note, not a failure.
+pub fn controllability_mismatches(d: &DesignResult) -> (Vec<String>, Vec<String>) {
+    let (mut out, mut notes) = (Vec::new(), Vec::new());
+    for r in &d.rules {
+        let from_rows = |m: &Rows| crate::linalg::from_rows(m, m.first().map_or(0, Vec::len));
+        let v = match crate::model::controllability::check_vertex(r.index, &[], &from_rows(&r.a), &from_rows(&r.b)) {
+            Ok(v) => v,
+            Err(e) => {
+                out.push(format!("rule {}: the controllability test failed: {e}", r.index));
+                continue;
+            }
+        };
+        let stated = d.model.uncontrollable_rules.contains(&r.index);
+        if stated != v.controllable {
+            continue;
+        }
+        let near = |x: f64, tol: f64| x <= 100.0 * tol && x >= tol / 100.0;
+        let what = format!(
+            "model.uncontrollable_rules {} rule {}, but the rank and PBH tests on its A_i, B_i find it {}",
+            if stated { "lists" } else { "omits" },
+            r.index,
+            if v.controllable {
+                "controllable"
+            } else {
+                "not controllable"
+            }
+        );
+        if near(v.sigma_min, v.rank_tolerance) || near(v.pbh_min_sigma, v.pbh_tolerance) {
+            notes.push(format!(
+                "{what} (a borderline decision: its singular value is within 100x of the tolerance)"
+            ));
+        } else {
+            out.push(what);
+        }
+    }
+    (out, notes)
+}
+
 /// Whether two matrices (rows) are equal to relative 1e-12, as the model compares vertices.
 fn same_rows(x: &[Vec<f64>], y: &[Vec<f64>]) -> bool {
     let close = |a: f64, b: f64| within(a, b, 1e-12, 1e-12);
