@@ -13,6 +13,11 @@ fn write(dir: &Path, name: &str, text: &str) -> std::path::PathBuf {
     p
 }
 
+/// `tsfc synth SPEC -o OUT`, which must exit 0.
+fn synth_ok(spec: &str, out: &Path) {
+    tsfc().args(["synth", spec, "-o"]).arg(out).assert().code(0);
+}
+
 fn quad_with(from: &str, to: &str) -> String {
     let src = std::fs::read_to_string("specs/quad.toml").unwrap();
     assert!(src.contains(from), "test bug: '{from}' not in quad.toml");
@@ -774,11 +779,7 @@ fn a_results_file_with_an_infeasible_design_loads_and_codegen_refuses_it() {
 fn corrupted_results_files_exit_2_naming_the_matrix_and_write_no_code() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.json");
-    tsfc()
-        .args(["synth", "examples/minimal_discrete.toml", "-o"])
-        .arg(&good)
-        .assert()
-        .code(0);
+    synth_ok("examples/minimal_discrete.toml", &good);
     let results: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
     type Edit = fn(&mut serde_json::Value);
     let cases: [(&str, Edit, &str); 9] = [
@@ -859,11 +860,7 @@ fn corrupted_results_files_exit_2_naming_the_matrix_and_write_no_code() {
 fn verify_rechecks_a_results_file_from_its_own_matrices() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.json");
-    tsfc()
-        .args(["synth", "examples/minimal_continuous.toml", "-o"])
-        .arg(&good)
-        .assert()
-        .code(0);
+    synth_ok("examples/minimal_continuous.toml", &good);
     tsfc()
         .arg("verify")
         .arg(&good)
@@ -1197,11 +1194,7 @@ fn simulate_writes_the_same_runs_on_one_thread_and_on_two() {
 fn verify_and_codegen_recheck_the_stated_region_and_verification() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.json");
-    tsfc()
-        .args(["synth", "examples/pendulum.toml", "-o"])
-        .arg(&good)
-        .assert()
-        .code(0);
+    synth_ok("examples/pendulum.toml", &good);
     let read = || -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap() };
     type Edit = fn(&mut serde_json::Value);
     let cases: [(&str, &str, &str, Edit); 4] = [
@@ -1269,11 +1262,7 @@ fn verify_and_codegen_recheck_the_stated_region_and_verification() {
 fn verify_and_codegen_refuse_an_edited_sampling_period() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.json");
-    tsfc()
-        .args(["synth", "examples/minimal_discrete.toml", "-o"])
-        .arg(&good)
-        .assert()
-        .code(0);
+    synth_ok("examples/minimal_discrete.toml", &good);
     let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
     r["designs"][0]["period"] = 0.1.into();
     let bad = write(dir.path(), "period.json", &serde_json::to_string(&r).unwrap());
