@@ -153,8 +153,8 @@ impl SchurFactor {
         cholesky_solve(&self.l, b, self.n);
     }
 
-    /// `x` with `M x ≈ b`, refined against M itself. With an unshifted factor two steps of
-    /// iterative refinement reach round-off. A shifted factor (M numerically indefinite) is
+    /// `x` with `M x ≈ b`, refined against M itself. With an unshifted factor at most two
+    /// steps of iterative refinement reach round-off (none when the first residual is there). A shifted factor (M numerically indefinite) is
     /// off by the shift in M's smallest eigenvalues, where refinement converges at
     /// `shift / (λ + shift)` per step: on `minimal_discrete`'s PDLF design two steps left
     /// `|M x − b|` at 2e-6 |b|, which went straight into the dual residual (1e-6 where 1e-8
@@ -171,8 +171,15 @@ impl SchurFactor {
             r
         };
         let Some(enough) = enough.filter(|_| self.shifted) else {
+            // A residual already at the round-off of M's products cannot be refined: stop.
+            // Measured: 519 iterations over the 34 shipped designs against 524 (none took
+            // more), and the online attitude step 10–15 % faster (docs/benchmarks.md).
+            let floor = 8.0 * f64::EPSILON * (self.n as f64) * self.top();
             for _ in 0..2 {
                 let mut r = residual(&x);
+                if dot(&r, &r).sqrt() <= floor * dot(&x, &x).sqrt() {
+                    break;
+                }
                 self.solve(&mut r);
                 axpy(&mut x, 1.0, &r);
             }
@@ -737,9 +744,13 @@ mod tests {
         );
         assert!(refined < 1e-3 * two_steps, "{refined:e} vs {two_steps:e}");
         assert!(refined < 1e-12, "{refined:e}");
-        // unshifted: the two steps of refinement, unchanged
+        // unshifted: refinement stops once the residual is at the round-off of M's products
+        // (here the first solve's already is, so refining would only move x within its
+        // forward error, cond(M) ε ≈ 1e-5)
         assert!(sf.factor(0.0));
-        assert_eq!(sf.solve_refined(&b, Some(0.0)), stationary(&sf));
+        let x = sf.solve_refined(&b, Some(0.0));
+        let floor = 8.0 * f64::EPSILON * n as f64 * sf.top() * x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(residual(&m, &x) <= floor, "{:e} vs {floor:e}", residual(&m, &x));
         // an indefinite M (one eigenvalue −1e-6) factored with a shift: no worse than the
         // shifted solve itself
         let mut neg = m.clone();
