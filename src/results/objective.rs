@@ -7,6 +7,7 @@
 //! otherwise claim more than the certificate proves.
 use super::{DesignResult, Rows, stated::within};
 use crate::certificate::{Claim, Lyapunov};
+use crate::linalg::max_abs;
 use faer::Mat;
 
 /// Where the objective and search a design states go beyond its certificate.
@@ -68,8 +69,8 @@ fn inverse_mismatch(d: &DesignResult, claim: &Claim) -> Option<String> {
         return Some("lyapunov.X is not positive definite, so P = X^-1 cannot be checked".into());
     };
     let want = inv * faer::Scale(gamma);
-    let cond = largest(x) * largest(&want) / gamma.abs().max(f64::MIN_POSITIVE) * x.nrows() as f64;
-    let floor = 1e-14 * cond * largest(&want);
+    let cond = max_abs(x.as_ref()) * max_abs(want.as_ref()) / gamma.abs().max(f64::MIN_POSITIVE) * x.nrows() as f64;
+    let floor = 1e-14 * cond * max_abs(want.as_ref());
     let n = want.nrows();
     let bad = stated.len() != n
         || (0..n).any(|i| stated[i].len() != n || (0..n).any(|j| !within(stated[i][j], want[(i, j)], 1e-9, floor)));
@@ -81,14 +82,6 @@ fn inverse_mismatch(d: &DesignResult, claim: &Claim) -> Option<String> {
         };
         format!("lyapunov.P is not {what} of the file's X")
     })
-}
-
-/// The largest entry's magnitude.
-fn largest(m: &Mat<f64>) -> f64 {
-    (0..m.nrows())
-        .flat_map(|i| (0..m.ncols()).map(move |j| (i, j)))
-        .map(|(i, j)| m[(i, j)].abs())
-        .fold(0.0, f64::max)
 }
 
 /// The law tsfc writes for a design: `u = −Σ h_i K_i x`, plus `Σ h_i Γ_i w` with a
@@ -216,7 +209,7 @@ fn mpc_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
 /// Whether `y = −K X` to relative 1e-6 of its largest entry.
 fn same_y(y: &Rows, k: &Mat<f64>, x: &Mat<f64>) -> bool {
     let want = k * x * faer::Scale(-1.0);
-    let top = largest(&want);
+    let top = max_abs(want.as_ref());
     y.len() == want.nrows()
         && y.iter().enumerate().all(|(i, row)| {
             row.len() == want.ncols()

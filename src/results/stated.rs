@@ -255,15 +255,7 @@ fn sampled_mismatch(r: &RuleResult, method: crate::spec::Discretization, t: f64)
         crate::spec::Discretization::Zoh => zoh(&a, &b, t),
     };
     let (n, m) = (ad.nrows(), bd.ncols());
-    let largest = (0..n)
-        .flat_map(|i| (0..n).map(move |j| (i, j)))
-        .map(|(i, j)| ad[(i, j)].abs())
-        .chain(
-            (0..n)
-                .flat_map(|i| (0..m).map(move |j| (i, j)))
-                .map(|(i, j)| bd[(i, j)].abs()),
-        )
-        .fold(0.0, f64::max);
+    let largest = crate::linalg::max_abs(ad.as_ref()).max(crate::linalg::max_abs(bd.as_ref()));
     let same = |x: f64, y: f64| within(x, y, 1e-9, 1e-12 * largest);
     let method = if method == crate::spec::Discretization::Euler {
         "euler"
