@@ -121,10 +121,11 @@ pub fn actuator_mismatches(d: &DesignResult) -> Vec<String> {
         return Vec::new();
     };
     let (tau, gain) = (lag.lag, lag.gain);
-    let expected = match (&d.discretization, d.period) {
+    use crate::spec::Discretization;
+    let expected = match (&d.discretization, sampled(d)) {
         (None, _) => Some((-1.0 / tau, gain / tau)),
-        (Some(DiscretizationInfo::Euler), Some(t)) => Some((1.0 - t / tau, t * gain / tau)),
-        (Some(DiscretizationInfo::Zoh), Some(t)) => Some(((-t / tau).exp(), gain * (1.0 - (-t / tau).exp()))),
+        (_, Some((Discretization::Euler, t))) => Some((1.0 - t / tau, t * gain / tau)),
+        (_, Some((Discretization::Zoh, t))) => Some(((-t / tau).exp(), gain * (1.0 - (-t / tau).exp()))),
         _ => None,
     };
     let Some((a_aa, b_au)) = expected else {
@@ -213,12 +214,7 @@ pub fn common_b_mismatches(d: &DesignResult) -> Vec<String> {
 /// (written before they were stated), a note.
 pub fn sampling_mismatches(d: &DesignResult) -> (Vec<String>, Option<String>) {
     let mut out = integral_mismatches(d);
-    let sampled = match (&d.discretization, d.period) {
-        (Some(DiscretizationInfo::Euler), Some(t)) => Some((crate::spec::Discretization::Euler, t)),
-        (Some(DiscretizationInfo::Zoh), Some(t)) => Some((crate::spec::Discretization::Zoh, t)),
-        _ => None,
-    };
-    let Some((method, t)) = sampled else {
+    let Some((method, t)) = sampled(d) else {
         if let Some(r) = d.rules.iter().find(|r| r.continuous.is_some()) {
             out.push(format!(
                 "rule {} states a continuous vertex, but the design was not sampled from one",
@@ -242,14 +238,29 @@ pub fn sampling_mismatches(d: &DesignResult) -> (Vec<String>, Option<String>) {
     (out, None)
 }
 
+/// How and at which period a design's matrices were sampled from continuous ones (`None`:
+/// continuous, or written in discrete form).
+fn sampled(d: &DesignResult) -> Option<(crate::spec::Discretization, f64)> {
+    use crate::spec::Discretization;
+    match (&d.discretization, d.period) {
+        (Some(DiscretizationInfo::Euler), Some(t)) => Some((Discretization::Euler, t)),
+        (Some(DiscretizationInfo::Zoh), Some(t)) => Some((Discretization::Zoh, t)),
+        _ => None,
+    }
+}
+
+/// A file's matrix (the shapes were checked when the file was read).
+fn matrix(m: &Rows) -> faer::Mat<f64> {
+    crate::linalg::from_rows(m, m.first().map_or(0, Vec::len))
+}
+
 /// The first entry of rule `r`'s `A`, `B` (plant and actuator rows) that its continuous
 /// vertex, sampled at period `t`, does not give (relative 1e-9, with a round-off floor of
 /// 1e-12 of the recomputed matrices' largest entry).
 fn sampled_mismatch(r: &RuleResult, method: crate::spec::Discretization, t: f64) -> Option<String> {
     use crate::model::discretize::{euler, zoh};
     let c = r.continuous.as_ref()?;
-    let from_rows = |m: &Rows| crate::linalg::from_rows(m, m.first().map_or(0, Vec::len));
-    let (a, b) = (from_rows(&c.a), from_rows(&c.b));
+    let (a, b) = (matrix(&c.a), matrix(&c.b));
     let (ad, bd) = match method {
         crate::spec::Discretization::Euler => euler(&a, &b, t),
         crate::spec::Discretization::Zoh => zoh(&a, &b, t),
@@ -336,8 +347,7 @@ fn integral_mismatches(d: &DesignResult) -> Vec<String> {
 pub fn controllability_mismatches(d: &DesignResult) -> (Vec<String>, Vec<String>) {
     let (mut out, mut notes) = (Vec::new(), Vec::new());
     for r in &d.rules {
-        let from_rows = |m: &Rows| crate::linalg::from_rows(m, m.first().map_or(0, Vec::len));
-        let v = match crate::model::controllability::check_vertex(r.index, &[], &from_rows(&r.a), &from_rows(&r.b)) {
+        let v = match crate::model::controllability::check_vertex(r.index, &[], &matrix(&r.a), &matrix(&r.b)) {
             Ok(v) => v,
             Err(e) => {
                 out.push(format!("rule {}: the controllability test failed: {e}", r.index));
