@@ -34,7 +34,7 @@ pub struct OnlineStats {
     pub fallbacks: usize,
     /// Steps where the interior-point answer failed verification and Clarabel re-solved.
     pub retries: usize,
-    /// Wall time of each online solve (s).
+    /// Wall time of each online solve, with the checks of its answers (s).
     pub solve_times_s: Vec<f64>,
     /// Interior-point iterations of each online solve.
     pub iterations: Vec<u32>,
@@ -458,6 +458,35 @@ impl Controller {
         self.evaluate_with(env, refs, state, Some(solver))
     }
 
+    /// One online MPC step that passed its independent check (theory.md §7), or `None`:
+    /// the warm-started interior-point solver first; if a warm-started answer fails the
+    /// check, once more from a cold start, then the simulation's solver. Each answer is
+    /// checked once; the recorded time includes the checks.
+    fn verified_step(&mut self, x: &[f64], h: &[f64], solver: &dyn SdpSolver) -> Option<OnlineStep> {
+        let (mpc, checker) = self.online.as_ref()?;
+        let passed = |s: Result<OnlineStep>| s.ok().filter(|s| checker.check_step(h, s).passed);
+        let start = Instant::now();
+        let step = match &self.online_solver {
+            None => passed(mpc.step(x, h, solver)),
+            Some(fast) => {
+                let mut step = passed(mpc.step(x, h, fast));
+                if step.is_none() && fast.answered_warm() {
+                    fast.forget();
+                    step = passed(mpc.step(x, h, fast));
+                }
+                if step.is_none() {
+                    fast.forget();
+                    self.stats.retries += 1;
+                    step = passed(mpc.step(x, h, solver));
+                }
+                step
+            }
+        };
+        self.stats.solves += 1;
+        self.stats.solve_times_s.push(start.elapsed().as_secs_f64());
+        step
+    }
+
     fn evaluate_with(
         &mut self,
         env: &[f64],
@@ -475,31 +504,9 @@ impl Controller {
         let mut u = vec![0.0; m];
         let mut fallback = false;
         let mut fixed = true;
-        if let (Some((mpc, checker)), Some(solver)) = (&self.online, solver) {
-            let start = Instant::now();
-            // The warm-started interior-point solver first; if a warm-started answer fails
-            // verification, once more from a cold start, then the simulation's solver.
-            let step = match &self.online_solver {
-                None => mpc.step(&x, &h, solver),
-                Some(fast) => {
-                    let ok = |s: &Result<OnlineStep>| s.as_ref().is_ok_and(|s| checker.check_step(&h, s).passed);
-                    let mut step = mpc.step(&x, &h, fast);
-                    if !ok(&step) && fast.answered_warm() {
-                        fast.forget();
-                        step = mpc.step(&x, &h, fast);
-                    }
-                    if !ok(&step) {
-                        fast.forget();
-                        self.stats.retries += 1;
-                        step = mpc.step(&x, &h, solver);
-                    }
-                    step
-                }
-            };
-            self.stats.solves += 1;
-            self.stats.solve_times_s.push(start.elapsed().as_secs_f64());
-            match step {
-                Ok(s) if checker.check_step(&h, &s).passed => {
+        if let Some(solver) = solver.filter(|_| self.online.is_some()) {
+            match self.verified_step(&x, &h, solver) {
+                Some(s) => {
                     self.stats.iterations.push(s.iterations);
                     u.copy_from_slice(&s.u);
                     if !s.gains.is_empty() {
@@ -507,7 +514,7 @@ impl Controller {
                     }
                     fixed = false;
                 }
-                _ => {
+                None => {
                     self.stats.fallbacks += 1;
                     fallback = true;
                 }

@@ -584,27 +584,57 @@ impl<'a> Loop<'a> {
     /// Discrete controllers due at `t` sample, compute and hold (ZOH); then their ξ advances
     /// (unless anti-windup holds it). Returns whether an online MPC step fell back.
     fn sample_due(&mut self, t: f64, y: &[f64], sampling: &mut Sampling) -> bool {
+        let due: Vec<bool> = sampling
+            .next
+            .iter()
+            .map(|n| n.is_some_and(|(k, p)| (k as f64 * p - t).abs() < TIME_EPS))
+            .collect();
+        if !due.contains(&true) {
+            return false;
+        }
+        self.fill_env(y);
         let mut fallback = false;
-        for ci in 0..self.ctrls.len() {
-            let Some((k, p)) = sampling.next[ci] else { continue };
-            if (k as f64 * p - t).abs() >= TIME_EPS {
-                continue;
-            }
-            self.fill_env(y);
-            let xi = self.ctrls[ci].state.clone();
-            let e = self.ctrls[ci].evaluate(&self.env, &self.refs, &xi, self.solver);
+        for (ci, e) in self.evaluate_due(&due) {
             for (kk, &i) in self.ctrls[ci].inputs.iter().enumerate() {
                 self.held[i] = e.u[kk];
             }
             fallback |= e.fallback;
-            let (env, refs) = (self.env.clone(), self.refs.clone());
             let hold = self.anti_windup && (e.clamped || self.saturated(&self.held, &self.ctrls[ci].inputs));
-            self.ctrls[ci].advance(&env, &refs, &e.u, hold);
+            self.ctrls[ci].advance(&self.env, &self.refs, &e.u, hold);
             sampling.last_eval[ci] = Some(e);
             sampling.count[ci] += 1;
-            sampling.next[ci] = Some((k + 1, p));
+            sampling.next[ci] = sampling.next[ci].map(|(k, p)| (k + 1, p));
         }
         fallback
+    }
+
+    /// The commands of the due controllers, in order, all at the current environment: a
+    /// controller's evaluation reads only the environment, the references and its own state.
+    /// Two or more online MPC steps run in parallel (independent CPU-bound solves, each with
+    /// its own problem, solver state and statistics), so the run is the same either way.
+    fn evaluate_due(&mut self, due: &[bool]) -> Vec<(usize, Evaluation)> {
+        use rayon::prelude::*;
+        let (env, refs, solver) = (&self.env, &self.refs, self.solver);
+        let eval = |(ci, c): (usize, &mut Controller)| {
+            let xi = c.state.clone();
+            (ci, c.evaluate(env, refs, &xi, solver))
+        };
+        let online = self.ctrls.iter().zip(due).filter(|(c, d)| **d && c.is_online()).count();
+        if online >= 2 {
+            self.ctrls
+                .par_iter_mut()
+                .enumerate()
+                .filter(|(ci, _)| due[*ci])
+                .map(eval)
+                .collect()
+        } else {
+            self.ctrls
+                .iter_mut()
+                .enumerate()
+                .filter(|(ci, _)| due[*ci])
+                .map(eval)
+                .collect()
+        }
     }
 
     /// One row of the time series: time, plant states and derived signals, references,

@@ -163,7 +163,8 @@ pub struct SimulateArgs {
     /// cmd.U, ...) in signals.svg, one panel each (needs -o).
     #[arg(long, value_name = "NAME,...", value_delimiter = ',')]
     pub signals: Vec<String>,
-    /// Worker threads, one run each (default: all cores).
+    /// Worker threads: one run each, and the online MPC steps due at the same sample
+    /// (default: all cores); the results do not depend on it.
     #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
 }
