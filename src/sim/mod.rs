@@ -87,6 +87,9 @@ pub struct ControllerSummary {
     pub mpc_solve_time_max_s: Option<f64>,
     /// Median interior-point iterations per online solve.
     pub mpc_iterations_median: Option<u32>,
+    /// Interior-point iterations of all online solves that were applied (machine-independent:
+    /// compare solver changes with it, not with the times).
+    pub mpc_iterations_total: u64,
 }
 
 /// Everything about one scenario.
@@ -901,6 +904,7 @@ fn summary(c: &Controller, samples: usize) -> ControllerSummary {
         mpc_solve_time_median_s: median(solve_times_s),
         mpc_solve_time_max_s: solve_times_s.iter().copied().reduce(f64::max),
         mpc_iterations_median: it.get(it.len() / 2).copied(),
+        mpc_iterations_total: it.iter().map(|&k| u64::from(k)).sum(),
     }
 }
 

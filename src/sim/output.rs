@@ -130,11 +130,12 @@ fn run_lines(r: &SimReport, run: &super::RunOutput) -> String {
         if c.online {
             let _ = write!(
                 line,
-                "; online MPC {} solves, median {} ms, max {} ms, median {} iterations, {} re-solved by Clarabel, {} fallbacks",
+                "; online MPC {} solves, median {} ms, max {} ms, median {} iterations ({} in all), {} re-solved by Clarabel, {} fallbacks",
                 c.mpc_solves,
                 fmt_opt(c.mpc_solve_time_median_s.map(|v| v * 1e3), 2),
                 fmt_opt(c.mpc_solve_time_max_s.map(|v| v * 1e3), 2),
                 c.mpc_iterations_median.map_or("-".into(), |v| v.to_string()),
+                c.mpc_iterations_total,
                 c.mpc_retries,
                 c.mpc_fallbacks
             );
