@@ -673,18 +673,22 @@ online = true
     };
     let (one, two) = (run_on(1), run_on(2));
     let (a, b) = (&one.runs[0], &two.runs[0]);
-    for c in &b.controllers {
+    for (c, c1) in b.controllers.iter().zip(&a.controllers) {
         assert_eq!(
             (c.mpc_solves, c.mpc_retries, c.mpc_fallbacks),
             (21, 0, 0),
             "{}",
             c.design
         );
+        // every solve took at least one iteration, and the same ones on either pool
+        assert!(c.mpc_iterations_total >= 21, "{}: {}", c.design, c.mpc_iterations_total);
+        assert_eq!(c.mpc_iterations_total, c1.mpc_iterations_total, "{}", c.design);
     }
     assert_eq!(a.columns, b.columns);
     assert_eq!(a.rows, b.rows, "the time series differ between one thread and two");
     // Each loop's commands reach its own plant: loop a runs as it does alone (one online
-    // controller, evaluated without the parallel path), and loop b brings q from -0.5 to within 0.1 of 0.
+    // controller, evaluated without the parallel path), and loop b brings q from -0.5 to
+    // within 0.1 of 0.
     let (p_both, p_alone) = (col(b, "p"), col(&two.runs[1], "p"));
     let worst = p_both
         .iter()
