@@ -154,14 +154,14 @@ impl SchurFactor {
     }
 
     /// `x` with `M x ≈ b`, refined against M itself. With an unshifted factor at most two
-    /// steps of iterative refinement reach round-off (none when the first residual is there). A shifted factor (M numerically indefinite) is
-    /// off by the shift in M's smallest eigenvalues, where refinement converges at
-    /// `shift / (λ + shift)` per step: on `minimal_discrete`'s PDLF design two steps left
-    /// `|M x − b|` at 2e-6 |b|, which went straight into the dual residual (1e-6 where 1e-8
-    /// is asked for). There, when `enough` is given, the factor preconditions conjugate
-    /// gradients instead, until the residual is below `enough` or M's round-off (at most 30
-    /// steps). It keeps the best iterate, since a numerically indefinite M can make the
-    /// method stall or break down.
+    /// steps of iterative refinement reach round-off (none when the first residual is
+    /// there). A shifted factor (M numerically indefinite) is off by the shift in M's
+    /// smallest eigenvalues, where refinement converges at `shift / (λ + shift)` per step:
+    /// on `minimal_discrete`'s PDLF design two steps left `|M x − b|` at 2e-6 |b|, which went
+    /// straight into the dual residual (1e-6 where 1e-8 is asked for). There, when `enough`
+    /// is given, the factor preconditions conjugate gradients instead, until the residual is
+    /// below `enough` or M's round-off (at most 30 steps). It keeps the best iterate, since a
+    /// numerically indefinite M can make the method stall or break down.
     pub fn solve_refined(&self, b: &[f64], enough: Option<f64>) -> Vec<f64> {
         let mut x = b.to_vec();
         self.solve(&mut x);
@@ -173,7 +173,8 @@ impl SchurFactor {
         let Some(enough) = enough.filter(|_| self.shifted) else {
             // A residual already at the round-off of M's products cannot be refined: stop.
             // Measured: 519 iterations over the 34 shipped designs against 524 (none took
-            // more), and the online attitude step 10–15 % faster (docs/benchmarks.md).
+            // more), the online attitude step 10–15 % faster, but 39 against 37 on the 64-rule
+            // model; other constants than 8 change counts chaotically (docs/benchmarks.md).
             let floor = 8.0 * f64::EPSILON * (self.n as f64) * self.top();
             for _ in 0..2 {
                 let mut r = residual(&x);
