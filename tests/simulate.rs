@@ -619,18 +619,14 @@ fn the_stiff_pendulum_loop_is_bounded_and_matches_a_tight_reference() {
 /// pool has two threads; the run must be the same as on one thread, bit for bit.
 #[test]
 fn online_steps_due_together_give_the_same_run_on_one_thread_or_two() {
-    let two_loops = r#"
-[signals]
-states = ["p", "v", "q", "w"]
-inputs = ["u", "f"]
-[subsystems.a]
-time = "discrete"
-period = 0.1
-discretization = "zoh"
-states = ["p", "v"]
-inputs = ["u"]
-A = [[0, 1], [0, 0]]
-B = [[0], [1]]
+    // DI's double integrator with MPC's design m, next to a second, decoupled loop
+    let design_m = &MPC[..MPC.find("[scenarios.s]").unwrap()];
+    let signals = "states = [\"p\", \"v\"]\ninputs = [\"u\"]";
+    assert!(DI.contains(signals));
+    let widened = "states = [\"p\", \"v\", \"q\", \"w\"]\ninputs = [\"u\", \"f\"]";
+    let two_loops = DI.replacen(signals, widened, 1)
+        + design_m
+        + r#"
 [subsystems.b]
 time = "discrete"
 period = 0.1
@@ -639,13 +635,6 @@ states = ["q", "w"]
 inputs = ["f"]
 A = [[0, 1], [0, -0.5]]
 B = [[0], [2]]
-[designs.ma]
-subsystem = "a"
-theorem = "feng-mpc"
-x0 = [1, 0]
-Q = [1, 1]
-R = [1]
-input_bounds = [[-2, 2]]
 [designs.mb]
 subsystem = "b"
 theorem = "feng-mpc"
@@ -654,19 +643,19 @@ Q = [2, 1]
 R = [1]
 [scenarios.s]
 duration = 2
-plant = ["a", "b"]
+plant = ["di", "b"]
 initial = { p = 1, q = -0.5 }
 references = { p = [[1, 0.5]] }
 [[scenarios.s.runs]]
 label = "online"
-designs = ["ma", "mb"]
+designs = ["m", "mb"]
 online = true
 [[scenarios.s.runs]]
-label = "a alone"
-designs = ["ma"]
+label = "m alone"
+designs = ["m"]
 online = true
 "#;
-    let spec = load(two_loops);
+    let spec = load(&two_loops);
     let run_on = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| sim::simulate(&spec, &spec.scenarios[0], &ClarabelSolver::default()).unwrap())
@@ -686,7 +675,7 @@ online = true
     }
     assert_eq!(a.columns, b.columns);
     assert_eq!(a.rows, b.rows, "the time series differ between one thread and two");
-    // Each loop's commands reach its own plant: loop a runs as it does alone (one online
+    // Each loop's commands reach its own plant: loop m runs as it does alone (one online
     // controller, evaluated without the parallel path), and loop b brings q from -0.5 to
     // within 0.1 of 0.
     let (p_both, p_alone) = (col(b, "p"), col(&two.runs[1], "p"));
@@ -695,7 +684,7 @@ online = true
         .zip(&p_alone)
         .map(|(x, y)| (x - y).abs())
         .fold(0.0, f64::max);
-    assert!(worst < 1e-6, "loop a differs from its run alone by {worst}");
+    assert!(worst < 1e-6, "loop m differs from its run alone by {worst}");
     assert!((p_both.last().unwrap() - 0.5).abs() < 0.05);
     let q = col(b, "q");
     assert!(q.last().unwrap().abs() < 0.1, "q ends at {:?}", q.last());
