@@ -38,7 +38,12 @@ fn synth_quad_writes_results_and_exits_0() {
         .stdout(predicate::str::contains("certified for steps of phi up to"))
         .stdout(predicate::str::contains(
             "assumes: holds while premise Omega_r = Omega_r stays in [-4, 4]",
-        ));
+        ))
+        // a decay search's failing end is where no certificate was verified, not a proof
+        .stdout(predicate::str::contains("verified, no verified certificate at 0."))
+        .stdout(predicate::str::contains("(not a proof of infeasibility)"))
+        .stdout(predicate::str::contains("largest verified decay rate 2.4253 ("))
+        .stdout(predicate::str::contains("smallest feasible").not());
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     // Every verified design states what it proves on the nonlinear plant, at both levels of
     // verification.

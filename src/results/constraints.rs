@@ -40,7 +40,9 @@ pub struct StepInfo {
 pub struct AlphaSearch {
     /// The largest verified decay rate found.
     pub alpha: f64,
-    /// `[feasible, infeasible]` at the end of the bisection.
+    /// `[verified, no verified certificate]` at the end of the bisection: the larger rate
+    /// failed (the solver found no certificate or it failed verification), which does not
+    /// prove the conditions infeasible there.
     pub bracket: [f64; 2],
     /// Solves the bisection took.
     pub solves: usize,

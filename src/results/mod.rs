@@ -307,7 +307,9 @@ pub struct DecayInfo {
     #[serde(with = "crate::json::nan_as_null")]
     #[schemars(with = "Option<f64>")]
     pub alpha: f64,
-    /// Bisection bracket [infeasible, feasible] when decay_search = true.
+    /// Bisection bracket `[no verified certificate, verified]` when decay_search = true:
+    /// the smaller λ failed (no certificate, or one that failed verification), which does
+    /// not prove the conditions infeasible there.
     pub search_bracket: Option<[f64; 2]>,
     /// Solves the bisection took (decay_search only).
     pub search_solves: Option<usize>,

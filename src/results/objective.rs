@@ -23,7 +23,7 @@ pub fn objective_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
 
 /// A Theorem 4 design's settings and search against its certificate: `settings.alpha` is the
 /// rate its λ gives (`−ln λ / (2T)`, theory.md §6), `settings.common_q` says whether the
-/// certificate has one Q, and a decay search's bracket `[infeasible, feasible]` ends at λ.
+/// certificate has one Q, and a decay search's bracket `[no verified certificate, verified]` ends at λ.
 fn pdlf_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
     let Lyapunov::Pdlf { q, lambda, .. } = &claim.lyapunov else {
         return Vec::new();
@@ -50,7 +50,7 @@ fn pdlf_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
         && !(hi == *lambda && lo < hi)
     {
         out.push(format!(
-            "decay.search_bracket [{lo}, {hi}] does not end at the certificate's lambda {lambda} (expected [infeasible, feasible])"
+            "decay.search_bracket [{lo}, {hi}] does not end at the certificate's lambda {lambda} (expected [no verified certificate, verified])"
         ));
     }
     out

@@ -144,8 +144,8 @@ fn decay_and_mpc(d: &DesignResult) -> String {
             dc.alpha,
             match (dc.search_bracket, dc.search_solves) {
                 (Some(b), Some(n)) => format!(
-                    "; smallest feasible lambda in ({:.4}, {:.4}] after {n} solves",
-                    b[0], b[1]
+                    "; bisection ({n} solves): lambda {:.4} verified, no verified certificate at {:.4} (not a proof of infeasibility)",
+                    b[1], b[0]
                 ),
                 _ => String::new(),
             }
@@ -197,8 +197,8 @@ fn constraints(c: &tsfc::results::ConstraintsInfo) -> String {
     }
     if let Some(a) = &c.decay_search {
         parts.push(format!(
-            "largest verified decay rate {:.4} (bracket [{:.4}, {:.4}], {} solves)",
-            a.alpha, a.bracket[0], a.bracket[1], a.solves
+            "largest verified decay rate {:.4} ({} solves; no verified certificate at {:.4}, not a proof of infeasibility)",
+            a.alpha, a.solves, a.bracket[1]
         ));
     }
     parts.join("; ")
