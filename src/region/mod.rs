@@ -452,11 +452,22 @@ fn levels(
         let level = if spread > 0.0 { Some(room * room / spread) } else { None };
         let label = format!(
             "input {} in [{}, {}] around {} ({})",
-            inp.inputs[l.input], l.lo, l.hi, l.feedforward, l.source
+            inp.inputs[l.input],
+            l.lo,
+            l.hi,
+            six_decimals(l.feedforward),
+            l.source
         );
         out.push((label, level, LevelMethod::InputLimit));
     }
     out
+}
+
+/// A label's number to six decimals without trailing zeros (a feedforward such as m g is
+/// computed, and its full precision only clutters the label).
+fn six_decimals(v: f64) -> String {
+    let s = format!("{v:.6}");
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 fn min_level(ls: &[(String, Option<f64>, LevelMethod)]) -> (Option<f64>, Option<String>) {

@@ -169,3 +169,13 @@ fn an_unbounded_set_is_summarized_as_every_initial_error() {
             .starts_with("certified for no state whose step is an equilibrium")
     );
 }
+
+/// A computed feedforward (m g) is labelled to six decimals, without trailing zeros.
+#[test]
+fn label_numbers_have_six_decimals_at_most() {
+    assert_eq!(six_decimals(5.4419378698224845), "5.441938");
+    assert_eq!(six_decimals(4.76766), "4.76766");
+    assert_eq!(six_decimals(10.0), "10");
+    assert_eq!(six_decimals(0.0), "0");
+    assert_eq!(six_decimals(-2.5), "-2.5");
+}

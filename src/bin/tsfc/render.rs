@@ -175,10 +175,10 @@ fn constraints(c: &tsfc::results::ConstraintsInfo) -> String {
         .input_bounds
         .iter()
         .map(|b| {
-            format!(
-                "{} in [{}, {}] around {}",
-                b.input, b.bounds[0], b.bounds[1], b.feedforward
-            )
+            // the feedforward to six decimals (m g is computed), as the region's label
+            let ff = format!("{:.6}", b.feedforward);
+            let ff = ff.trim_end_matches('0').trim_end_matches('.');
+            format!("{} in [{}, {}] around {ff}", b.input, b.bounds[0], b.bounds[1])
         })
         .collect();
     if !c.faces.is_empty() {
