@@ -464,8 +464,8 @@ fn levels(
 }
 
 /// A label's number to six decimals without trailing zeros (a feedforward such as m g is
-/// computed, and its full precision only clutters the label).
-fn six_decimals(v: f64) -> String {
+/// computed, and its full precision only clutters the label); `synth`'s output uses it too.
+pub fn six_decimals(v: f64) -> String {
     let s = format!("{v:.6}");
     s.trim_end_matches('0').trim_end_matches('.').to_string()
 }

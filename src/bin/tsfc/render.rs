@@ -175,10 +175,13 @@ fn constraints(c: &tsfc::results::ConstraintsInfo) -> String {
         .input_bounds
         .iter()
         .map(|b| {
-            // the feedforward to six decimals (m g is computed), as the region's label
-            let ff = format!("{:.6}", b.feedforward);
-            let ff = ff.trim_end_matches('0').trim_end_matches('.');
-            format!("{} in [{}, {}] around {ff}", b.input, b.bounds[0], b.bounds[1])
+            format!(
+                "{} in [{}, {}] around {}",
+                b.input,
+                b.bounds[0],
+                b.bounds[1],
+                tsfc::region::six_decimals(b.feedforward)
+            )
         })
         .collect();
     if !c.faces.is_empty() {

@@ -103,6 +103,12 @@ impl SchurFactor {
         self.shifted
     }
 
+    /// The round-off of M's products at `x`, `8 n ε max M_ii ‖x‖`: a residual below it
+    /// cannot be refined (see [`SchurFactor::solve_refined`]).
+    pub fn round_off_floor(&self, x: &[f64]) -> f64 {
+        8.0 * f64::EPSILON * (self.n as f64) * self.top() * dot(x, x).sqrt()
+    }
+
     /// The largest diagonal entry of M.
     pub fn top(&self) -> f64 {
         (0..self.n)
@@ -175,10 +181,9 @@ impl SchurFactor {
             // Measured: 519 iterations over the 34 shipped designs against 524 (none took
             // more), the online attitude step 10–15 % faster, but 39 against 37 on the 64-rule
             // model; other constants than 8 change counts chaotically (docs/benchmarks.md).
-            let floor = 8.0 * f64::EPSILON * (self.n as f64) * self.top();
             for _ in 0..2 {
                 let mut r = residual(&x);
-                if dot(&r, &r).sqrt() <= floor * dot(&x, &x).sqrt() {
+                if dot(&r, &r).sqrt() <= self.round_off_floor(&x) {
                     break;
                 }
                 self.solve(&mut r);
@@ -750,7 +755,7 @@ mod tests {
         // forward error, cond(M) ε ≈ 1e-5)
         assert!(sf.factor(0.0));
         let x = sf.solve_refined(&b, Some(0.0));
-        let floor = 8.0 * f64::EPSILON * n as f64 * sf.top() * x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        let floor = sf.round_off_floor(&x);
         assert!(residual(&m, &x) <= floor, "{:e} vs {floor:e}", residual(&m, &x));
         // an indefinite M (one eigenvalue −1e-6) factored with a shift: no worse than the
         // shifted solve itself
