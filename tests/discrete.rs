@@ -479,8 +479,9 @@ fn tuan_relaxation_contains_tanaka_wang_for_theorem4() {
 
 /// The warm-started interior-point solver on the quad's online attitude MPC along a
 /// sequence of nearby states (as in a simulation): every step verified, the optimal cost γ
-/// equal to Clarabel's (γ is the unique part of the answer, theory.md §7), and after the
-/// first step the warm starts take fewer iterations than the cold one.
+/// within 1e-6 of a certified lower bound on the optimum (theory.md §13) and close to
+/// Clarabel's (γ is the unique part of the answer, theory.md §7), and after the first step
+/// the warm starts take fewer iterations than the cold one.
 #[test]
 fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
     let s = spec::load(Path::new("specs/quad.toml")).unwrap();
@@ -489,7 +490,8 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
     let TheoremSpec::FengMpc(m) = &d.theorem else { panic!() };
     let online = OnlineMpc::new(model, m).unwrap();
     let clarabel = ClarabelSolver::default();
-    let warm = tsfc::lmi::ipm::WarmStarted::default();
+    let mut warm = tsfc::lmi::ipm::WarmStarted::default();
+    warm.solver.propose_dual = true;
     let r = model.rules.len();
     let mut iterations = Vec::new();
     for k in 0..12 {
@@ -513,9 +515,17 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
             ca.failures,
             cb.failures
         );
-        // The interior-point answer (S ≻ 0 at every iterate, F(y) − S at round-off once a
-        // full primal step was taken) is never below Clarabel's γ; it agrees to 1e-4 (measured up to 6e-5: it often ends "almost
-        // solved", when the dual residual stalls near the optimum, see lmi::ipm).
+        // The interior-point γ is that of a verified point, so above the optimum, and the
+        // certified bound below it: measured 0.9e-7 to 3.6e-7 apart.
+        let lb = b.gamma_lower_bound.expect("a certified lower bound");
+        assert!(
+            lb <= b.gamma && b.gamma - lb <= 1e-6 * b.gamma,
+            "step {k}: gamma {} (ipm), certified lower bound {lb}",
+            b.gamma
+        );
+        // Clarabel's γ is 0.6e-5 to 5.5e-5 *below* that bound: its point violates the cost
+        // LMI of rule 2 by 3e-10 to 2.4e-9 relative, and γ is that sensitive to it. So the two
+        // agree to 1e-4 only, with the interior-point γ the higher.
         assert!(
             b.gamma >= a.gamma * (1.0 - 1e-6) && b.gamma <= a.gamma * (1.0 + 1e-4),
             "step {k}: gamma {} (Clarabel) vs {} (ipm)",

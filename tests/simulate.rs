@@ -214,6 +214,7 @@ impl SdpSolver for FlakySolver {
                 objective: f64::NAN,
                 iterations: 0,
                 solve_time_s: 0.0,
+                dual: None,
             });
         }
         ClarabelSolver::default().solve(p)

@@ -206,6 +206,61 @@ fn interior_point_solver_agrees_with_clarabel_on_the_quad_designs() {
     assert!(compared >= 15, "only {compared} objectives compared");
 }
 
+/// tsfc-ipm asked for a dual point on every solve, each checked by `lmi::dual` from the
+/// problem itself: (objective, bound for points no larger than the answer) per solved run.
+struct Certifying {
+    ipm: tsfc::lmi::ipm::InteriorPointSolver,
+    seen: std::sync::Mutex<Vec<(f64, Option<f64>)>>,
+}
+
+impl tsfc::lmi::SdpSolver for Certifying {
+    fn name(&self) -> &str {
+        "certifying tsfc-ipm"
+    }
+    fn factorization(&self) -> tsfc::lmi::Factorization {
+        tsfc::lmi::Factorization::DenseSchur
+    }
+    fn solve(&self, p: &tsfc::lmi::LmiProblem) -> tsfc::Result<tsfc::lmi::SdpSolution> {
+        let sol = self.ipm.solve(p)?;
+        if sol.status == SolverStatus::Solved {
+            let norm = sol.x.iter().map(|v| v * v).sum::<f64>().sqrt();
+            let bound = sol.dual.as_ref().and_then(|z| tsfc::lmi::dual::lower_bound(p, z).ok());
+            self.seen
+                .lock()
+                .unwrap()
+                .push((sol.objective, bound.map(|b| b.within(norm))));
+        }
+        Ok(sol)
+    }
+}
+
+/// Every solve of the quad designs that tsfc-ipm reports solved comes with a dual point
+/// that certifies its objective optimal to 1e-5 (relative; measured: median 2e-8, at most
+/// 4e-6), and the bound is never above the objective of a point that verified (weak
+/// duality, which a wrongly scaled or mis-ordered dual would break).
+#[test]
+fn solved_interior_point_answers_carry_a_certified_optimality_bound() {
+    let s = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let solver = Certifying {
+        ipm: tsfc::lmi::ipm::InteriorPointSolver {
+            propose_dual: true,
+            ..Default::default()
+        },
+        seen: Default::default(),
+    };
+    synth::run(&s, &[], &solver).unwrap();
+    let seen = solver.seen.into_inner().unwrap();
+    assert!(seen.len() >= 40, "only {} solved runs", seen.len());
+    for (objective, bound) in seen {
+        let lb = bound.unwrap_or_else(|| panic!("objective {objective}: no certified bound"));
+        let scale = objective.abs().max(1.0);
+        assert!(
+            lb <= objective + 1e-9 * scale && objective - lb <= 1e-5 * scale,
+            "objective {objective}, certified lower bound {lb}"
+        );
+    }
+}
+
 /// Two PDLF designs whose last iterations used to leave the dual residual at 1e-7 (the
 /// Schur matrix numerically indefinite, its shifted factor refined too little): tsfc-ipm
 /// now meets its full tolerances on them (solved, not almost-solved) and agrees with
@@ -250,6 +305,7 @@ impl tsfc::lmi::SdpSolver for GarbageFirst {
             objective: 0.0,
             iterations: 1,
             solve_time_s: 0.0,
+            dual: None,
         })
     }
     fn fallback(&self) -> Option<&dyn tsfc::lmi::SdpSolver> {

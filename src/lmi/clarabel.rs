@@ -141,6 +141,7 @@ impl SdpSolver for ClarabelSolver {
             objective: s.obj_val,
             iterations: s.iterations,
             solve_time_s: s.solve_time,
+            dual: None,
         })
     }
 }

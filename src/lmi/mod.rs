@@ -3,6 +3,7 @@
 //! adapter in [`clarabel`]) solves it. Nothing here names solver types.
 pub mod auto;
 pub mod clarabel;
+pub mod dual;
 pub mod export;
 mod expr;
 pub mod ipm;
@@ -306,6 +307,10 @@ pub struct SdpSolution {
     pub iterations: u32,
     /// Wall time (s).
     pub solve_time_s: f64,
+    /// A dual point the solver proposes (one matrix per constraint, in
+    /// [`LmiProblem::constraints`] order), to be checked by [`dual::lower_bound`]; `None`
+    /// when the solver was not asked for one or found none.
+    pub dual: Option<Vec<Mat<f64>>>,
 }
 
 /// How a solver factors its Newton (KKT) systems, recorded in the results file.

@@ -11,6 +11,7 @@
 use super::{BlockRows, BuiltProblem, Certificate, Condition, Definiteness, Lyapunov, RequiredLmi, fro};
 use crate::error::{Result, TsfcError};
 use crate::linalg::{from_rows, inverse_spd, right_solve_spd, sym_sqrt};
+use crate::lmi::dual::lower_bound;
 use crate::lmi::{AffineMat, LmiProblem, SdpSolver, SolverStatus, VarId};
 use crate::model::TsModel;
 use crate::spec::MpcSpec;
@@ -380,6 +381,11 @@ pub struct OnlineStep {
     pub u: Vec<f64>,
     /// The cost bound γ.
     pub gamma: f64,
+    /// A certified lower bound on the optimal γ of this step (docs/theory.md §13), when the
+    /// solver proposed a dual point and it passed [`crate::lmi::dual::lower_bound`]: no
+    /// feasible point of the step's problem with norm up to the answer's has a lower cost.
+    /// `γ − gamma_lower_bound` bounds how far γ is from the optimum.
+    pub gamma_lower_bound: Option<f64>,
     /// The gains `K_j`.
     pub gains: Vec<Mat<f64>>,
     /// `x/‖x‖`, the state the problem was solved at.
@@ -470,6 +476,7 @@ impl OnlineMpc {
             return Ok(OnlineStep {
                 u: vec![0.0; m],
                 gamma: 0.0,
+                gamma_lower_bound: Some(0.0),
                 gains: Vec::new(),
                 x_normalized: vec![0.0; n],
                 u_normalized: vec![0.0; m],
@@ -538,9 +545,15 @@ impl OnlineMpc {
             .iter()
             .map(|y| right_solve_spd((p.value(*y, &sol.x) * faer::Scale(-1.0)).as_ref(), xs.as_ref()))
             .collect();
+        let gamma_lower_bound = sol
+            .dual
+            .as_ref()
+            .and_then(|z| lower_bound(&p, z).ok())
+            .map(|b| b.within(sol.x.iter().map(|v| v * v).sum::<f64>().sqrt()) * s * s);
         Ok(OnlineStep {
             u,
             gamma: gamma_h * s * s,
+            gamma_lower_bound,
             gains: gains.unwrap_or_default(),
             x_normalized: (0..n).map(|i| xh[(i, 0)]).collect(),
             u_normalized: (0..m).map(|k| uh[(k, 0)]).collect(),

@@ -20,6 +20,7 @@ impl SdpSolver for ClaimsInfeasible {
             objective: f64::NAN,
             iterations: 1,
             solve_time_s: 0.0,
+            dual: None,
         })
     }
     fn fallback(&self) -> Option<&dyn SdpSolver> {

@@ -20,6 +20,7 @@
 //! definite for an interior iterate.
 mod arrow;
 mod dense;
+mod dual;
 
 use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use crate::error::Result;
@@ -47,6 +48,9 @@ pub struct InteriorPointSolver {
     /// Relative size of `Σ⟨F_k, Z⟩` against the dual objective below which `Z` is taken as a
     /// certificate that the LMIs have no solution.
     pub tol_infeasible: f64,
+    /// Also propose a dual point ([`SdpSolution::dual`]) for a certified lower bound on the
+    /// optimum ([`crate::lmi::dual::lower_bound`]). Costs about one more iteration.
+    pub propose_dual: bool,
 }
 
 impl Default for InteriorPointSolver {
@@ -57,6 +61,7 @@ impl Default for InteriorPointSolver {
             tol_feas: 1e-8,
             tol_reduced: 1e-6,
             tol_infeasible: 1e-8,
+            propose_dual: false,
         }
     }
 }
@@ -75,6 +80,8 @@ const BLOCK_DATA_CAP: f64 = 1e5;
 /// 16 bits and places in the block 32 (F_0 alone of a block with 2¹⁶ rows would take 34 GB).
 struct Block {
     n: usize,
+    /// The factor [`Block::capped`] scaled the constraint's data by (1 when it did not).
+    scale: f64,
     f0: Vec<f64>,
     vars: Vec<usize>,
     arrows: Arrows,
@@ -88,6 +95,7 @@ impl Block {
         let f0 = (0..n * n).map(|i| sym(c0, i % n, i / n)).collect();
         let mut b = Block {
             n,
+            scale: 1.0,
             f0,
             vars: Vec::new(),
             arrows: Arrows::new(n),
@@ -131,6 +139,7 @@ impl Block {
             let k = BLOCK_DATA_CAP / top;
             self.f0.iter_mut().for_each(|v| *v *= k);
             self.arrows.scale(k);
+            self.scale = k;
         }
         self
     }
@@ -193,6 +202,8 @@ struct Run {
     /// The first iterate whose relative gap fell below [`WARM_GAP`] (a well-centred point
     /// that a slightly different problem can start from).
     saved: Option<Iterate>,
+    /// The last dual iterates, when [`InteriorPointSolver::propose_dual`] is set.
+    duals: Vec<dual::Candidate>,
 }
 
 /// Relative gap of the iterate saved for warm starts: early enough on the central path to
@@ -268,6 +279,10 @@ impl InteriorPointSolver {
         let start = start.filter(|it| it.fits(&blocks, problem.n_scalars()));
         let run = self.run(&blocks, &c, problem.n_scalars(), start);
         let objective = dot(&c, &run.y);
+        let converged = matches!(run.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        let dual = (self.propose_dual && converged)
+            .then(|| dual::proposed(&blocks, problem.n_scalars(), &run.duals))
+            .flatten();
         (
             SdpSolution {
                 status: run.status,
@@ -275,18 +290,35 @@ impl InteriorPointSolver {
                 objective,
                 iterations: run.iterations,
                 solve_time_s: t0.elapsed().as_secs_f64(),
+                dual,
             },
             run.saved,
         )
     }
 
     fn run(&self, blocks: &[&Block], c: &[f64], nvar: usize, start: Option<&Iterate>) -> Run {
+        let mut duals = Vec::new();
+        let mut run = self.iterate(blocks, c, nvar, start, &mut duals);
+        run.duals = duals;
+        run
+    }
+
+    /// The method's iterations; keeps the last dual iterates in `duals` when asked to.
+    fn iterate(
+        &self,
+        blocks: &[&Block],
+        c: &[f64],
+        nvar: usize,
+        start: Option<&Iterate>,
+        duals: &mut Vec<dual::Candidate>,
+    ) -> Run {
         let total: usize = blocks.iter().map(|b| b.n).sum();
         let done = |status, y, iterations, saved| Run {
             status,
             y,
             iterations,
             saved,
+            duals: Vec::new(),
         };
         if total == 0 {
             return done(SolverStatus::Solved, vec![0.0; nvar], 0, None);
@@ -302,6 +334,9 @@ impl InteriorPointSolver {
         let mut pinf_progress = (0u32, f64::INFINITY);
         for iter in 0..self.max_iter {
             let ms = Measures::at(blocks, c, &y, &s, &z, scales);
+            if self.propose_dual && ms.relgap < WARM_GAP {
+                dual::keep(duals, &z, &ms.rp, ms.dobj);
+            }
             if saved.is_none() && ms.relgap < WARM_GAP && ms.pinf < WARM_GAP && ms.dinf < WARM_GAP {
                 saved = Some(Iterate {
                     y: y.clone(),
@@ -872,6 +907,47 @@ mod tests {
         let sol = InteriorPointSolver::default().solve(&tiny()).unwrap();
         assert_eq!(sol.status, SolverStatus::Solved);
         assert!((sol.x[0] - 1.0).abs() < 1e-7, "t = {}", sol.x[0]);
+    }
+
+    /// The proposed dual point certifies the known optimum (checked by `lmi::dual`, which
+    /// reads the problem, not the solver's blocks): of `tiny` (1), of a bounded Lyapunov
+    /// problem (its own objective) and of `capped_step` (1/25, an inactive size cap). On a
+    /// block the solver scales down and that is active, its dual is given in the problem's
+    /// scaling (not undoing the scale would leave a residual of 9). Without `propose_dual`
+    /// there is none.
+    #[test]
+    fn the_proposed_dual_certifies_the_optimum() {
+        let solver = InteriorPointSolver {
+            propose_dual: true,
+            ..Default::default()
+        };
+        let (lyap, _) = lyapunov(&stable_chain(3, 1.0), true);
+        for (p, optimum) in [(tiny(), Some(1.0)), (lyap, None), (capped_step(2.5e7), Some(0.04))] {
+            let sol = solver.solve(&p).unwrap();
+            assert_eq!(sol.status, SolverStatus::Solved);
+            let b = crate::lmi::dual::lower_bound(&p, sol.dual.as_ref().unwrap()).unwrap();
+            let norm = dot(&sol.x, &sol.x).sqrt();
+            let lb = b.within(norm);
+            let reference = optimum.unwrap_or(sol.objective);
+            assert!(b.residual < 1e-9, "{b:?}");
+            assert!(
+                lb <= reference + 1e-12 && reference - lb < 1e-7 * (1.0 + reference),
+                "{lb} vs {reference}"
+            );
+        }
+        // min x s.t. 1e6 (x − 1) ≥ 0: an active block the solver scales by 1e5 / 1e6, with
+        // the dual 1e-6
+        let mut p = LmiProblem::new();
+        let x = p.scalar("x");
+        let minus = Mat::from_fn(1, 1, |_, _| -1e6);
+        p.require_psd("big", p.var(x).scale_by(1e6).plus_const(&minus));
+        p.minimize_scalar(x, 1.0);
+        let mut z = solver.solve(&p).unwrap().dual.unwrap();
+        assert!((z[0][(0, 0)] - 1e-6).abs() < 1e-12, "{z:?}");
+        z[0] *= faer::Scale(10.0);
+        let off = crate::lmi::dual::lower_bound(&p, &z).unwrap();
+        assert!((off.residual - 9.0).abs() < 1e-6, "{off:?}");
+        assert!(InteriorPointSolver::default().solve(&p).unwrap().dual.is_none());
     }
 
     /// The first solve starts cold, the next from the saved iterate, and `forget` goes cold

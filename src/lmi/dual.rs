@@ -1,0 +1,195 @@
+//! Certified lower bounds on an LMI problem's optimal objective from a dual point
+//! (weak duality, docs/theory.md §13).
+//!
+//! A solver's objective value is an upper bound on the optimum once its point is verified
+//! feasible; how far it is from the optimum is a separate claim. For `min c'x` subject to
+//! `F_b(x) = F_b0 + Σ_k x_k F_bk ⪰ 0`, any `Z_b ⪰ 0` gives, for every feasible `x`,
+//! `c'x ≥ −Σ_b ⟨F_b0, Z_b⟩ + r'x` with the dual residual `r_k = c_k − Σ_b ⟨F_bk, Z_b⟩`.
+//! This module checks a proposed dual point from the problem's own expressions (no solver
+//! code) and returns that bound with the residual it depends on. A block with an eigenvalue
+//! below round-off is shifted to `Z_b + δ_b I ⪰ 0` first (any symmetric point then gives a
+//! valid statement; a poor one only a weak bound or a large residual).
+//!
+//! Scope: the bound is for the problem as built. It is independent of the solver that
+//! proposed `Z`, not of the theorem code that built the LMIs.
+use super::LmiProblem;
+use faer::Mat;
+
+/// A lower bound on `min c'x` certified by a dual point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DualBound {
+    /// `−Σ_b ⟨F_b0, Z_b⟩`.
+    pub value: f64,
+    /// `‖c − Σ_b ⟨F_b·, Z_b⟩‖₂`: the bound holds for feasible `x` with `‖x‖ ≤ R` after
+    /// subtracting `residual · R` ([`DualBound::within`]).
+    pub residual: f64,
+    /// The smallest eigenvalue over the dual blocks as proposed.
+    pub min_eigenvalue: f64,
+    /// The largest shift `δ_b` applied to make a block safely positive semidefinite.
+    pub shift: f64,
+}
+
+impl DualBound {
+    /// The bound for every feasible `x` with `‖x‖₂ ≤ radius`.
+    pub fn within(&self, radius: f64) -> f64 {
+        self.value - self.residual * radius
+    }
+}
+
+/// Checks `dual` (one symmetric matrix per constraint, in [`LmiProblem::constraints`] order)
+/// and returns the bound it certifies. Errors name the constraint: a wrong count or size, or
+/// a non-finite or asymmetric entry.
+pub fn lower_bound(problem: &LmiProblem, dual: &[Mat<f64>]) -> Result<DualBound, String> {
+    if dual.len() != problem.n_constraints() {
+        return Err(format!(
+            "dual point: {} matrices for {} constraints",
+            dual.len(),
+            problem.n_constraints()
+        ));
+    }
+    let mut adjoint = vec![0.0; problem.n_scalars()];
+    let (mut value, mut min_eigenvalue, mut largest_shift) = (0.0, f64::INFINITY, 0.0f64);
+    for (c, z) in problem.constraints().zip(dual) {
+        let n = c.expr.rows();
+        if z.nrows() != n || z.ncols() != n {
+            return Err(format!(
+                "dual point: '{}' is {n}x{n}, its dual matrix {}x{}",
+                c.name,
+                z.nrows(),
+                z.ncols()
+            ));
+        }
+        let (least, shift) = checked_eigenvalue_and_shift(&c.name, z)?;
+        min_eigenvalue = min_eigenvalue.min(least);
+        largest_shift = largest_shift.max(shift);
+        // ⟨F, Z + δI⟩ = ⟨F, Z⟩ + δ tr F
+        value -= inner(c.expr.constant_part(), z) + shift * trace(c.expr.constant_part());
+        for (k, f) in c.expr.terms() {
+            adjoint[k] += inner(f, z) + shift * trace(f);
+        }
+    }
+    let c = problem.objective();
+    let residual = c
+        .iter()
+        .zip(&adjoint)
+        .map(|(ck, a)| (ck - a).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    Ok(DualBound {
+        value,
+        residual,
+        min_eigenvalue,
+        shift: largest_shift,
+    })
+}
+
+/// The smallest eigenvalue of a dual block, which must be finite and symmetric (to
+/// round-off), and the shift `δ` that keeps `Z + δI` positive semidefinite beyond the
+/// eigenvalues' round-off (`16 n ε max |λ|`).
+fn checked_eigenvalue_and_shift(name: &str, z: &Mat<f64>) -> Result<(f64, f64), String> {
+    let n = z.nrows();
+    let mut top = 0.0f64;
+    for j in 0..n {
+        for i in 0..n {
+            let v = z[(i, j)];
+            if !v.is_finite() {
+                return Err(format!("dual point: '{name}' has a non-finite entry at ({i}, {j})"));
+            }
+            top = top.max(v.abs());
+        }
+    }
+    let asym = (0..n)
+        .flat_map(|j| (0..j).map(move |i| (i, j)))
+        .map(|(i, j)| (z[(i, j)] - z[(j, i)]).abs())
+        .fold(0.0, f64::max);
+    if asym > 1e-12 * top {
+        return Err(format!("dual point: '{name}' is not symmetric (|Z - Z'| = {asym:.3e})"));
+    }
+    if n == 0 {
+        return Ok((f64::INFINITY, 0.0));
+    }
+    let e = z
+        .self_adjoint_eigenvalues(faer::Side::Lower)
+        .map_err(|e| format!("dual point: eigenvalues of '{name}' failed ({e:?})"))?;
+    let least = e.iter().copied().fold(f64::INFINITY, f64::min);
+    let margin = 16.0 * n as f64 * f64::EPSILON * e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    Ok((least, (margin - least).max(0.0)))
+}
+
+fn trace(a: &Mat<f64>) -> f64 {
+    (0..a.nrows()).map(|i| a[(i, i)]).sum()
+}
+
+/// `⟨A, B⟩ = Σ_ij A_ij B_ij`.
+fn inner(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+    (0..a.ncols())
+        .flat_map(|j| (0..a.nrows()).map(move |i| (i, j)))
+        .map(|(i, j)| a[(i, j)] * b[(i, j)])
+        .sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lmi::AffineMat;
+
+    /// `min x` subject to `[x 1; 1 1] ⪰ 0` (x ≥ 1): the optimum 1 has the dual
+    /// `Z = [1 −1; −1 1]`.
+    fn hand_problem() -> LmiProblem {
+        let mut p = LmiProblem::new();
+        let x = p.scalar("x");
+        let one = AffineMat::constant(Mat::from_fn(1, 1, |_, _| 1.0));
+        let e = AffineMat::block(&[vec![p.var(x), one.clone()], vec![one.clone(), one]]);
+        p.require_psd("[x 1; 1 1]", e);
+        p.minimize_scalar(x, 1.0);
+        p
+    }
+
+    fn mat2(a: f64, b: f64, d: f64) -> Mat<f64> {
+        Mat::from_fn(2, 2, |i, j| [[a, b], [b, d]][i][j])
+    }
+
+    #[test]
+    fn the_optimal_dual_certifies_the_optimum() {
+        // Z is singular: shifted by round-off only
+        let b = lower_bound(&hand_problem(), &[mat2(1.0, -1.0, 1.0)]).unwrap();
+        assert!((b.value - 1.0).abs() < 1e-13 && b.residual < 1e-13, "{b:?}");
+        assert!(b.min_eigenvalue.abs() < 1e-14 && b.shift < 1e-13, "{b:?}");
+        // a feasible but poorer dual point certifies less: Z = [1 −0.5; −0.5 0.5]
+        let weak = lower_bound(&hand_problem(), &[mat2(1.0, -0.5, 0.5)]).unwrap();
+        assert!((weak.value - 0.5).abs() < 1e-15 && weak.residual < 1e-15, "{weak:?}");
+        assert_eq!(weak.shift, 0.0);
+    }
+
+    /// Corrupted dual points: one that would "certify" 2 > 1 is not PSD, and the shift that
+    /// makes it PSD brings a residual that keeps the bound at most the optimum at the
+    /// optimum's norm; one off the dual equality carries its residual; shapes are checked.
+    #[test]
+    fn corrupted_dual_points_are_rejected_or_carry_their_residual() {
+        let p = hand_problem();
+        let bad = lower_bound(&p, &[mat2(1.0, -2.0, 1.0)]).unwrap();
+        assert!(
+            (bad.min_eigenvalue + 1.0).abs() < 1e-14 && (bad.shift - 1.0).abs() < 1e-13,
+            "{bad:?}"
+        );
+        assert!(
+            (bad.value - 2.0).abs() < 1e-12 && (bad.residual - 1.0).abs() < 1e-12,
+            "{bad:?}"
+        );
+        assert!(bad.within(1.0) <= 1.0 + 1e-12, "{bad:?}");
+        let off = lower_bound(&p, &[mat2(2.0, -1.0, 1.0)]).unwrap();
+        assert!((off.residual - 1.0).abs() < 1e-15, "{off:?}");
+        // value 1 with residual 1: for ‖x‖ ≤ 3 the bound is 1 − 3, below the optimum
+        assert_eq!(off.within(3.0), -2.0);
+        assert!(lower_bound(&p, &[]).unwrap_err().contains("0 matrices for 1"));
+        let wrong = Mat::<f64>::identity(3, 3);
+        assert!(lower_bound(&p, &[wrong]).unwrap_err().contains("is 2x2"));
+        let asym = Mat::from_fn(2, 2, |i, j| [[1.0, 0.0], [0.5, 1.0]][i][j]);
+        assert!(lower_bound(&p, &[asym]).unwrap_err().contains("not symmetric"));
+        assert!(
+            lower_bound(&p, &[mat2(f64::NAN, 0.0, 1.0)])
+                .unwrap_err()
+                .contains("non-finite")
+        );
+    }
+}
