@@ -349,8 +349,16 @@ impl InteriorPointSolver {
             }
             // The best iterate within the reduced tolerances: a run that breaks down or
             // stalls later returns it as almost solved.
+            // An iterate whose dual residual jumped is not one (see `early_end`): it is
+            // compared with the best before it. When the best could be the iterate itself, the
+            // residual kept climbing for several iterations (1e-7 to 4e-6 over three, on one
+            // hybrid step). Stopping at the jump took the hybrid run's online iterations from
+            // 1,459 + 883 to 1,425 + 876 and the 34 shipped designs from 513 to 512, with γ
+            // still within 1e-6 of its certified bound (theory §13). A factor 2 or 3 instead
+            // of 10 saved 1–2 % more.
+            let jumped = best.as_ref().is_some_and(|b| ms.pinf > 10.0 * b.2.max(self.tol_feas));
             let merit = ms.relgap.max(ms.pinf / 10.0).max(ms.dinf);
-            if merit < self.tol_reduced && best.as_ref().is_none_or(|b| merit < b.0) {
+            if !jumped && merit < self.tol_reduced && best.as_ref().is_none_or(|b| merit < b.0) {
                 best = Some((merit, y.clone(), ms.pinf));
             }
             let stop = |status: SolverStatus, y: Vec<f64>, saved: Option<Iterate>| match best.clone() {
@@ -360,7 +368,7 @@ impl InteriorPointSolver {
             if ms.pinf < 0.5 * pinf_progress.1 {
                 pinf_progress = (iter, ms.pinf);
             }
-            if let Some(status) = self.early_end(&ms, best.as_ref().map(|b| b.2), iter, pinf_progress.0) {
+            if let Some(status) = self.early_end(&ms, jumped, best.is_some(), iter, pinf_progress.0) {
                 return match status {
                     SolverStatus::InsufficientProgress => stop(status, y, saved),
                     _ => done(status, y, iter, None),
@@ -391,20 +399,19 @@ impl InteriorPointSolver {
     fn early_end(
         &self,
         ms: &Measures,
-        best_pinf: Option<f64>,
+        jumped: bool,
+        have_best: bool,
         iter: u32,
         last_pinf_halving: u32,
     ) -> Option<SolverStatus> {
         // Near the optimum the HKM update of Z loses accuracy (S⁻¹ grows like 1/μ): once
-        // the dual residual jumps above the best iterate's, or stops shrinking while the
+        // the dual residual jumps above 10× the best iterate's, or stops shrinking while the
         // gap and y's residual are converged, more iterations do not help.
-        if let Some(bp) = best_pinf {
-            if ms.pinf > 10.0 * bp.max(self.tol_feas) {
-                return Some(SolverStatus::InsufficientProgress);
-            }
-            if ms.relgap < self.tol_gap && ms.dinf < self.tol_feas && iter >= last_pinf_halving + 3 {
-                return Some(SolverStatus::InsufficientProgress);
-            }
+        if jumped {
+            return Some(SolverStatus::InsufficientProgress);
+        }
+        if have_best && ms.relgap < self.tol_gap && ms.dinf < self.tol_feas && iter >= last_pinf_halving + 3 {
+            return Some(SolverStatus::InsufficientProgress);
         }
         // Z ⪰ 0 with Σ⟨F_k, Z⟩ ≈ 0 and ⟨F_0, Z⟩ < 0 proves that no y has F(y) ⪰ 0.
         if ms.dobj > 0.0 && norm2(&ms.az).sqrt() < self.tol_infeasible * ms.dobj {
