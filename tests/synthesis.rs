@@ -261,6 +261,54 @@ fn solved_interior_point_answers_carry_a_certified_optimality_bound() {
     }
 }
 
+/// The rule-scaling series of the benchmarks (Tanaka–Wang on random 6-state, 3-input
+/// models whose B differs per rule), 2 to 16 rules: each solved tsfc-ipm objective (the
+/// condition-number bound t) is certified optimal to 1e-6 by its dual point (measured:
+/// 1.1e-8 to 7.1e-8).
+#[test]
+fn the_random_rule_series_is_certified_optimal() {
+    use rand::{Rng, SeedableRng};
+    use tsfc::theorems::tanaka_wang::TanakaWang;
+    let solver = Certifying {
+        ipm: tsfc::lmi::ipm::InteriorPointSolver {
+            propose_dual: true,
+            ..Default::default()
+        },
+        seen: Default::default(),
+    };
+    for r in [2, 4, 8, 16] {
+        let mut rng = rand::rngs::StdRng::seed_from_u64(42);
+        let verts = (0..r)
+            .map(|_| {
+                let a = faer::Mat::from_fn(6, 6, |i, j| {
+                    f64::from(u8::from(j == i + 1 && i % 2 == 0)) + 0.3 * rng.random_range(-1.0..1.0)
+                });
+                let b = faer::Mat::from_fn(6, 3, |i, j| {
+                    f64::from(u8::from(i == 2 * j + 1)) + 0.1 * rng.random_range(-1.0..1.0)
+                });
+                (a, b)
+            })
+            .collect();
+        let model = tsfc::model::TsModel::from_vertices("random", verts);
+        let theorem = TanakaWang {
+            relaxation: tsfc::spec::Relaxation::TanakaWang,
+            alpha: 0.0,
+            ellipsoid: None,
+        };
+        let outcome = synth::attempt(&model, &theorem, &solver).unwrap();
+        assert!(outcome.verified(), "{r} rules");
+    }
+    let seen = solver.seen.into_inner().unwrap();
+    assert_eq!(seen.len(), 4, "every size solved");
+    for (objective, bound) in seen {
+        let lb = bound.expect("a certified bound");
+        assert!(
+            lb <= objective + 1e-9 * objective && objective - lb <= 1e-6 * objective,
+            "t {objective}, certified lower bound {lb}"
+        );
+    }
+}
+
 /// Two PDLF designs whose last iterations used to leave the dual residual at 1e-7 (the
 /// Schur matrix numerically indefinite, its shifted factor refined too little): tsfc-ipm
 /// now meets its full tolerances on them (solved, not almost-solved) and agrees with
