@@ -38,14 +38,16 @@ pub fn keep(candidates: &mut Vec<Candidate>, z: &[Vec<f64>], rp: &[f64], dobj: f
 
 /// The candidate of the highest dual objective that a correction onto `A* Z = c` keeps
 /// positive definite; returned in the problem's scaling (the data of a [`Block::capped`]
-/// block was scaled by `k`, so its dual is `k Z`). The correction is the least-squares one,
-/// `Z + A(w)` with `G w = r` and `G_kj = Σ_b ⟨F_bk, F_bj⟩` (factored once), or, when that
-/// leaves the cone for every candidate, the one in Z's own metric, `Z + Z A(w) Z` with `G_kj = Σ_b ⟨F_bk, Z_b
-/// F_bj Z_b⟩`, which changes the small dual blocks of inactive constraints by as little as
-/// they are small (`specs/quad.toml`'s `altitude_tw` needs it). It is tried second because
-/// its system is as ill-conditioned as Z and its bounds are often weaker (the quad's
-/// `attitude_mpc35`: 5.5e-2 below the objective, against 1.1e-7 with the first). `None` when
-/// no candidate stays positive definite.
+/// block was scaled by `k`, so its dual is `k Z`). `None` when no candidate stays positive
+/// definite.
+///
+/// The correction is the least-squares one, `Z + A(w)` with `G w = r` and
+/// `G_kj = Σ_b ⟨F_bk, F_bj⟩` (factored once). When that leaves the cone for every candidate,
+/// it is the one in Z's own metric, `Z + Z A(w) Z` with `G_kj = Σ_b ⟨F_bk, Z_b F_bj Z_b⟩`,
+/// which changes the small dual blocks of inactive constraints only as much as they are
+/// small (`specs/quad.toml`'s `altitude_tw` needs it). It is tried second because its system
+/// is as ill-conditioned as Z and its bounds are often weaker (the quad's `attitude_mpc35`:
+/// 5.5e-2 below the objective, against 1.2e-7 with the first).
 pub fn proposed(blocks: &[&Block], nvar: usize, candidates: &[Candidate]) -> Option<Vec<Mat<f64>>> {
     let plain = gram_factor(blocks, nvar, None);
     let mut order: Vec<&Candidate> = candidates.iter().collect();
