@@ -213,6 +213,18 @@ struct Certifying {
     seen: std::sync::Mutex<Vec<(f64, Option<f64>)>>,
 }
 
+impl Certifying {
+    fn new() -> Self {
+        Certifying {
+            ipm: tsfc::lmi::ipm::InteriorPointSolver {
+                propose_dual: true,
+                ..Default::default()
+            },
+            seen: Default::default(),
+        }
+    }
+}
+
 impl tsfc::lmi::SdpSolver for Certifying {
     fn name(&self) -> &str {
         "certifying tsfc-ipm"
@@ -241,13 +253,7 @@ impl tsfc::lmi::SdpSolver for Certifying {
 #[test]
 fn solved_interior_point_answers_carry_a_certified_optimality_bound() {
     let s = spec::load(Path::new("specs/quad.toml")).unwrap();
-    let solver = Certifying {
-        ipm: tsfc::lmi::ipm::InteriorPointSolver {
-            propose_dual: true,
-            ..Default::default()
-        },
-        seen: Default::default(),
-    };
+    let solver = Certifying::new();
     synth::run(&s, &[], &solver).unwrap();
     let seen = solver.seen.into_inner().unwrap();
     assert!(seen.len() >= 40, "only {} solved runs", seen.len());
@@ -269,13 +275,7 @@ fn solved_interior_point_answers_carry_a_certified_optimality_bound() {
 fn the_random_rule_series_is_certified_optimal() {
     use rand::{Rng, SeedableRng};
     use tsfc::theorems::tanaka_wang::TanakaWang;
-    let solver = Certifying {
-        ipm: tsfc::lmi::ipm::InteriorPointSolver {
-            propose_dual: true,
-            ..Default::default()
-        },
-        seen: Default::default(),
-    };
+    let solver = Certifying::new();
     for r in [2, 4, 8, 16] {
         let mut rng = rand::rngs::StdRng::seed_from_u64(42);
         let verts = (0..r)

@@ -13,6 +13,7 @@
 //! Scope: the bound is for the problem as built. It is independent of the solver that
 //! proposed `Z`, not of the theorem code that built the LMIs.
 use super::LmiProblem;
+use crate::linalg::{asymmetry, max_abs, sym_eigenvalues};
 use faer::Mat;
 
 /// A lower bound on `min c'x` certified by a dual point.
@@ -88,29 +89,20 @@ pub fn lower_bound(problem: &LmiProblem, dual: &[Mat<f64>]) -> Result<DualBound,
 /// eigenvalues' round-off (`16 n ε max |λ|`).
 fn checked_eigenvalue_and_shift(name: &str, z: &Mat<f64>) -> Result<(f64, f64), String> {
     let n = z.nrows();
-    let mut top = 0.0f64;
-    for j in 0..n {
-        for i in 0..n {
-            let v = z[(i, j)];
-            if !v.is_finite() {
-                return Err(format!("dual point: '{name}' has a non-finite entry at ({i}, {j})"));
-            }
-            top = top.max(v.abs());
-        }
+    if let Some((i, j)) = (0..n)
+        .flat_map(|j| (0..n).map(move |i| (i, j)))
+        .find(|&(i, j)| !z[(i, j)].is_finite())
+    {
+        return Err(format!("dual point: '{name}' has a non-finite entry at ({i}, {j})"));
     }
-    let asym = (0..n)
-        .flat_map(|j| (0..j).map(move |i| (i, j)))
-        .map(|(i, j)| (z[(i, j)] - z[(j, i)]).abs())
-        .fold(0.0, f64::max);
-    if asym > 1e-12 * top {
+    let asym = asymmetry(z.as_ref());
+    if asym > 1e-12 * max_abs(z.as_ref()) {
         return Err(format!("dual point: '{name}' is not symmetric (|Z - Z'| = {asym:.3e})"));
     }
     if n == 0 {
         return Ok((f64::INFINITY, 0.0));
     }
-    let e = z
-        .self_adjoint_eigenvalues(faer::Side::Lower)
-        .map_err(|e| format!("dual point: eigenvalues of '{name}' failed ({e:?})"))?;
+    let e = sym_eigenvalues(z.as_ref()).map_err(|e| format!("dual point: '{name}': {e}"))?;
     let least = e.iter().copied().fold(f64::INFINITY, f64::min);
     let margin = 16.0 * n as f64 * f64::EPSILON * e.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     Ok((least, (margin - least).max(0.0)))

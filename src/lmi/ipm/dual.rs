@@ -49,6 +49,9 @@ pub fn keep(candidates: &mut Vec<Candidate>, z: &[Vec<f64>], rp: &[f64], dobj: f
 /// is as ill-conditioned as Z and its bounds are often weaker (the quad's `attitude_mpc35`:
 /// 5.5e-2 below the objective, against 1.2e-7 with the first).
 pub fn proposed(blocks: &[&Block], nvar: usize, candidates: &[Candidate]) -> Option<Vec<Mat<f64>>> {
+    if candidates.is_empty() {
+        return None;
+    }
     let plain = gram_factor(blocks, nvar, None);
     let mut order: Vec<&Candidate> = candidates.iter().collect();
     order.sort_by(|a, b| b.dobj.total_cmp(&a.dobj));
