@@ -9,7 +9,7 @@
 //! a smaller residual, and its corrected Z certifies nearly as much: the candidates are
 //! tried from the highest dual objective down.
 use super::dense::{SchurFactor, axpy, cholesky_inverse_factor, identity, matmul};
-use super::{Block, schur_block};
+use super::{Block, pinned_factor, schur_block};
 use faer::Mat;
 
 /// A dual iterate kept for [`proposed`]: Z per block, its residual `c − A* Z` and its dual
@@ -120,7 +120,7 @@ fn largest_diagonal(z: &[f64], n: usize) -> f64 {
 }
 
 /// The Cholesky factor of `G_kj = Σ_b ⟨F_bk, W_b F_bj W_b⟩` (the Schur matrix at `S⁻¹ = Z =
-/// W`; `W = I` without `weight`), with the variables of no LMI pinned as in the Newton system.
+/// W`; `W = I` without `weight`), factored as the Newton system's ([`pinned_factor`]).
 fn gram_factor(blocks: &[&Block], nvar: usize, weight: Option<&[Vec<f64>]>) -> Option<SchurFactor> {
     let mut g = vec![0.0; nvar * nvar];
     for (i, b) in blocks.iter().enumerate() {
@@ -132,11 +132,5 @@ fn gram_factor(blocks: &[&Block], nvar: usize, weight: Option<&[Vec<f64>]>) -> O
             }
         }
     }
-    for k in 0..nvar {
-        if g[k + k * nvar] == 0.0 {
-            g[k + k * nvar] = 1.0;
-        }
-    }
-    let mut g = SchurFactor::new(g, nvar);
-    (g.factor(0.0) || g.factor(1e-13 * g.top())).then_some(g)
+    pinned_factor(g, nvar)
 }

@@ -202,8 +202,6 @@ struct Run {
     /// The first iterate whose relative gap fell below [`WARM_GAP`] (a well-centred point
     /// that a slightly different problem can start from).
     saved: Option<Iterate>,
-    /// The last dual iterates, when [`InteriorPointSolver::propose_dual`] is set.
-    duals: Vec<dual::Candidate>,
 }
 
 /// Relative gap of the iterate saved for warm starts: early enough on the central path to
@@ -277,11 +275,12 @@ impl InteriorPointSolver {
         let blocks: Vec<&Block> = shared.iter().chain(&own).collect();
         let c = problem.objective();
         let start = start.filter(|it| it.fits(&blocks, problem.n_scalars()));
-        let run = self.run(&blocks, &c, problem.n_scalars(), start);
+        let mut duals = Vec::new();
+        let run = self.run(&blocks, &c, problem.n_scalars(), start, &mut duals);
         let objective = dot(&c, &run.y);
         let converged = matches!(run.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
         let dual = (self.propose_dual && converged)
-            .then(|| dual::proposed(&blocks, problem.n_scalars(), &run.duals))
+            .then(|| dual::proposed(&blocks, problem.n_scalars(), &duals))
             .flatten();
         (
             SdpSolution {
@@ -296,15 +295,9 @@ impl InteriorPointSolver {
         )
     }
 
-    fn run(&self, blocks: &[&Block], c: &[f64], nvar: usize, start: Option<&Iterate>) -> Run {
-        let mut duals = Vec::new();
-        let mut run = self.iterate(blocks, c, nvar, start, &mut duals);
-        run.duals = duals;
-        run
-    }
-
-    /// The method's iterations; keeps the last dual iterates in `duals` when asked to.
-    fn iterate(
+    /// The method's iterations; keeps the last dual iterates in `duals` when
+    /// [`InteriorPointSolver::propose_dual`] is set.
+    fn run(
         &self,
         blocks: &[&Block],
         c: &[f64],
@@ -318,7 +311,6 @@ impl InteriorPointSolver {
             y,
             iterations,
             saved,
-            duals: Vec::new(),
         };
         if total == 0 {
             return done(SolverStatus::Solved, vec![0.0; nvar], 0, None);
@@ -488,6 +480,21 @@ impl Measures {
     }
 }
 
+/// The Cholesky factor of a Schur-type matrix (upper triangle of `m`, n × n); `None` when it
+/// cannot be factored. Variables in no LMI would make it singular: they are pinned (a zero
+/// step). Near the optimum M is ill-conditioned and round-off can make it numerically
+/// indefinite: it is then factored with a tiny diagonal shift, and each solve is refined
+/// against the unshifted matrix.
+fn pinned_factor(mut m: Vec<f64>, nvar: usize) -> Option<SchurFactor> {
+    for k in 0..nvar {
+        if m[k + k * nvar] == 0.0 {
+            m[k + k * nvar] = 1.0;
+        }
+    }
+    let mut m = SchurFactor::new(m, nvar);
+    (m.factor(0.0) || m.factor(1e-13 * m.top())).then_some(m)
+}
+
 /// Corrections of a direction's Δy against its ΔZ at most (see `Newton::consistent`).
 const CONSISTENCY_STEPS: usize = 2;
 /// A mismatch `A* ΔZ − (c − A* Z)` that is small enough: [`ENOUGH`] times the larger of the
@@ -540,19 +547,7 @@ impl<'a> Newton<'a> {
         for ((b, f), zb) in blocks.iter().zip(&fac).zip(z) {
             schur_block(b, &f.s_inv, zb, &mut m, nvar);
         }
-        // Variables in no LMI would make M singular; pin them (a zero step).
-        for k in 0..nvar {
-            if m[k + k * nvar] == 0.0 {
-                m[k + k * nvar] = 1.0;
-            }
-        }
-        // Near the optimum M is ill-conditioned and round-off can make it numerically
-        // indefinite: factor it with a tiny diagonal shift then, and refine each solve
-        // against the unshifted M.
-        let mut m = SchurFactor::new(m, nvar);
-        if !m.factor(0.0) && !m.factor(1e-13 * m.top()) {
-            return None;
-        }
+        let m = pinned_factor(m, nvar)?;
         let s_rd_z: Vec<Vec<f64>> = blocks
             .iter()
             .zip(&fac)
@@ -885,7 +880,15 @@ mod tests {
         let solver = InteriorPointSolver::default();
         let c = p.objective();
         let runs: Vec<Run> = [false, true]
-            .map(|cap| solver.run(&blocks(cap).iter().collect::<Vec<_>>(), &c, p.n_scalars(), None))
+            .map(|cap| {
+                solver.run(
+                    &blocks(cap).iter().collect::<Vec<_>>(),
+                    &c,
+                    p.n_scalars(),
+                    None,
+                    &mut Vec::new(),
+                )
+            })
             .into();
         for r in &runs {
             assert!(
