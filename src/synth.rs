@@ -6,6 +6,7 @@ use crate::model::{TsModel, controllability, sector};
 use crate::results::*;
 use crate::spec::{Decay, DesignSpec, Relaxation, Spec, TheoremSpec};
 use crate::theorems::{Certificate, Condition, Lyapunov, condition, feng_mpc::FengMpc};
+use crate::verify::infeasibility::InfeasibilityCheck;
 use crate::verify::{Verification, verify};
 use indexmap::IndexMap;
 use rayon::prelude::*;
@@ -150,6 +151,8 @@ pub struct Attempt {
     pub cert: Option<Certificate>,
     /// The independent re-check of it.
     pub verification: Option<Verification>,
+    /// The check of the solver's certificate, when it claimed infeasibility.
+    pub infeasibility: Option<InfeasibilityCheck>,
     /// Notes for the user (statuses, retries).
     pub notes: Vec<String>,
 }
@@ -180,10 +183,12 @@ fn attempt_taking_claims(
     let solved = crate::lmi::auto::solve_taking_claims(solver, &built.problem, take_claims)?;
     let reference_ran = solved.by_fallback();
     let first = attempt_of(model, cond, &built, solved)?;
-    let claimed = take_claims && !reference_ran && first.status.claims_infeasible();
+    // A certified infeasibility claim is a proof: it needs no confirmation or re-solve.
+    let certified = first.infeasibility.as_ref().is_some_and(InfeasibilityCheck::certified);
+    let claimed = take_claims && !reference_ran && first.status.claims_infeasible() && !certified;
     // A converged answer that did not verify: the reference solver gets its own try.
     let attempt = match solver.fallback() {
-        Some(reference) if !first.verified() && !reference_ran && !claimed => {
+        Some(reference) if !first.verified() && !reference_ran && !claimed && !certified => {
             let why = format!(
                 "{}'s answer (status '{}') did not verify; re-solved by {}",
                 solver.name(),
@@ -226,6 +231,10 @@ fn attempt_of(
         .as_ref()
         .map(|c| verify(&crate::theorems::claim(model, cond, c), Some(&cond.required(model, c))))
         .transpose()?;
+    let infeasibility = sol
+        .status
+        .claims_infeasible()
+        .then(|| crate::verify::infeasibility::check(&built.problem, &sol));
     Ok(Attempt {
         solver: solved.by.name().to_string(),
         kkt: solved.by.factorization(),
@@ -238,6 +247,7 @@ fn attempt_of(
         pairs_dropped: built.pairs_dropped,
         cert,
         verification,
+        infeasibility,
         notes,
     })
 }
@@ -245,7 +255,8 @@ fn attempt_of(
 /// How a bisection solves its probes. Why: most probes of a decay search fail, and on the
 /// default solver each failing probe ran tsfc-ipm to its infeasibility claim and then
 /// Clarabel for the verdict (`attitude_fly`: 14 solves, 1.42 s; 0.59 s with tsfc-ipm
-/// alone). With `fast`, a probe takes the fast path's infeasibility claim and everything
+/// alone; a claim whose Farkas certificate checks is now kept without Clarabel, theory.md
+/// §13). With `fast`, a probe takes the fast path's infeasibility claim and everything
 /// else (a verified answer, a failure) is decided as by [`attempt`]; the bracket's failing
 /// end, when a claim decided it, is confirmed by the full solver before it is reported, and
 /// if the confirmation contradicts the claim the search runs again without `fast`.
@@ -477,6 +488,7 @@ fn synthesize_capped(
         feasible: verified,
         verdict: verdict(&att),
         verification: att.verification,
+        infeasibility: att.infeasibility,
         certified_region: None,
         solver: SolverInfo {
             name: att.solver.clone(),
@@ -709,7 +721,7 @@ fn solve(
 fn verdict(att: &Attempt) -> Verdict {
     if att.verified() {
         Verdict::Feasible
-    } else if att.status.claims_infeasible() {
+    } else if att.infeasibility.as_ref().is_some_and(InfeasibilityCheck::certified) {
         Verdict::Infeasible
     } else if matches!(att.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
         Verdict::NotVerified

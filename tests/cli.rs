@@ -181,7 +181,10 @@ fn infeasible_design_exits_1() {
         .assert()
         .code(1)
         .stdout(predicate::str::contains("verdict: INFEASIBLE"))
-        .stdout(predicate::str::contains("primal-infeasible"));
+        .stdout(predicate::str::contains("primal-infeasible"))
+        .stdout(predicate::str::contains(
+            "infeasibility claim: certified: no solution of the SDP with |x| < ",
+        ));
 }
 
 #[test]
@@ -196,6 +199,8 @@ fn infeasible_results_are_still_written_for_inspection() {
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     assert_eq!(json["designs"][0]["feasible"], false);
     assert_eq!(json["designs"][0]["verdict"], "infeasible");
+    assert_eq!(json["designs"][0]["infeasibility"]["outcome"], "certified");
+    assert!(json["designs"][0]["infeasibility"]["value"].as_f64().unwrap() < 0.0);
     assert!(json["designs"][0]["rules"][0]["K"].is_null());
 }
 

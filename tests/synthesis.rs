@@ -3,6 +3,7 @@ use std::path::Path;
 use tsfc::lmi::SolverStatus;
 use tsfc::lmi::clarabel::{ClarabelSolver, KktMethod};
 use tsfc::results::{DesignResult, Verdict};
+use tsfc::verify::infeasibility::InfeasibilityCheck;
 use tsfc::{spec, synth};
 
 fn synth_src(src: &str, kkt: KktMethod) -> Vec<DesignResult> {
@@ -384,17 +385,75 @@ fn an_unverified_fast_answer_falls_back_to_clarabel_and_is_reported() {
     assert!(!auto.warnings.iter().any(|w| w.contains("re-solved")));
 }
 
+/// The default solver keeps tsfc-ipm's infeasibility claim when its Farkas certificate
+/// checks (no Clarabel re-solve); the verdict says to which radius it is proved.
 #[test]
-fn the_default_solver_leaves_infeasibility_to_clarabel() {
+fn the_default_solvers_infeasibility_verdicts_are_certified() {
     let s = spec::load(Path::new("examples/input_flip_infeasible.toml")).unwrap();
     for d in synth::run(&s, &[], &tsfc::AutoSolver::default()).unwrap().designs {
         assert_eq!(d.verdict, tsfc::results::Verdict::Infeasible, "{}", d.name);
-        assert_eq!(d.solver.name, "clarabel", "{}", d.name);
-        assert!(
-            d.warnings.iter().any(|w| w.contains("re-solved by clarabel")),
-            "{:?}",
-            d.warnings
-        );
+        assert_eq!(d.solver.name, "tsfc-ipm", "{}", d.name);
+        assert!(!d.warnings.iter().any(|w| w.contains("re-solved")), "{:?}", d.warnings);
+        // no solution shorter than 1e6 (1.4e13 measured)
+        match &d.infeasibility {
+            Some(InfeasibilityCheck::Certified { radius, value, .. }) => {
+                assert!(*value < 0.0 && radius.is_none_or(|r| r > 1e6), "{:?}", d.infeasibility)
+            }
+            other => panic!("{}: {other:?}", d.name),
+        }
+    }
+    // Clarabel's certificate checks too
+    for d in synth::run(&s, &[], &ClarabelSolver::default()).unwrap().designs {
+        assert_eq!(d.verdict, tsfc::results::Verdict::Infeasible, "{}", d.name);
+        assert!(d.infeasibility.as_ref().is_some_and(InfeasibilityCheck::certified));
+    }
+}
+
+/// A solver that claims infeasibility with a forged certificate: the identity (which pairs
+/// positively with the feasible problem's data) or none. The claim is not taken: the
+/// verdict is inconclusive and says why.
+struct ClaimsInfeasible {
+    certificate: bool,
+}
+
+impl tsfc::lmi::SdpSolver for ClaimsInfeasible {
+    fn name(&self) -> &str {
+        "claims-infeasible"
+    }
+    fn factorization(&self) -> tsfc::lmi::Factorization {
+        tsfc::lmi::Factorization::DenseSchur
+    }
+    fn solve(&self, p: &tsfc::lmi::LmiProblem) -> tsfc::Result<tsfc::lmi::SdpSolution> {
+        let forged = p
+            .constraints()
+            .map(|c| faer::Mat::<f64>::identity(c.expr.rows(), c.expr.rows()))
+            .collect();
+        Ok(tsfc::lmi::SdpSolution {
+            status: SolverStatus::PrimalInfeasible,
+            x: Vec::new(),
+            objective: f64::NAN,
+            iterations: 1,
+            solve_time_s: 0.0,
+            dual: self.certificate.then_some(forged),
+        })
+    }
+}
+
+#[test]
+fn an_infeasibility_claim_whose_certificate_does_not_check_is_inconclusive() {
+    let s = spec::load(Path::new("examples/minimal_continuous.toml")).unwrap();
+    for certificate in [true, false] {
+        let d = &synth::run(&s, &[], &ClaimsInfeasible { certificate }).unwrap().designs[0];
+        assert_eq!(d.verdict, tsfc::results::Verdict::Inconclusive, "{:?}", d.infeasibility);
+        let Some(InfeasibilityCheck::NotCertified { reason }) = &d.infeasibility else {
+            panic!("{:?}", d.infeasibility)
+        };
+        let expected = if certificate {
+            "excludes only points"
+        } else {
+            "no certificate"
+        };
+        assert!(reason.contains(expected), "{reason}");
     }
 }
 

@@ -1,8 +1,9 @@
 //! The default offline solver: tsfc's dense interior-point method first, Clarabel when it
 //! does not deliver. The dense method solves tsfc's design SDPs 5–20× faster (benchmarks.md,
 //! issue 16) because it eliminates the PSD cones before factoring; Clarabel stays the
-//! reference: it decides every infeasibility verdict and re-solves any answer of the fast
-//! path that stopped early or did not verify. The results file records the solver that ran.
+//! reference: it re-solves any answer of the fast path that stopped early or did not verify,
+//! and every infeasibility claim whose Farkas certificate does not check (theory.md §13).
+//! The results file records the solver that ran.
 use super::clarabel::ClarabelSolver;
 use super::ipm::InteriorPointSolver;
 use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
@@ -48,14 +49,14 @@ impl Solved<'_> {
     }
 }
 
-/// Solves with `solver`; when it stopped without a converged answer (an infeasibility
-/// claim included: only the reference solver's certificate makes that verdict) and it has a
-/// fallback, solves again with the fallback.
+/// Solves with `solver`; when it stopped without a converged answer or a checked
+/// infeasibility certificate ([`certified_infeasible`]) and it has a fallback, solves again
+/// with the fallback.
 pub fn solve_or_fall_back<'a>(solver: &'a dyn SdpSolver, problem: &LmiProblem) -> crate::Result<Solved<'a>> {
     solve_taking_claims(solver, problem, false)
 }
 
-/// [`solve_or_fall_back`], except that with `take_claims` an infeasibility claim of
+/// [`solve_or_fall_back`], except that with `take_claims` any infeasibility claim of
 /// `solver` is kept instead of re-solved (a caller that confirms it later: a decay search's
 /// probes).
 pub fn solve_taking_claims<'a>(
@@ -66,7 +67,7 @@ pub fn solve_taking_claims<'a>(
     let first = solver.solve(problem);
     let kept = |s: &SdpSolution| {
         matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
-            || (take_claims && s.status.claims_infeasible())
+            || (s.status.claims_infeasible() && (take_claims || certified_infeasible(problem, s)))
     };
     let converged = matches!(&first, Ok(s) if kept(s));
     match (converged, solver.fallback()) {
@@ -87,6 +88,16 @@ pub fn solve_taking_claims<'a>(
             note: None,
         }),
     }
+}
+
+/// Whether `s` claims infeasibility with a Farkas certificate that proves it
+/// ([`super::dual::infeasibility`]).
+pub fn certified_infeasible(problem: &LmiProblem, s: &SdpSolution) -> bool {
+    s.status.claims_infeasible()
+        && s.dual
+            .as_deref()
+            .and_then(|z| super::dual::infeasibility(problem, z).ok())
+            .is_some_and(|proof| proof.proves())
 }
 
 #[cfg(test)]
@@ -114,14 +125,41 @@ mod tests {
         assert!((normal.solution.x[0] - solved.solution.x[0]).abs() < 1e-6);
     }
 
+    /// The mirrored (unstable) chain has no Lyapunov function: tsfc-ipm's claim stands when
+    /// its certificate checks; without the certificate, Clarabel decides.
     #[test]
-    fn an_infeasibility_claim_is_the_reference_solvers() {
-        // the mirrored (unstable) chain: no Lyapunov function exists
+    fn an_infeasibility_claim_stands_only_with_a_checked_certificate() {
         let mirrored = crate::lmi::test_problems::stable_chain(3, 0.5) * faer::Scale(-1.0);
         let (unstable, _) = crate::lmi::test_problems::lyapunov(&mirrored, true);
         let auto = AutoSolver::default();
         let solved = solve_or_fall_back(&auto, &unstable).unwrap();
         assert!(solved.solution.status.claims_infeasible());
+        assert_eq!(solved.by.name(), "tsfc-ipm");
+        assert!(certified_infeasible(&unstable, &solved.solution));
+        let uncertified = Uncertified(InteriorPointSolver::default(), ClarabelSolver::default());
+        let solved = solve_or_fall_back(&uncertified, &unstable).unwrap();
         assert_eq!(solved.by.name(), "clarabel");
+        assert!(certified_infeasible(&unstable, &solved.solution));
+    }
+
+    /// tsfc-ipm with its certificates dropped.
+    struct Uncertified(InteriorPointSolver, ClarabelSolver);
+
+    impl SdpSolver for Uncertified {
+        fn name(&self) -> &str {
+            "uncertified"
+        }
+        fn factorization(&self) -> Factorization {
+            self.0.factorization()
+        }
+        fn solve(&self, problem: &LmiProblem) -> crate::Result<SdpSolution> {
+            Ok(SdpSolution {
+                dual: None,
+                ..self.0.solve(problem)?
+            })
+        }
+        fn fallback(&self) -> Option<&dyn SdpSolver> {
+            Some(&self.1)
+        }
     }
 }

@@ -141,9 +141,28 @@ impl SdpSolver for ClarabelSolver {
             objective: s.obj_val,
             iterations: s.iterations,
             solve_time_s: s.solve_time,
-            dual: None,
+            dual: dual_matrices(problem, &s.z),
         })
     }
+}
+
+/// Clarabel's `z`, one matrix per LMI: the dual point of a solved problem, and the Farkas
+/// certificate of an infeasible one (`A'z = 0`, `b'z < 0`, `z` in the cone), for
+/// [`super::dual`] to check. Why it needs no sign change: `b'z = Σ ⟨F_0, Z⟩` and
+/// `(A'z)_k = −Σ ⟨F_k, Z⟩` with `b` and `A` as [`assemble`] builds them.
+/// `None` when `z` does not have the problem's length.
+fn dual_matrices(problem: &LmiProblem, z: &[f64]) -> Option<Vec<faer::Mat<f64>>> {
+    let mut row0 = 0;
+    problem
+        .constraints()
+        .map(|c| {
+            let k = c.expr.rows();
+            let m = super::svec::smat(z.get(row0..row0 + svec_len(k))?, k);
+            row0 += svec_len(k);
+            Some(m)
+        })
+        .collect::<Option<Vec<_>>>()
+        .filter(|_| row0 == z.len())
 }
 
 #[cfg(test)]
@@ -163,6 +182,10 @@ mod tests {
             .unwrap();
             assert_eq!(sol.status, SolverStatus::Solved);
             assert!((sol.x[0] - 1.0).abs() < 1e-6, "t = {}", sol.x[0]);
+            // its z is a dual point: the certified bound meets the objective
+            let bound = crate::lmi::dual::lower_bound(&p, sol.dual.as_ref().unwrap()).unwrap();
+            let lb = bound.within(sol.x.iter().map(|v| v * v).sum::<f64>().sqrt());
+            assert!(lb <= sol.objective && sol.objective - lb < 1e-6, "{bound:?}");
         }
     }
 
@@ -181,5 +204,8 @@ mod tests {
         let (q, _) = lyapunov(&(&a * faer::Scale(-1.0)), false);
         let sol = ClarabelSolver::default().solve(&q).unwrap();
         assert!(sol.status.claims_infeasible(), "{:?}", sol.status);
+        // its z is a Farkas certificate: no Lyapunov matrix of any practical size
+        let farkas = crate::lmi::dual::infeasibility(&q, sol.dual.as_ref().unwrap()).unwrap();
+        assert!(farkas.radius() > 1e6, "{farkas:?}");
     }
 }

@@ -41,6 +41,84 @@ impl DualBound {
 /// and returns the bound it certifies. Errors name the constraint: a wrong count or size, or
 /// a non-finite or asymmetric entry.
 pub fn lower_bound(problem: &LmiProblem, dual: &[Mat<f64>]) -> Result<DualBound, String> {
+    let pairing = pair(problem, dual)?;
+    let c = problem.objective();
+    Ok(DualBound {
+        value: -pairing.constant,
+        residual: c
+            .iter()
+            .zip(&pairing.adjoint)
+            .map(|(ck, a)| (ck - a).powi(2))
+            .sum::<f64>()
+            .sqrt(),
+        min_eigenvalue: pairing.min_eigenvalue,
+        shift: pairing.shift,
+    })
+}
+
+/// What a Farkas certificate `Z ⪰ 0` proves about an LMI problem's feasible set (theory.md
+/// §13): every `x` with `F(x) ⪰ 0` has `Σ_b ⟨F_b0, Z_b⟩ + a'x ≥ 0` with `a = A* Z`, so
+/// when `Σ_b ⟨F_b0, Z_b⟩ < 0` no feasible `x` is shorter than [`Infeasibility::radius`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Infeasibility {
+    /// `Σ_b ⟨F_b0, Z_b⟩`: negative for a certificate.
+    pub value: f64,
+    /// `‖A* Z‖₂ = ‖(Σ_b ⟨F_bk, Z_b⟩)_k‖₂`: zero for an exact certificate.
+    pub residual: f64,
+    /// The smallest eigenvalue over the blocks as proposed.
+    pub min_eigenvalue: f64,
+    /// The largest shift `δ_b` applied to make a block safely positive semidefinite.
+    pub shift: f64,
+}
+
+/// Smallest [`Infeasibility::radius`] called a proof of infeasibility. Why: every design SDP
+/// normalizes its Lyapunov matrix (`X ⪰ I` or a fixed scale), so its solutions have norms of
+/// 1 and above, and a certificate that excludes only points shorter than that excludes
+/// nothing a design could use. 1e3 leaves three orders of magnitude above the normalization;
+/// Clarabel's certificates on the shipped specs gave 6e6 to 7e10.
+pub const MIN_RADIUS: f64 = 1e3;
+
+impl Infeasibility {
+    /// Whether it excludes every point shorter than [`MIN_RADIUS`].
+    pub fn proves(&self) -> bool {
+        self.radius() >= MIN_RADIUS
+    }
+
+    /// The norm below which no `x` satisfies the LMIs: `−value / residual` (infinite for an
+    /// exact certificate, 0 when `value ≥ 0` and the certificate proves nothing).
+    pub fn radius(&self) -> f64 {
+        if self.value >= 0.0 {
+            0.0
+        } else if self.residual == 0.0 {
+            f64::INFINITY
+        } else {
+            -self.value / self.residual
+        }
+    }
+}
+
+/// Checks a proposed Farkas certificate (one symmetric matrix per constraint, as for
+/// [`lower_bound`]) and returns what it proves; the objective plays no part. Errors as for
+/// [`lower_bound`].
+pub fn infeasibility(problem: &LmiProblem, certificate: &[Mat<f64>]) -> Result<Infeasibility, String> {
+    let pairing = pair(problem, certificate)?;
+    Ok(Infeasibility {
+        value: pairing.constant,
+        residual: pairing.adjoint.iter().map(|a| a * a).sum::<f64>().sqrt(),
+        min_eigenvalue: pairing.min_eigenvalue,
+        shift: pairing.shift,
+    })
+}
+
+/// `Σ_b ⟨F_b0, Z_b⟩` and `A* Z` for a dual point made safely PSD by per-block shifts.
+struct Pairing {
+    constant: f64,
+    adjoint: Vec<f64>,
+    min_eigenvalue: f64,
+    shift: f64,
+}
+
+fn pair(problem: &LmiProblem, dual: &[Mat<f64>]) -> Result<Pairing, String> {
     if dual.len() != problem.n_constraints() {
         return Err(format!(
             "dual point: {} matrices for {} constraints",
@@ -49,7 +127,7 @@ pub fn lower_bound(problem: &LmiProblem, dual: &[Mat<f64>]) -> Result<DualBound,
         ));
     }
     let mut adjoint = vec![0.0; problem.n_scalars()];
-    let (mut value, mut min_eigenvalue, mut largest_shift) = (0.0, f64::INFINITY, 0.0f64);
+    let (mut constant, mut min_eigenvalue, mut largest_shift) = (0.0, f64::INFINITY, 0.0f64);
     for (c, z) in problem.constraints().zip(dual) {
         let n = c.expr.rows();
         if z.nrows() != n || z.ncols() != n {
@@ -64,21 +142,14 @@ pub fn lower_bound(problem: &LmiProblem, dual: &[Mat<f64>]) -> Result<DualBound,
         min_eigenvalue = min_eigenvalue.min(least);
         largest_shift = largest_shift.max(shift);
         // ⟨F, Z + δI⟩ = ⟨F, Z⟩ + δ tr F
-        value -= inner(c.expr.constant_part(), z) + shift * trace(c.expr.constant_part());
+        constant += inner(c.expr.constant_part(), z) + shift * trace(c.expr.constant_part());
         for (k, f) in c.expr.terms() {
             adjoint[k] += inner(f, z) + shift * trace(f);
         }
     }
-    let c = problem.objective();
-    let residual = c
-        .iter()
-        .zip(&adjoint)
-        .map(|(ck, a)| (ck - a).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    Ok(DualBound {
-        value,
-        residual,
+    Ok(Pairing {
+        constant,
+        adjoint,
         min_eigenvalue,
         shift: largest_shift,
     })
@@ -182,6 +253,59 @@ mod tests {
             lower_bound(&p, &[mat2(f64::NAN, 0.0, 1.0)])
                 .unwrap_err()
                 .contains("non-finite")
+        );
+    }
+
+    /// `x ≥ 1` and `x ≤ top` as 1×1 LMIs (infeasible for `top < 1`).
+    fn interval(top: f64) -> LmiProblem {
+        let mut p = LmiProblem::new();
+        let x = p.scalar("x");
+        let one = AffineMat::constant(Mat::from_fn(1, 1, |_, _| 1.0));
+        p.require_psd(
+            "x >= 1",
+            p.var(x).plus_const(&(one.constant_part() * faer::Scale(-1.0))),
+        );
+        let top = Mat::from_fn(1, 1, |_, _| top);
+        p.require_psd("x <= top", p.var(x).scale_by(-1.0).plus_const(&top));
+        p
+    }
+
+    fn scalar(v: f64) -> Mat<f64> {
+        Mat::from_fn(1, 1, |_, _| v)
+    }
+
+    #[test]
+    fn a_farkas_certificate_proves_infeasibility_everywhere_or_within_its_radius() {
+        // x ≥ 1 and x ≤ 0: Z = (1, 1) gives −1 + 0 < 0 with A* Z = 0
+        let exact = infeasibility(&interval(0.0), &[scalar(1.0), scalar(1.0)]).unwrap();
+        assert_eq!(
+            (exact.value, exact.residual, exact.radius()),
+            (-1.0, 0.0, f64::INFINITY)
+        );
+        // an inexact one proves less: Z = (1, 0.5) leaves A* Z = 0.5, radius 2
+        let inexact = infeasibility(&interval(0.0), &[scalar(1.0), scalar(0.5)]).unwrap();
+        assert_eq!(inexact.radius(), 2.0);
+    }
+
+    /// On a feasible problem (1 ≤ x ≤ 3, shortest solution of norm 1) no proposed point,
+    /// corrupted or not, can prove more than "no solution shorter than 1".
+    #[test]
+    fn no_certificate_excludes_a_feasible_point() {
+        let p = interval(3.0);
+        let honest = infeasibility(&p, &[scalar(1.0), scalar(1.0)]).unwrap();
+        assert!(honest.value > 0.0 && honest.radius() == 0.0, "{honest:?}");
+        // a negative entry would "prove" x ≥ 1 and x ≤ 3 contradict: shifted onto the cone
+        let negative = infeasibility(&p, &[scalar(1.0), scalar(-5.0)]).unwrap();
+        assert!(negative.shift >= 5.0 && negative.radius() <= 1.0, "{negative:?}");
+        for (i, j) in (1..=20).flat_map(|i| (1..=20).map(move |j| (i, j))) {
+            let (a, b) = (i as f64 / 10.0, j as f64 / 10.0);
+            let r = infeasibility(&p, &[scalar(a), scalar(b)]).unwrap().radius();
+            assert!(r <= 1.0 + 1e-12, "Z = ({a}, {b}) gave radius {r}");
+        }
+        assert!(
+            infeasibility(&p, &[scalar(1.0)])
+                .unwrap_err()
+                .contains("1 matrices for 2")
         );
     }
 }

@@ -379,7 +379,9 @@ pub struct SolverInfo {
 pub enum Verdict {
     /// Verified independently.
     Feasible,
-    /// The solver returned an infeasibility certificate (not a proof near poor conditioning).
+    /// The solver claimed infeasibility and its Farkas certificate checked (`infeasibility`
+    /// says to which radius, theory.md §13). A claim whose certificate did not check is
+    /// `inconclusive`.
     Infeasible,
     /// The solver returned a candidate that failed independent verification.
     NotVerified,
@@ -448,6 +450,10 @@ pub struct DesignResult {
     pub verdict: Verdict,
     /// The independent re-check (null when there was no candidate to check).
     pub verification: Option<Verification>,
+    /// The check of the solver's certificate when it claimed infeasibility (theory.md §13);
+    /// null otherwise.
+    #[serde(default)]
+    pub infeasibility: Option<crate::verify::infeasibility::InfeasibilityCheck>,
     /// What the certificate proves on the nonlinear plant (theory.md §9); null unless verified.
     #[serde(default)]
     pub certified_region: Option<crate::region::CertifiedRegion>,

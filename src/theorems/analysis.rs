@@ -12,7 +12,7 @@
 //! rebuilding every matrix and computing its eigenvalues; only a verified certificate counts.
 use super::{RequiredLmi, block2, fro};
 use crate::certificate::check;
-use crate::lmi::{AffineMat, LmiProblem, SdpSolver, SolverStatus};
+use crate::lmi::{AffineMat, LmiProblem, SdpSolution, SdpSolver};
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 
@@ -22,7 +22,8 @@ use serde::{Deserialize, Serialize};
 pub enum AnalysisVerdict {
     /// A certificate was found and verified.
     Certified,
-    /// The solver proved the LMIs infeasible (the loop may still be stable).
+    /// The solver's Farkas certificate proves the LMIs infeasible (checked, theory.md §13;
+    /// the loop may still be stable).
     Infeasible,
     /// No verified certificate and no infeasibility certificate.
     Inconclusive,
@@ -77,7 +78,11 @@ fn cqlf_matrices(g: &[Vec<Mat<f64>>]) -> Vec<(String, Mat<f64>)> {
     out
 }
 
-fn outcome(status: SolverStatus, checks: Option<Vec<RequiredLmi>>) -> AnalysisOutcome {
+/// The verdict of a solve: certified when its candidate's rebuilt conditions pass,
+/// infeasible only when the solver's Farkas certificate checks against `problem`
+/// (theory.md §13).
+fn outcome(problem: &LmiProblem, sol: &SdpSolution, checks: Option<Vec<RequiredLmi>>) -> AnalysisOutcome {
+    let status = sol.status;
     // one eigen-check per rebuilt matrix
     let results: Option<Vec<_>> = checks.as_ref().map(|c| c.iter().map(check).collect());
     let worst = results
@@ -86,7 +91,7 @@ fn outcome(status: SolverStatus, checks: Option<Vec<RequiredLmi>>) -> AnalysisOu
     let passed = results.is_some_and(|r| r.iter().all(|c| c.passed));
     let verdict = if passed {
         AnalysisVerdict::Certified
-    } else if status.claims_infeasible() {
+    } else if status.claims_infeasible() && certified_infeasible(problem, sol) {
         AnalysisVerdict::Infeasible
     } else {
         AnalysisVerdict::Inconclusive
@@ -96,6 +101,13 @@ fn outcome(status: SolverStatus, checks: Option<Vec<RequiredLmi>>) -> AnalysisOu
         solver_status: status.as_str().to_string(),
         worst_relative_margin: worst,
     }
+}
+
+fn certified_infeasible(problem: &LmiProblem, sol: &SdpSolution) -> bool {
+    sol.dual
+        .as_deref()
+        .and_then(|z| crate::lmi::dual::infeasibility(problem, z).ok())
+        .is_some_and(|proof| proof.proves())
 }
 
 /// Common quadratic Lyapunov function for the closed-loop vertex set.
@@ -136,7 +148,7 @@ pub fn cqlf(g: &[Vec<Mat<f64>>], solver: &dyn SdpSolver) -> crate::Result<Analys
         }
         reqs
     });
-    Ok(outcome(sol.status, checks))
+    Ok(outcome(&p, &sol, checks))
 }
 
 /// Parameter-dependent Lyapunov function (Theorem 4's conditions with the gains fixed, λ = 1).
@@ -222,5 +234,5 @@ pub fn pdlf(g: &[Vec<Mat<f64>>], common_b: bool, solver: &dyn SdpSolver) -> crat
         }
         reqs
     });
-    Ok(outcome(sol.status, checks))
+    Ok(outcome(&p, &sol, checks))
 }

@@ -12,6 +12,7 @@
 //! A design is verified only when every level run passes. faer computes every eigenvalue;
 //! the closed-loop poles of every local and cross loop are reported.
 mod ellipsoid;
+pub mod infeasibility;
 pub mod online;
 pub mod sampled;
 mod vertex;

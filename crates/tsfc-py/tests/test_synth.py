@@ -44,8 +44,10 @@ def test_infeasible_is_a_verdict_not_an_exception(root):
     for d in res:
         assert d.verdict is tsfc.Verdict.INFEASIBLE and d.verdict == "infeasible"
         assert not d.verified and d.K is None
-        # an infeasibility verdict rests on Clarabel's certificate, whichever solver ran first
-        assert d.solver["name"] == "clarabel"
+        # an infeasibility verdict rests on a Farkas certificate that tsfc checked
+        assert d.infeasibility["outcome"] == "certified"
+        assert d.infeasibility["value"] < 0
+        assert d.infeasibility["radius"] is None or d.infeasibility["radius"] > 1e6
 
 
 def test_unknown_design_is_a_usage_error(root):

@@ -52,6 +52,9 @@ fn design(d: &DesignResult) -> String {
         Some(v) => s += &verification(v, d.period.is_some()),
         None => s += "  verification: no candidate to verify\n",
     }
+    if let Some(check) = &d.infeasibility {
+        let _ = writeln!(s, "  infeasibility claim: {}", check.summary());
+    }
     if let Some(l) = &d.lyapunov {
         let _ = writeln!(s, "  certificate: {}", l.keys().cloned().collect::<Vec<_>>().join(", "));
     }

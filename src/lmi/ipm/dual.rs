@@ -37,9 +37,8 @@ pub fn keep(candidates: &mut Vec<Candidate>, z: &[Vec<f64>], rp: &[f64], dobj: f
 }
 
 /// The candidate of the highest dual objective that a correction onto `A* Z = c` keeps
-/// positive definite; returned in the problem's scaling (the data of a [`Block::capped`]
-/// block was scaled by `k`, so its dual is `k Z`). `None` when no candidate stays positive
-/// definite.
+/// positive definite; returned in the problem's scaling ([`in_problem_scaling`]). `None`
+/// when no candidate stays positive definite.
 ///
 /// The correction is the least-squares one, `Z + A(w)` with `G w = r` and
 /// `G_kj = Σ_b ⟨F_bk, F_bj⟩` (factored once). When that leaves the cone for every candidate,
@@ -64,13 +63,18 @@ pub fn proposed(blocks: &[&Block], nvar: usize, candidates: &[Candidate]) -> Opt
                 corrected(blocks, cand, &g, Some(&cand.z))
             })
         })?;
-    Some(
-        blocks
-            .iter()
-            .zip(&z)
-            .map(|(b, zb)| Mat::from_fn(b.n, b.n, |i, j| b.scale * 0.5 * (zb[i + j * b.n] + zb[j + i * b.n])))
-            .collect(),
-    )
+    Some(in_problem_scaling(blocks, &z))
+}
+
+/// A dual point of the solver's blocks as one symmetric matrix per constraint, in the
+/// problem's scaling (the data of a [`Block::capped`] block was scaled by `k`, so its dual
+/// is `k Z`).
+pub fn in_problem_scaling(blocks: &[&Block], z: &[Vec<f64>]) -> Vec<Mat<f64>> {
+    blocks
+        .iter()
+        .zip(z)
+        .map(|(b, zb)| Mat::from_fn(b.n, b.n, |i, j| b.scale * 0.5 * (zb[i + j * b.n] + zb[j + i * b.n])))
+        .collect()
 }
 
 /// `Z + W A(w) W` per block with `G w = r` (`W = I`, or `W = Z` when `weight` is given);

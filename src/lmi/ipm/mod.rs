@@ -202,6 +202,8 @@ struct Run {
     /// The first iterate whose relative gap fell below [`WARM_GAP`] (a well-centred point
     /// that a slightly different problem can start from).
     saved: Option<Iterate>,
+    /// Z of the last iterate when it is the certificate of an infeasibility claim.
+    farkas: Option<Vec<Vec<f64>>>,
 }
 
 /// Relative gap of the iterate saved for warm starts: early enough on the central path to
@@ -277,11 +279,19 @@ impl InteriorPointSolver {
         let start = start.filter(|it| it.fits(&blocks, problem.n_scalars()));
         let mut duals = Vec::new();
         let run = self.run(&blocks, &c, problem.n_scalars(), start, &mut duals);
-        let objective = dot(&c, &run.y);
+        // no objective value without a primal point (as Clarabel reports it)
+        let objective = if run.status.claims_infeasible() {
+            f64::NAN
+        } else {
+            dot(&c, &run.y)
+        };
         let converged = matches!(run.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
-        let dual = (self.propose_dual && converged)
-            .then(|| dual::proposed(&blocks, problem.n_scalars(), &duals))
-            .flatten();
+        let dual = match &run.farkas {
+            Some(z) => Some(dual::in_problem_scaling(&blocks, z)),
+            None => (self.propose_dual && converged)
+                .then(|| dual::proposed(&blocks, problem.n_scalars(), &duals))
+                .flatten(),
+        };
         (
             SdpSolution {
                 status: run.status,
@@ -311,6 +321,7 @@ impl InteriorPointSolver {
             y,
             iterations,
             saved,
+            farkas: None,
         };
         if total == 0 {
             return done(SolverStatus::Solved, vec![0.0; nvar], 0, None);
@@ -363,6 +374,10 @@ impl InteriorPointSolver {
             if let Some(status) = self.early_end(&ms, jumped, best.is_some(), iter, pinf_progress.0) {
                 return match status {
                     SolverStatus::InsufficientProgress => stop(status, y, saved),
+                    SolverStatus::PrimalInfeasible => Run {
+                        farkas: Some(z),
+                        ..done(status, y, iter, None)
+                    },
                     _ => done(status, y, iter, None),
                 };
             }
@@ -1040,5 +1055,8 @@ mod tests {
         let (q, _) = lyapunov(&(&a * faer::Scale(-1.0)), true);
         let sol = InteriorPointSolver::default().solve(&q).unwrap();
         assert!(sol.status.claims_infeasible(), "{:?}", sol.status);
+        // the claim comes with its certificate, which the checker accepts
+        let farkas = crate::lmi::dual::infeasibility(&q, sol.dual.as_ref().unwrap()).unwrap();
+        assert!(farkas.radius() > 1e6, "{farkas:?}");
     }
 }

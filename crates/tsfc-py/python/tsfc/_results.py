@@ -45,6 +45,10 @@ class DesignResult:
         lyapunov: certificate matrices by name (e.g. ``"X"``, ``"P"``, ``"Q_1"``).
         certified_region: where the verdict holds (level set, binding constraint, scope,
             assumptions on external signals), or ``None``.
+        infeasibility: the check of an infeasibility claim's Farkas certificate
+            (``{"outcome": "certified", "radius": ..., ...}``: no solution of the SDP shorter
+            than ``radius``, ``None`` meaning none at all; or ``{"outcome": "not-certified",
+            "reason": ...}``), ``None`` when the solver claimed no infeasibility.
         local_poles: per rule, the poles of ``A_i - B_i K_i``.
         solver: the solver's name, status, iterations and time.
         raw: the design's entry of the results file.
@@ -76,6 +80,7 @@ class DesignResult:
             k: np.array(v, dtype=float) for k, v in (raw.get("lyapunov") or {}).items()
         }
         self.certified_region: Optional[Dict[str, Any]] = raw.get("certified_region")
+        self.infeasibility: Optional[Dict[str, Any]] = raw.get("infeasibility")
         self.local_poles: List[np.ndarray] = [
             _poles(p) for p in verification.get("local_poles", [])
         ]
