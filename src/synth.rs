@@ -271,9 +271,9 @@ impl Probe<'_> {
         attempt_taking_claims(model, condition(t, model).as_ref(), self.solver, self.fast)
     }
 
-    /// Whether the full solver agrees that `t` has no verified answer.
-    fn confirms_failure(&self, model: &TsModel, t: &TheoremSpec) -> Result<bool> {
-        Ok(!attempt(model, condition(t, model).as_ref(), self.solver)?.verified())
+    /// The full solver's attempt at `t`, to confirm a fast claim.
+    fn confirm(&self, model: &TsModel, t: &TheoremSpec) -> Result<Attempt> {
+        attempt(model, condition(t, model).as_ref(), self.solver)
     }
 }
 
@@ -305,6 +305,8 @@ struct Found {
     bracket: [f64; 2],
     solves: usize,
     confirmed: bool,
+    /// The check of the failing end's infeasibility claim, when its solve made one.
+    failing_end: Option<InfeasibilityCheck>,
 }
 
 impl Found {
@@ -318,15 +320,15 @@ impl Found {
             bracket,
             solves,
             confirmed,
+            failing_end: None,
         }
     }
 }
 
 /// Bisection on λ for Theorem 4: the smallest verified-feasible λ in (0, 1] (feasibility is
-/// monotone in λ). Returns the attempt at the feasible end, the bracket and the solve count.
-fn decay_search(model: &TsModel, t: &TheoremSpec, solver: &dyn SdpSolver) -> Result<(Attempt, f64, [f64; 2], usize)> {
-    let found = confirmed_search(solver, |p| lambda_bisection(model, t, p))?;
-    Ok((found.best, found.rate, found.bracket, found.solves))
+/// monotone in λ).
+fn decay_search(model: &TsModel, t: &TheoremSpec, solver: &dyn SdpSolver) -> Result<Found> {
+    confirmed_search(solver, |p| lambda_bisection(model, t, p))
 }
 
 fn lambda_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Found> {
@@ -340,6 +342,7 @@ fn lambda_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<F
         ok: 1.0,
         fail: 0.0,
         fail_claimed: false,
+        fail_check: None,
         best,
         solves,
     };
@@ -354,11 +357,13 @@ fn lambda_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<F
 }
 
 /// A bisection's state: the verified end and its attempt, the failing end (either may be
-/// the larger rate) and whether an unconfirmed fast claim decided it, the solves so far.
+/// the larger rate), whether an unconfirmed fast claim decided it and the check of its
+/// infeasibility claim, the solves so far.
 struct Ends {
     ok: f64,
     fail: f64,
     fail_claimed: bool,
+    fail_check: Option<InfeasibilityCheck>,
     best: Attempt,
     solves: usize,
 }
@@ -380,16 +385,22 @@ fn bisect(
         if a.verified() {
             (e.ok, e.best) = (mid, a);
         } else {
-            (e.fail, e.fail_claimed) = (mid, claimed);
+            (e.fail, e.fail_claimed, e.fail_check) = (mid, claimed, a.infeasibility);
         }
     }
-    let confirmed = !e.fail_claimed || probe.confirms_failure(model, &at(e.fail))?;
+    let mut confirmed = true;
+    if e.fail_claimed {
+        let full = probe.confirm(model, &at(e.fail))?;
+        confirmed = !full.verified();
+        e.fail_check = full.infeasibility;
+    }
     Ok(Found {
         best: e.best,
         rate: e.ok,
         bracket: [e.ok.min(e.fail), e.ok.max(e.fail)],
         solves: e.solves + usize::from(e.fail_claimed),
         confirmed,
+        failing_end: e.fail_check,
     })
 }
 
@@ -476,13 +487,7 @@ fn synthesize_capped(
         relaxation,
         discretization: DiscretizationInfo::of(&model.time),
         compensation,
-        decay: decay.map(|(lambda, bracket, solves)| DecayInfo {
-            lambda,
-            radius: lambda.sqrt(),
-            alpha: period.map_or(f64::NAN, |t| -lambda.ln() / (2.0 * t)),
-            search_bracket: bracket,
-            search_solves: solves,
-        }),
+        decay: decay.map(|d| d.info(period)),
         mpc,
         constraints,
         feasible: verified,
@@ -594,6 +599,7 @@ fn alpha_search(
         alpha: found.rate,
         bracket: found.bracket,
         solves: found.solves,
+        failing_end: found.failing_end,
     };
     Ok((with_alpha(t, found.rate), Some((found.best, search))))
 }
@@ -605,7 +611,7 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
     let run = |a: f64| probe.run(model, &with_alpha(t, a));
     let (first, first_claimed) = run(1.0)?;
     let mut solves = 1;
-    let (mut lo, mut hi, mut best, hi_claimed);
+    let (mut lo, mut hi, mut best, hi_claimed, hi_check);
     if first.verified() {
         (lo, hi, best) = (1.0, 4.0, first);
         loop {
@@ -613,6 +619,8 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
             solves += 1;
             if !a.verified() || hi >= 1e6 || solves >= 60 {
                 hi_claimed = claimed && !a.verified();
+                let failed = !a.verified();
+                hi_check = a.infeasibility.filter(|_| failed);
                 break;
             }
             (lo, best) = (hi, a);
@@ -624,12 +632,13 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
         if !best.verified() {
             return Ok(Found::verdict(best, 0.0, solves));
         }
-        (lo, hi, hi_claimed) = (0.0, 1.0, first_claimed);
+        (lo, hi, hi_claimed, hi_check) = (0.0, 1.0, first_claimed, first.infeasibility);
     }
     let ends = Ends {
         ok: lo,
         fail: hi,
         fail_claimed: hi_claimed,
+        fail_check: hi_check,
         best,
         solves,
     };
@@ -689,8 +698,28 @@ fn constraints_info(
     })
 }
 
-/// Theorem 4's decay: `(λ, search bracket, solves)`.
-type DecayFound = (f64, Option<[f64; 2]>, Option<usize>);
+/// Theorem 4's decay: λ, and the bisection's bracket, solves and failing end's check when
+/// `decay_search = true`.
+struct DecayFound {
+    lambda: f64,
+    bracket: Option<[f64; 2]>,
+    solves: Option<usize>,
+    failing_end: Option<InfeasibilityCheck>,
+}
+
+impl DecayFound {
+    /// The results file's record of it, at the design's `period`.
+    fn info(self, period: Option<f64>) -> DecayInfo {
+        DecayInfo {
+            lambda: self.lambda,
+            radius: self.lambda.sqrt(),
+            alpha: period.map_or(f64::NAN, |t| -self.lambda.ln() / (2.0 * t)),
+            search_bracket: self.bracket,
+            search_solves: self.solves,
+            search_failing_end: self.failing_end,
+        }
+    }
+}
 
 /// One solve and verification, or Theorem 4's decay search; the decay for Theorem 4.
 fn solve(
@@ -703,8 +732,14 @@ fn solve(
         return Ok((attempt(model, cond, solver)?, None));
     };
     if let Decay::Search = decay {
-        let (a, lambda, bracket, solves) = decay_search(model, &design.theorem, solver)?;
-        return Ok((a, Some((lambda, Some(bracket), Some(solves)))));
+        let found = decay_search(model, &design.theorem, solver)?;
+        let decay = DecayFound {
+            lambda: found.rate,
+            bracket: Some(found.bracket),
+            solves: Some(found.solves),
+            failing_end: found.failing_end,
+        };
+        return Ok((found.best, Some(decay)));
     }
     let att = attempt(model, cond, solver)?;
     let lambda = att
@@ -715,7 +750,13 @@ fn solve(
             _ => None,
         })
         .unwrap_or_else(|| lambda_of(&design.theorem, model.time.period()));
-    Ok((att, Some((lambda, None, None))))
+    let decay = DecayFound {
+        lambda,
+        bracket: None,
+        solves: None,
+        failing_end: None,
+    };
+    Ok((att, Some(decay)))
 }
 
 fn verdict(att: &Attempt) -> Verdict {

@@ -39,10 +39,14 @@ fn synth_quad_writes_results_and_exits_0() {
         .stdout(predicate::str::contains(
             "assumes: holds while premise Omega_r = Omega_r stays in [-4, 4]",
         ))
-        // a decay search's failing end is where no certificate was verified, not a proof
-        .stdout(predicate::str::contains("verified, no verified certificate at 0."))
-        .stdout(predicate::str::contains("(not a proof of infeasibility)"))
-        .stdout(predicate::str::contains("largest verified decay rate 2.4253 ("))
+        // a decay search's failing end is proved infeasible only by a checked certificate
+        // (attitude_fastest's), and is otherwise only where no certificate was verified
+        .stdout(predicate::str::contains(
+            "verified, proved infeasible at lambda 0.0029: no solution of its SDP with |x| < ",
+        ))
+        .stdout(predicate::str::contains(
+            "largest verified decay rate 2.4253 (13 solves; no verified certificate at alpha 2.4268 (not a proof of infeasibility))",
+        ))
         .stdout(predicate::str::contains("smallest feasible").not());
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     // Every verified design states what it proves on the nonlinear plant, at both levels of
@@ -150,6 +154,7 @@ fn synth_quad_writes_results_and_exits_0() {
     let fastest = designs.iter().find(|d| d["name"] == "attitude_fastest").unwrap();
     let bracket = fastest["decay"]["search_bracket"].as_array().unwrap();
     assert!(bracket[0].as_f64().unwrap() < bracket[1].as_f64().unwrap());
+    assert_eq!(fastest["decay"]["search_failing_end"]["outcome"], "certified");
     let mpc = designs.iter().find(|d| d["name"] == "altitude_mpc").unwrap();
     assert!((mpc["mpc"]["input_bound_imposed"][0].as_f64().unwrap() - 0.486 * 9.81).abs() < 1e-12);
     // (a) x0' X^-1 x0 <= 1 is active and holds to the solver's accuracy: cost bound <= gamma

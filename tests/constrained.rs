@@ -68,6 +68,13 @@ fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
         "the infeasible end {:?}",
         search.bracket
     );
+    // The failing end is past α* = 3, where the conditions have no solution: the solver's
+    // Farkas certificate proves it, checked by tsfc (theory.md §13).
+    let end = search
+        .failing_end
+        .as_ref()
+        .expect("the failing end's solve claims infeasibility");
+    assert!(end.certified(), "{end:?}");
     let k = gain(d, 0)[0];
     assert!((k - 4.0).abs() < 0.02, "K = {k}, expected 4 = u_max / s");
     // The verifier recomputed the peak input on the ellipsoid: at the bound.

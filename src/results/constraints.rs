@@ -41,11 +41,15 @@ pub struct AlphaSearch {
     /// The largest verified decay rate found.
     pub alpha: f64,
     /// `[verified, no verified certificate]` at the end of the bisection: the larger rate
-    /// failed (the solver found no certificate or it failed verification), which does not
-    /// prove the conditions infeasible there.
+    /// failed (the solver found no certificate or it failed verification), which proves the
+    /// conditions infeasible there only when `failing_end` is certified.
     pub bracket: [f64; 2],
     /// Solves the bisection took.
     pub solves: usize,
+    /// The check of the failing end's infeasibility claim (null when its solve claimed
+    /// none), as the design run found it: `tsfc verify` cannot re-check it.
+    #[serde(default)]
+    pub failing_end: Option<crate::verify::infeasibility::InfeasibilityCheck>,
 }
 
 /// The constraints and objective of a constrained Theorem 1/3/4 design.

@@ -308,11 +308,16 @@ pub struct DecayInfo {
     #[schemars(with = "Option<f64>")]
     pub alpha: f64,
     /// Bisection bracket `[no verified certificate, verified]` when decay_search = true:
-    /// the smaller λ failed (no certificate, or one that failed verification), which does
-    /// not prove the conditions infeasible there.
+    /// the smaller λ failed (no certificate, or one that failed verification), which proves
+    /// the conditions infeasible there only when `search_failing_end` is certified.
     pub search_bracket: Option<[f64; 2]>,
     /// Solves the bisection took (decay_search only).
     pub search_solves: Option<usize>,
+    /// The check of the failing end's infeasibility claim (decay_search only; null when its
+    /// solve claimed none), as the design run found it: `tsfc verify` cannot re-check it
+    /// (the Farkas certificate is not stored).
+    #[serde(default)]
+    pub search_failing_end: Option<crate::verify::infeasibility::InfeasibilityCheck>,
 }
 
 /// Theorem 5 (theory.md §7) quantities.

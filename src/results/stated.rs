@@ -615,6 +615,7 @@ mod tests {
             radius,
             alpha,
             search_bracket: None,
+            search_failing_end: None,
             search_solves: None,
         };
         assert!(decay_mismatches(&decay(lambda.sqrt(), 1.0), Some(0.05)).is_empty());

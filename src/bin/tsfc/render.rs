@@ -11,6 +11,7 @@ use tsfc::results::{DesignResult, ResultsFile};
 use tsfc::sim::SimReport;
 use tsfc::sweep::{PointVerdict, SweepResult};
 use tsfc::verify::Verification;
+use tsfc::verify::infeasibility::InfeasibilityCheck;
 use tsfc::{Generated, GeneratedFile};
 
 /// `a, b, c`, or `none` for an empty list.
@@ -147,8 +148,9 @@ fn decay_and_mpc(d: &DesignResult) -> String {
             dc.alpha,
             match (dc.search_bracket, dc.search_solves) {
                 (Some(b), Some(n)) => format!(
-                    "; bisection ({n} solves): lambda {:.4} verified, no verified certificate at {:.4} (not a proof of infeasibility)",
-                    b[1], b[0]
+                    "; bisection ({n} solves): lambda {:.4} verified, {}",
+                    b[1],
+                    failing_end(dc.search_failing_end.as_ref(), "lambda", b[0])
                 ),
                 _ => String::new(),
             }
@@ -203,11 +205,27 @@ fn constraints(c: &tsfc::results::ConstraintsInfo) -> String {
     }
     if let Some(a) = &c.decay_search {
         parts.push(format!(
-            "largest verified decay rate {:.4} ({} solves; no verified certificate at {:.4}, not a proof of infeasibility)",
-            a.alpha, a.solves, a.bracket[1]
+            "largest verified decay rate {:.4} ({} solves; {})",
+            a.alpha,
+            a.solves,
+            failing_end(a.failing_end.as_ref(), "alpha", a.bracket[1])
         ));
     }
     parts.join("; ")
+}
+
+/// What a decay bisection's failing end shows: a checked Farkas certificate proves the
+/// conditions infeasible there; anything else is only the absence of a certificate.
+fn failing_end(check: Option<&InfeasibilityCheck>, rate: &str, at: f64) -> String {
+    match check {
+        Some(InfeasibilityCheck::Certified { radius: Some(r), .. }) => format!(
+            "proved infeasible at {rate} {at:.4}: no solution of its SDP with |x| < {r:.1e} (Farkas certificate checked)"
+        ),
+        Some(InfeasibilityCheck::Certified { radius: None, .. }) => {
+            format!("proved infeasible at {rate} {at:.4} (exact Farkas certificate checked)")
+        }
+        _ => format!("no verified certificate at {rate} {at:.4} (not a proof of infeasibility)"),
+    }
 }
 
 fn verification(v: &Verification, discrete: bool) -> String {
