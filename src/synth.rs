@@ -7,6 +7,7 @@ use crate::results::*;
 use crate::spec::{Decay, DesignSpec, Relaxation, Spec, TheoremSpec};
 use crate::theorems::{Certificate, Condition, Lyapunov, condition, feng_mpc::FengMpc};
 use crate::verify::infeasibility::InfeasibilityCheck;
+use crate::verify::optimality::OptimalityBound;
 use crate::verify::{Verification, verify};
 use indexmap::IndexMap;
 use rayon::prelude::*;
@@ -153,6 +154,9 @@ pub struct Attempt {
     pub verification: Option<Verification>,
     /// The check of the solver's certificate, when it claimed infeasibility.
     pub infeasibility: Option<InfeasibilityCheck>,
+    /// How close a verified answer's objective is to the optimum, when the solver's dual
+    /// point certified it.
+    pub optimality: Option<OptimalityBound>,
     /// Notes for the user (statuses, retries).
     pub notes: Vec<String>,
 }
@@ -235,6 +239,10 @@ fn attempt_of(
         .status
         .claims_infeasible()
         .then(|| crate::verify::infeasibility::check(&built.problem, &sol));
+    let verified = verification.as_ref().is_some_and(|v| v.passed);
+    let optimality = verified
+        .then(|| crate::verify::optimality::bound(&built.problem, &sol))
+        .flatten();
     Ok(Attempt {
         solver: solved.by.name().to_string(),
         kkt: solved.by.factorization(),
@@ -248,6 +256,7 @@ fn attempt_of(
         cert,
         verification,
         infeasibility,
+        optimality,
         notes,
     })
 }
@@ -494,6 +503,7 @@ fn synthesize_capped(
         verdict: verdict(&att),
         verification: att.verification,
         infeasibility: att.infeasibility,
+        optimality: att.optimality,
         certified_region: None,
         solver: SolverInfo {
             name: att.solver.clone(),

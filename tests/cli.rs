@@ -47,11 +47,21 @@ fn synth_quad_writes_results_and_exits_0() {
         .stdout(predicate::str::contains(
             "largest verified decay rate 2.4253 (13 solves; no verified certificate at alpha 2.4268 (not a proof of infeasibility))",
         ))
-        .stdout(predicate::str::contains("smallest feasible").not());
+        .stdout(predicate::str::contains("smallest feasible").not())
+        // every verified design says how close its objective is to the optimum of its SDP
+        .stdout(predicate::str::contains(
+            "  optimality: gamma = 5.8946",
+        ))
+        .stdout(predicate::str::contains("has tau below "));
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&out).unwrap()).unwrap();
     // Every verified design states what it proves on the nonlinear plant, at both levels of
     // verification.
     for d in json["designs"].as_array().unwrap() {
+        let o = &d["optimality"];
+        let gap = o["relative_gap"]
+            .as_f64()
+            .unwrap_or_else(|| panic!("{}: no optimality", d["name"]));
+        assert!((-1e-3..1e-2).contains(&gap), "{}: {o}", d["name"]);
         let v = &d["verification"];
         assert_eq!(v["sampled"]["passed"], true, "{}", d["name"]);
         assert!(

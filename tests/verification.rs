@@ -605,8 +605,8 @@ theorem = "klug-pdlf"
 /// claims less and passes) and its decay search's α (the α the certificate is checked
 /// with), an MPC design's imposed input bound (from its bounds and feedforward, which
 /// codegen adds) and its Y_j = −K_j X, the stated P = X⁻¹ (γ X⁻¹ for MPC), a Theorem 4
-/// design's settings (α from λ, common Q) and decay-search bracket, and the control law's
-/// wording.
+/// design's settings (α from λ, common Q) and decay-search bracket, the optimality bound's
+/// arithmetic, and the control law's wording.
 #[test]
 fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
     type Edit<'a> = &'a dyn Fn(&mut tsfc::results::DesignResult);
@@ -625,7 +625,7 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
         let p = d.lyapunov.as_mut().unwrap().get_mut("P").unwrap();
         p[0][0] *= 1.001;
     };
-    let cases: [(&str, Edit, &str); 11] = [
+    let cases: [(&str, Edit, &str); 13] = [
         (
             "attitude_fly",
             &|d| d.constraints.as_mut().unwrap().tau = Some(0.5),
@@ -677,6 +677,21 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
             "decay.search_bracket [",
         ),
         ("altitude_mpc", &scale_p, "lyapunov.P is not gamma X^-1 of the file's X"),
+        // an optimality gap stated smaller than its own numbers, or a bound above γ
+        (
+            "altitude_mpc",
+            &|d| d.optimality.as_mut().unwrap().relative_gap = 0.0,
+            "optimality: objective",
+        ),
+        (
+            "attitude_pdlf",
+            &|d| {
+                let o = d.optimality.as_mut().unwrap();
+                o.lower_bound = 2.0 * o.objective;
+                o.relative_gap = (o.objective - o.lower_bound) / o.objective.abs().max(1.0);
+            },
+            "optimality: objective",
+        ),
     ];
     for (name, edit, needle) in cases {
         let (passed, found, failures) = fails(name, edit, needle);

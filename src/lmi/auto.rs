@@ -9,12 +9,28 @@ use super::ipm::InteriorPointSolver;
 use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 
 /// tsfc-ipm, falling back to Clarabel ([`solve_or_fall_back`]).
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub struct AutoSolver {
     /// The fast path.
     pub fast: InteriorPointSolver,
     /// The reference solver it falls back to.
     pub reference: ClarabelSolver,
+}
+
+/// The fast path proposes a dual point on every converged solve, so that a design reports
+/// how close its objective is to the optimum (theory.md §13). Why by default: on the 24
+/// designs of `specs/quad.toml` the wall time did not change measurably (1.55–1.70 s without,
+/// 1.60–1.67 s with, loaded 2-core machine).
+impl Default for AutoSolver {
+    fn default() -> Self {
+        AutoSolver {
+            fast: InteriorPointSolver {
+                propose_dual: true,
+                ..Default::default()
+            },
+            reference: ClarabelSolver::default(),
+        }
+    }
 }
 
 impl SdpSolver for AutoSolver {

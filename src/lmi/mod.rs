@@ -216,6 +216,20 @@ impl LmiProblem {
         c
     }
 
+    /// What is minimized, in words: the scalars' names, weighted (`"t"`, `"tau"`,
+    /// `"2 t + s"`); `None` for a feasibility problem.
+    pub fn objective_label(&self) -> Option<String> {
+        let terms: Vec<String> = self
+            .objective
+            .iter()
+            .filter_map(|&(k, w)| {
+                let name = &self.vars.iter().find(|v| v.offset == k)?.name;
+                Some(if w == 1.0 { name.clone() } else { format!("{w} {name}") })
+            })
+            .collect();
+        (!terms.is_empty()).then(|| terms.join(" + "))
+    }
+
     /// Reads a variable's value from a solution vector.
     pub fn value(&self, v: VarId, x: &[f64]) -> Mat<f64> {
         let b = &self.vars[v.0];

@@ -459,6 +459,12 @@ pub struct DesignResult {
     /// null otherwise.
     #[serde(default)]
     pub infeasibility: Option<crate::verify::infeasibility::InfeasibilityCheck>,
+    /// How far the verified objective can be from the optimum of the design's SDP: the
+    /// solver's dual point checked by tsfc (theory.md §13); null when it gave none or the
+    /// design did not verify. Recorded by the run: `tsfc verify` checks only that it agrees
+    /// with `solver.objective`.
+    #[serde(default)]
+    pub optimality: Option<crate::verify::optimality::OptimalityBound>,
     /// What the certificate proves on the nonlinear plant (theory.md §9); null unless verified.
     #[serde(default)]
     pub certified_region: Option<crate::region::CertifiedRegion>,

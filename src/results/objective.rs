@@ -18,7 +18,28 @@ pub fn objective_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
     out.extend(mpc_mismatches(d, claim));
     out.extend(inverse_mismatch(d, claim));
     out.extend(pdlf_mismatches(d, claim));
+    out.extend(optimality_mismatch(d));
     out
+}
+
+/// The optimality bound's own arithmetic and its objective against the solver's (the dual
+/// point is not stored, so the bound itself cannot be re-derived here, theory.md §13): a gap
+/// stated smaller than its numbers give would claim more. A bound may sit above the objective
+/// of an answer that meets its SDP only to the solver's accuracy (measured: up to 5.5e-5
+/// relative), never far above it: 1e-3 is allowed.
+fn optimality_mismatch(d: &DesignResult) -> Option<String> {
+    let o = d.optimality.as_ref()?;
+    let gap = (o.objective - o.lower_bound) / o.objective.abs().max(1.0);
+    let consistent = within(o.objective, d.solver.objective, 1e-6, 0.0)
+        && o.lower_bound <= o.objective + 1e-3 * o.objective.abs().max(1.0)
+        && within(o.relative_gap, gap, 1e-9, 1e-15)
+        && o.radius > 0.0;
+    (!consistent).then(|| {
+        format!(
+            "optimality: objective {}, lower_bound {}, relative_gap {}, radius {} do not agree with each other or with solver.objective {}",
+            o.objective, o.lower_bound, o.relative_gap, o.radius, d.solver.objective
+        )
+    })
 }
 
 /// A Theorem 4 design's settings and search against its certificate: `settings.alpha` is the

@@ -14,6 +14,7 @@
 mod ellipsoid;
 pub mod infeasibility;
 pub mod online;
+pub mod optimality;
 pub mod sampled;
 mod vertex;
 

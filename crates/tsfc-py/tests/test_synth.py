@@ -36,6 +36,10 @@ def test_design_result_arrays(root):
     assert "stays in it" in d.certified_region["scope"]
     assert d.solver["status"] in ("solved", "almost-solved")
     assert d.solver["name"] == "tsfc-ipm"
+    # the condition-number bound t is certified near-optimal by a checked dual point
+    o = d.optimality
+    assert o["minimized"] == "t" and o["objective"] == pytest.approx(d.solver["objective"], rel=1e-9)
+    assert o["lower_bound"] <= o["objective"] and 0 <= o["relative_gap"] < 1e-5
 
 
 def test_infeasible_is_a_verdict_not_an_exception(root):

@@ -62,7 +62,7 @@ fn synth(a: SynthArgs) -> Result<u8> {
         reference: clarabel.clone(),
         ..Default::default()
     };
-    let ipm = tsfc::lmi::ipm::InteriorPointSolver::default();
+    let ipm = auto.fast.clone();
     let solver: &dyn tsfc::lmi::SdpSolver = match a.solver {
         SolverArg::Auto => &auto,
         SolverArg::Clarabel => &clarabel,

@@ -12,6 +12,7 @@ use tsfc::sim::SimReport;
 use tsfc::sweep::{PointVerdict, SweepResult};
 use tsfc::verify::Verification;
 use tsfc::verify::infeasibility::InfeasibilityCheck;
+use tsfc::verify::optimality::OptimalityBound;
 use tsfc::{Generated, GeneratedFile};
 
 /// `a, b, c`, or `none` for an empty list.
@@ -55,6 +56,9 @@ fn design(d: &DesignResult) -> String {
     }
     if let Some(check) = &d.infeasibility {
         let _ = writeln!(s, "  infeasibility claim: {}", check.summary());
+    }
+    if let Some(o) = &d.optimality {
+        let _ = writeln!(s, "  optimality: {}", o.summary());
     }
     if let Some(l) = &d.lyapunov {
         let _ = writeln!(s, "  certificate: {}", l.keys().cloned().collect::<Vec<_>>().join(", "));
@@ -157,7 +161,11 @@ fn decay_and_mpc(d: &DesignResult) -> String {
         );
     }
     if let Some(c) = &d.constraints {
-        let _ = writeln!(s, "  constrained (theory.md §10): {}", constraints(c));
+        let _ = writeln!(
+            s,
+            "  constrained (theory.md §10): {}",
+            constraints(c, d.optimality.as_ref())
+        );
     }
     if let Some(mp) = &d.mpc {
         let _ = writeln!(
@@ -174,8 +182,9 @@ fn decay_and_mpc(d: &DesignResult) -> String {
     s
 }
 
-/// The limits and objective of a constrained design, in one line.
-fn constraints(c: &tsfc::results::ConstraintsInfo) -> String {
+/// The limits and objective of a constrained design, in one line; with the optimality bound
+/// on τ, how much more any solution of the SDP could certify.
+fn constraints(c: &tsfc::results::ConstraintsInfo, optimality: Option<&OptimalityBound>) -> String {
     let mut parts: Vec<String> = c
         .input_bounds
         .iter()
@@ -198,9 +207,20 @@ fn constraints(c: &tsfc::results::ConstraintsInfo) -> String {
         parts.push(format!("required steps {}", st.join(", ")));
     }
     let scale = c.tau.filter(|t| *t > 0.0).map(|t| 1.0 / t.sqrt());
+    // τ ≥ lower_bound on every solution within the radius: the scale is at most 1/√bound.
+    let most = optimality
+        .filter(|o| o.minimized == "tau" && o.lower_bound > 0.0)
+        .map(|o| {
+            format!(
+                ", at most {:.4} on any solution with |x| <= {:.1e}",
+                1.0 / o.lower_bound.sqrt(),
+                o.radius
+            )
+        })
+        .unwrap_or_default();
     match (&c.maximize_step, scale) {
-        (Some(k), Some(s)) => parts.push(format!("largest step along {k}: {s:.4} on the ellipsoid")),
-        (None, Some(s)) if !c.steps.is_empty() => parts.push(format!("the required steps fit {s:.3} times over")),
+        (Some(k), Some(s)) => parts.push(format!("largest step along {k}: {s:.4} on the ellipsoid{most}")),
+        (None, Some(s)) if !c.steps.is_empty() => parts.push(format!("the required steps fit {s:.4} times over{most}")),
         _ => {}
     }
     if let Some(a) = &c.decay_search {

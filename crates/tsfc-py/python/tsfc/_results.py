@@ -49,6 +49,10 @@ class DesignResult:
             (``{"outcome": "certified", "radius": ..., ...}``: no solution of the SDP shorter
             than ``radius``, ``None`` meaning none at all; or ``{"outcome": "not-certified",
             "reason": ...}``), ``None`` when the solver claimed no infeasibility.
+        optimality: how close a verified design's objective is to the optimum of its SDP
+            (``{"minimized": "t", "objective": ..., "lower_bound": ..., "radius": ...,
+            "relative_gap": ...}``: no solution with norm up to ``radius`` does better than
+            ``lower_bound``; the solver's dual point checked by tsfc), or ``None``.
         local_poles: per rule, the poles of ``A_i - B_i K_i``.
         solver: the solver's name, status, iterations and time.
         raw: the design's entry of the results file.
@@ -81,6 +85,7 @@ class DesignResult:
         }
         self.certified_region: Optional[Dict[str, Any]] = raw.get("certified_region")
         self.infeasibility: Optional[Dict[str, Any]] = raw.get("infeasibility")
+        self.optimality: Optional[Dict[str, Any]] = raw.get("optimality")
         self.local_poles: List[np.ndarray] = [
             _poles(p) for p in verification.get("local_poles", [])
         ]
