@@ -52,7 +52,7 @@ fn relaxation_map(c: &mut Criterion) {
 
 fn theorem4_map(c: &mut Criterion) {
     let axes = ["Ta=0.01:0.2:0.01", "L=0.15:0.35:0.05"];
-    let solver = tsfc::AutoSolver::default();
+    let solver = tsfc::AutoSolver::for_verdicts();
     bench_map(
         c,
         "map/quad-attitude-pdlf-20x5",

@@ -83,7 +83,7 @@ fn pdlf_sweep_100(c: &mut Criterion) {
         g.bench_function(format!("auto/{threads}-threads"), |b| {
             b.iter(|| {
                 black_box(
-                    pool.install(|| sweep::run(&s, &cfg, None, &tsfc::AutoSolver::default(), &|| {}))
+                    pool.install(|| sweep::run(&s, &cfg, None, &tsfc::AutoSolver::for_verdicts(), &|| {}))
                         .unwrap(),
                 )
             })

@@ -195,7 +195,10 @@ fn infeasible_design_exits_1() {
         .args(["synth", "examples/input_flip_infeasible.toml"])
         .assert()
         .code(1)
-        .stdout(predicate::str::contains("verdict: INFEASIBLE"))
+        // the verdict says what it is about: the design's conditions, not the plant
+        .stdout(predicate::str::contains(
+            "verdict: INFEASIBLE (this design's LMI conditions, with their margins, have no solution: not a proof that no controller exists)",
+        ))
         .stdout(predicate::str::contains("primal-infeasible"))
         .stdout(predicate::str::contains(
             "infeasibility claim: certified: no solution of the SDP with |x| < ",

@@ -18,9 +18,9 @@ pub struct AutoSolver {
 }
 
 /// The fast path proposes a dual point on every converged solve, so that a design reports
-/// how close its objective is to the optimum (theory.md §13). Why by default: on the 24
-/// designs of `specs/quad.toml` the wall time did not change measurably (1.55–1.70 s without,
-/// 1.60–1.67 s with, loaded 2-core machine).
+/// how close its objective is to the optimum (theory.md §13). Why by default: `synth` of the
+/// 24 designs of `specs/quad.toml` took 1.21 s with it against 1.16 s without (medians of 5
+/// alternating runs, 2-core AMD EPYC), within the runs' spread of 1.0–1.45 s.
 impl Default for AutoSolver {
     fn default() -> Self {
         AutoSolver {
@@ -30,6 +30,18 @@ impl Default for AutoSolver {
             },
             reference: ClarabelSolver::default(),
         }
+    }
+}
+
+impl AutoSolver {
+    /// The default solver without the dual proposal: for sweeps, maps and simulations, which
+    /// report verdicts and gains, not how close an objective is to the optimum. Why: the
+    /// proposal's extra factorization made the 100-point `attitude_pdlf` sweep (2 threads)
+    /// about 10 % slower (medians of 10 alternating runs: 2.02 s without, 2.26 s with).
+    pub fn for_verdicts() -> Self {
+        let mut solver = Self::default();
+        solver.fast.propose_dual = false;
+        solver
     }
 }
 

@@ -178,7 +178,7 @@ impl NativeSpec {
             max_rows,
             max_steps,
         };
-        let solver = AutoSolver::default();
+        let solver = AutoSolver::for_verdicts();
         let report = py
             .detach(|| tsfc::simulate(&self.spec, scenario.as_deref(), &options, &solver))
             .map_err(to_py)?;
@@ -223,7 +223,7 @@ impl NativeSpec {
             actuator,
             simulate,
         };
-        let solver = AutoSolver::default();
+        let solver = AutoSolver::for_verdicts();
         let result = py.detach(|| {
             let config = tsfc::sweep_config(&self.spec, &request)?;
             tsfc::sweep(&self.spec, &config, None, &solver, &|| {})
@@ -245,7 +245,7 @@ impl NativeSpec {
                 .collect(),
             designs,
         };
-        let solver = AutoSolver::default();
+        let solver = AutoSolver::for_verdicts();
         let result = py.detach(|| tsfc::map(&self.spec.file, &self.src, &config, None, &solver, &|| {}));
         json(&result.map_err(to_py)?)
     }

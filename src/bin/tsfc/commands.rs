@@ -145,7 +145,7 @@ fn simulate(a: SimulateArgs) -> Result<u8> {
         max_rows: Some(a.max_rows),
         max_steps: Some(a.max_steps),
     };
-    let solver = tsfc::AutoSolver::default();
+    let solver = tsfc::AutoSolver::for_verdicts();
     let mut report =
         thread_pool(a.threads)?.install(|| tsfc::simulate(&spec, a.scenario.as_deref(), &options, &solver))?;
     let extra = tsfc::spec::Requirements {
@@ -356,7 +356,7 @@ fn sweep(a: SweepArgs) -> Result<u8> {
     let total = cfg.design_periods.len() * cfg.actual_periods.len();
     let bar = progress((0..total).filter(|i| tsfc::grid::in_shard(*i, shard)).count());
     let tick = || bar.inc(1);
-    let solver = tsfc::AutoSolver::default();
+    let solver = tsfc::AutoSolver::for_verdicts();
     let result = thread_pool(a.grid.threads)?.install(|| tsfc::sweep(&spec, &cfg, shard, &solver, &tick))?;
     bar.finish_and_clear();
     let exit = sweep_exit(&result, a.fail_on_unstable);
@@ -385,7 +385,7 @@ fn map(a: MapArgs) -> Result<u8> {
     let total: usize = cfg.axes.iter().map(|x| x.values.len()).product();
     let bar = progress((0..total).filter(|i| tsfc::grid::in_shard(*i, shard)).count());
     let tick = || bar.inc(1);
-    let solver = tsfc::AutoSolver::default();
+    let solver = tsfc::AutoSolver::for_verdicts();
     let result = thread_pool(a.grid.threads)?.install(|| tsfc::map(&a.spec, &src, &cfg, shard, &solver, &tick))?;
     bar.finish_and_clear();
     write_grid(&GridPart::Map(result), a.grid.output.as_deref(), a.json)?;

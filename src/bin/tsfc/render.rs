@@ -72,8 +72,25 @@ fn design(d: &DesignResult) -> String {
     for w in &d.warnings {
         let _ = writeln!(s, "  warning: {w}");
     }
-    let _ = writeln!(s, "  verdict: {}", d.verdict.as_str().to_uppercase());
+    let _ = writeln!(
+        s,
+        "  verdict: {}{}",
+        d.verdict.as_str().to_uppercase(),
+        verdict_scope(d.verdict)
+    );
     s
+}
+
+/// What a negative verdict is about: this theorem's SDP, not the plant.
+fn verdict_scope(v: tsfc::results::Verdict) -> &'static str {
+    use tsfc::results::Verdict;
+    match v {
+        Verdict::Infeasible => {
+            " (this design's LMI conditions, with their margins, have no solution: not a proof that no controller exists)"
+        }
+        Verdict::NotVerified | Verdict::Inconclusive => " (nothing proved either way)",
+        Verdict::Feasible => "",
+    }
 }
 
 fn design_header(d: &DesignResult) -> String {
