@@ -625,7 +625,7 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
         let p = d.lyapunov.as_mut().unwrap().get_mut("P").unwrap();
         p[0][0] *= 1.001;
     };
-    let cases: [(&str, Edit, &str); 13] = [
+    let cases: [(&str, Edit, &str); 14] = [
         (
             "attitude_fly",
             &|d| d.constraints.as_mut().unwrap().tau = Some(0.5),
@@ -677,6 +677,17 @@ fn an_objective_or_mpc_bound_beyond_the_certificate_fails_reverify() {
             "decay.search_bracket [",
         ),
         ("altitude_mpc", &scale_p, "lyapunov.P is not gamma X^-1 of the file's X"),
+        // a failing end stated proved with a radius its numbers do not give
+        (
+            "attitude_fastest",
+            &|d| {
+                let end = d.decay.as_mut().unwrap().search_failing_end.as_mut().unwrap();
+                if let tsfc::verify::infeasibility::InfeasibilityCheck::Certified { radius, .. } = end {
+                    *radius = Some(1e30);
+                }
+            },
+            "decay.search_failing_end: stated certified",
+        ),
         // an optimality gap stated smaller than its own numbers, or a bound above γ
         (
             "altitude_mpc",

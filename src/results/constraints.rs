@@ -47,7 +47,8 @@ pub struct AlphaSearch {
     /// Solves the bisection took.
     pub solves: usize,
     /// The check of the failing end's infeasibility claim (null when its solve claimed
-    /// none), as the design run found it: `tsfc verify` cannot re-check it.
+    /// none), as the design run found it: `tsfc verify` checks only that a certified one's
+    /// numbers make a proof (the certificate is not stored).
     #[serde(default)]
     pub failing_end: Option<crate::verify::infeasibility::InfeasibilityCheck>,
 }

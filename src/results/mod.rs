@@ -314,8 +314,8 @@ pub struct DecayInfo {
     /// Solves the bisection took (decay_search only).
     pub search_solves: Option<usize>,
     /// The check of the failing end's infeasibility claim (decay_search only; null when its
-    /// solve claimed none), as the design run found it: `tsfc verify` cannot re-check it
-    /// (the Farkas certificate is not stored).
+    /// solve claimed none), as the design run found it: the Farkas certificate is not
+    /// stored, so `tsfc verify` checks only that a certified one's numbers make a proof.
     #[serde(default)]
     pub search_failing_end: Option<crate::verify::infeasibility::InfeasibilityCheck>,
 }

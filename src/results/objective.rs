@@ -19,7 +19,54 @@ pub fn objective_mismatches(d: &DesignResult, claim: &Claim) -> Vec<String> {
     out.extend(inverse_mismatch(d, claim));
     out.extend(pdlf_mismatches(d, claim));
     out.extend(optimality_mismatch(d));
+    out.extend(failing_end_mismatch(d));
     out
+}
+
+/// A decay search's failing end stated "certified" must carry the numbers that make it a
+/// proof (theory.md §13): `value < 0`, `radius = −value / residual` (null only for a zero
+/// residual) and at least [`MIN_RADIUS`](crate::lmi::dual::MIN_RADIUS). The certificate is
+/// not stored, so this is the most a file can be checked for.
+fn failing_end_mismatch(d: &DesignResult) -> Option<String> {
+    use crate::verify::infeasibility::InfeasibilityCheck;
+    let ends = [
+        (
+            "decay.search_failing_end",
+            d.decay.as_ref().and_then(|x| x.search_failing_end.as_ref()),
+        ),
+        (
+            "constraints.decay_search.failing_end",
+            d.constraints
+                .as_ref()
+                .and_then(|c| c.decay_search.as_ref())
+                .and_then(|s| s.failing_end.as_ref()),
+        ),
+    ];
+    let bad: Vec<&str> = ends
+        .iter()
+        .filter_map(|(key, end)| match end {
+            Some(InfeasibilityCheck::Certified {
+                radius,
+                value,
+                residual,
+                ..
+            }) => {
+                let proves = match radius {
+                    None => *residual == 0.0,
+                    Some(r) => within(*r, -value / residual, 1e-9, 0.0) && *r >= crate::lmi::dual::MIN_RADIUS,
+                };
+                (!(*value < 0.0 && proves)).then_some(*key)
+            }
+            _ => None,
+        })
+        .collect();
+    (!bad.is_empty()).then(|| {
+        format!(
+            "{}: stated certified, but its value, residual and radius do not make a proof (value < 0, radius = -value/residual >= {:.0e})",
+            bad.join(", "),
+            crate::lmi::dual::MIN_RADIUS
+        )
+    })
 }
 
 /// The optimality bound's own arithmetic and its objective against the solver's (the dual
