@@ -239,11 +239,7 @@ fn attempt_of(
         .status
         .claims_infeasible()
         .then(|| crate::verify::infeasibility::check(&built.problem, &sol));
-    let verified = verification.as_ref().is_some_and(|v| v.passed);
-    let optimality = verified
-        .then(|| crate::verify::optimality::bound(&built.problem, &sol))
-        .flatten();
-    Ok(Attempt {
+    let mut att = Attempt {
         solver: solved.by.name().to_string(),
         kkt: solved.by.factorization(),
         status: sol.status,
@@ -256,9 +252,13 @@ fn attempt_of(
         cert,
         verification,
         infeasibility,
-        optimality,
+        optimality: None,
         notes,
-    })
+    };
+    if att.verified() {
+        att.optimality = crate::verify::optimality::bound(&built.problem, &sol);
+    }
+    Ok(att)
 }
 
 /// How a bisection solves its probes. Why: most probes of a decay search fail, and on the
