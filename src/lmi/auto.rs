@@ -5,6 +5,7 @@
 //! and every infeasibility claim whose Farkas certificate does not check (theory.md §13).
 //! The results file records the solver that ran.
 use super::clarabel::ClarabelSolver;
+use super::dual::certified_infeasible;
 use super::ipm::InteriorPointSolver;
 use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 
@@ -116,16 +117,6 @@ pub fn solve_taking_claims<'a>(
             note: None,
         }),
     }
-}
-
-/// Whether `s` claims infeasibility with a Farkas certificate that proves it
-/// ([`super::dual::infeasibility`]).
-pub fn certified_infeasible(problem: &LmiProblem, s: &SdpSolution) -> bool {
-    s.status.claims_infeasible()
-        && s.dual
-            .as_deref()
-            .and_then(|z| super::dual::infeasibility(problem, z).ok())
-            .is_some_and(|proof| proof.proves())
 }
 
 #[cfg(test)]

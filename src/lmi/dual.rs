@@ -12,7 +12,7 @@
 //!
 //! Scope: the bound is for the problem as built. It is independent of the solver that
 //! proposed `Z`, not of the theorem code that built the LMIs.
-use super::LmiProblem;
+use super::{LmiProblem, SdpSolution};
 use crate::linalg::{asymmetry, max_abs, sym_eigenvalues};
 use faer::Mat;
 
@@ -108,6 +108,16 @@ pub fn infeasibility(problem: &LmiProblem, certificate: &[Mat<f64>]) -> Result<I
         min_eigenvalue: pairing.min_eigenvalue,
         shift: pairing.shift,
     })
+}
+
+/// Whether `s` claims infeasibility with a Farkas certificate that proves it against
+/// `problem` ([`infeasibility`], [`Infeasibility::proves`]).
+pub fn certified_infeasible(problem: &LmiProblem, s: &SdpSolution) -> bool {
+    s.status.claims_infeasible()
+        && s.dual
+            .as_deref()
+            .and_then(|z| infeasibility(problem, z).ok())
+            .is_some_and(|proof| proof.proves())
 }
 
 /// `Σ_b ⟨F_b0, Z_b⟩` and `A* Z` for a dual point made safely PSD by per-block shifts.

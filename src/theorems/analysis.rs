@@ -82,7 +82,6 @@ fn cqlf_matrices(g: &[Vec<Mat<f64>>]) -> Vec<(String, Mat<f64>)> {
 /// infeasible only when the solver's Farkas certificate checks against `problem`
 /// (theory.md §13).
 fn outcome(problem: &LmiProblem, sol: &SdpSolution, checks: Option<Vec<RequiredLmi>>) -> AnalysisOutcome {
-    let status = sol.status;
     // one eigen-check per rebuilt matrix
     let results: Option<Vec<_>> = checks.as_ref().map(|c| c.iter().map(check).collect());
     let worst = results
@@ -91,23 +90,16 @@ fn outcome(problem: &LmiProblem, sol: &SdpSolution, checks: Option<Vec<RequiredL
     let passed = results.is_some_and(|r| r.iter().all(|c| c.passed));
     let verdict = if passed {
         AnalysisVerdict::Certified
-    } else if status.claims_infeasible() && certified_infeasible(problem, sol) {
+    } else if crate::lmi::dual::certified_infeasible(problem, sol) {
         AnalysisVerdict::Infeasible
     } else {
         AnalysisVerdict::Inconclusive
     };
     AnalysisOutcome {
         verdict,
-        solver_status: status.as_str().to_string(),
+        solver_status: sol.status.as_str().to_string(),
         worst_relative_margin: worst,
     }
-}
-
-fn certified_infeasible(problem: &LmiProblem, sol: &SdpSolution) -> bool {
-    sol.dual
-        .as_deref()
-        .and_then(|z| crate::lmi::dual::infeasibility(problem, z).ok())
-        .is_some_and(|proof| proof.proves())
 }
 
 /// Common quadratic Lyapunov function for the closed-loop vertex set.
