@@ -83,7 +83,7 @@ pub fn assemble(problem: &LmiProblem) -> ConicData {
     let mut row0 = 0;
     for c in problem.constraints() {
         let k = c.expr.rows();
-        b.extend(svec(c.expr.constant_part()));
+        b.extend(svec(c.expr.constant_part().as_ref()));
         for (var, coeff) in c.expr.terms() {
             for (r, v) in svec(coeff).into_iter().enumerate() {
                 if v != 0.0 {

@@ -152,7 +152,7 @@ fn pair(problem: &LmiProblem, dual: &[Mat<f64>]) -> Result<Pairing, String> {
         min_eigenvalue = min_eigenvalue.min(least);
         largest_shift = largest_shift.max(shift);
         // ⟨F, Z + δI⟩ = ⟨F, Z⟩ + δ tr F
-        constant += inner(c.expr.constant_part(), z) + shift * trace(c.expr.constant_part());
+        constant += inner(c.expr.constant_part().as_ref(), z) + shift * trace(c.expr.constant_part().as_ref());
         for (k, f) in c.expr.terms() {
             adjoint[k] += inner(f, z) + shift * trace(f);
         }
@@ -189,12 +189,12 @@ fn checked_eigenvalue_and_shift(name: &str, z: &Mat<f64>) -> Result<(f64, f64), 
     Ok((least, (margin - least).max(0.0)))
 }
 
-fn trace(a: &Mat<f64>) -> f64 {
+fn trace(a: faer::MatRef<'_, f64>) -> f64 {
     (0..a.nrows()).map(|i| a[(i, i)]).sum()
 }
 
 /// `⟨A, B⟩ = Σ_ij A_ij B_ij`.
-fn inner(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
+fn inner(a: faer::MatRef<'_, f64>, b: &Mat<f64>) -> f64 {
     (0..a.ncols())
         .flat_map(|j| (0..a.nrows()).map(move |i| (i, j)))
         .map(|(i, j)| a[(i, j)] * b[(i, j)])

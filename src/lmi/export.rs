@@ -53,7 +53,7 @@ pub struct SolveRecord {
     pub solve_time_s: f64,
 }
 
-fn triplets(m: &faer::Mat<f64>) -> Triplets {
+fn triplets(m: faer::MatRef<'_, f64>) -> Triplets {
     let mut v = Vec::new();
     for j in 0..m.ncols() {
         for i in 0..=j.min(m.nrows().saturating_sub(1)) {
@@ -77,7 +77,7 @@ impl SdpExport {
                 .map(|c| LmiExport {
                     name: c.name.clone(),
                     size: c.expr.rows(),
-                    constant: triplets(c.expr.constant_part()),
+                    constant: triplets(c.expr.constant_part().as_ref()),
                     terms: c.expr.terms().map(|(j, m)| (j, triplets(m))).collect(),
                 })
                 .collect(),

@@ -1,30 +1,36 @@
 //! Affine matrix expressions `F(x) = F0 + Σ_k x_k F_k` over the scalars of an LMI problem.
 use crate::linalg::{asymmetry, max_abs};
-use faer::Mat;
+use faer::{Mat, MatRef};
 use std::collections::BTreeMap;
 
 /// A matrix affine in the problem's scalars: `F0 + Σ_k x_k F_k`, with the nonzero `F_k` only.
+///
+/// The coefficients share one column-major buffer. Why: as one faer matrix each (padded to
+/// a multiple of 8 rows, one allocation per matrix) the 92,832 coefficients of the 64-rule
+/// Tanaka–Wang problem took 35.7 MB, a third of the whole run's peak memory; here they take
+/// 26.7 MB (docs/benchmarks.md, "2026-12-23 (3)").
 #[derive(Debug, Clone)]
 pub struct AffineMat {
     constant: Mat<f64>,
-    /// Scalar index → coefficient matrix (ordered, so problem assembly is deterministic).
-    terms: BTreeMap<usize, Mat<f64>>,
+    /// The scalar indices of the coefficients, increasing (so that problem assembly is
+    /// deterministic).
+    keys: Vec<usize>,
+    /// `F_k` for `keys[i]` at `data[i·rc .. (i+1)·rc]`, column-major (`rc` = rows · cols).
+    data: Vec<f64>,
 }
 
 impl AffineMat {
     /// The zero expression of a size.
     pub fn zeros(rows: usize, cols: usize) -> Self {
-        AffineMat {
-            constant: Mat::zeros(rows, cols),
-            terms: BTreeMap::new(),
-        }
+        AffineMat::constant(Mat::zeros(rows, cols))
     }
 
     /// A constant matrix.
     pub fn constant(m: Mat<f64>) -> Self {
         AffineMat {
             constant: m,
-            terms: BTreeMap::new(),
+            keys: Vec::new(),
+            data: Vec::new(),
         }
     }
 
@@ -37,11 +43,36 @@ impl AffineMat {
         self.constant.ncols()
     }
 
-    pub(super) fn add_term(&mut self, k: usize, coeff: Mat<f64>) {
-        match self.terms.get_mut(&k) {
-            Some(c) => *c += &coeff,
-            None => {
-                self.terms.insert(k, coeff);
+    fn size(&self) -> usize {
+        self.rows() * self.cols()
+    }
+
+    /// Column-major entries of a matrix of this expression's size.
+    fn entries(m: MatRef<'_, f64>) -> impl Iterator<Item = f64> + '_ {
+        (0..m.ncols()).flat_map(move |j| (0..m.nrows()).map(move |i| m[(i, j)]))
+    }
+
+    /// Adds `coeff` to the coefficient of scalar `k` (appending is the common case: a
+    /// variable's own terms come in increasing order).
+    pub(super) fn add_term(&mut self, k: usize, coeff: MatRef<'_, f64>) {
+        assert_eq!(
+            (coeff.nrows(), coeff.ncols()),
+            (self.rows(), self.cols()),
+            "add_term: dimension mismatch"
+        );
+        let rc = self.size();
+        match self.keys.binary_search(&k) {
+            Ok(i) => self.data[i * rc..(i + 1) * rc]
+                .iter_mut()
+                .zip(Self::entries(coeff))
+                .for_each(|(d, v)| *d += v),
+            Err(i) if i == self.keys.len() => {
+                self.keys.push(k);
+                self.data.extend(Self::entries(coeff));
+            }
+            Err(i) => {
+                self.keys.insert(i, k);
+                self.data.splice(i * rc..i * rc, Self::entries(coeff));
             }
         }
     }
@@ -51,15 +82,26 @@ impl AffineMat {
         &self.constant
     }
 
-    /// The nonzero coefficient matrices `(k, F_k)`.
-    pub fn terms(&self) -> impl Iterator<Item = (usize, &Mat<f64>)> {
-        self.terms.iter().map(|(k, m)| (*k, m))
+    /// The nonzero coefficient matrices `(k, F_k)`, by increasing `k`.
+    pub fn terms(&self) -> impl Iterator<Item = (usize, MatRef<'_, f64>)> {
+        let (r, c) = (self.rows(), self.cols());
+        let rc = (r * c).max(1);
+        self.keys
+            .iter()
+            .zip(self.data.chunks_exact(rc))
+            .map(move |(k, d)| (*k, MatRef::from_column_major_slice(d, r, c)))
     }
 
-    fn map(&self, f: impl Fn(&Mat<f64>) -> Mat<f64>) -> Self {
+    fn map(&self, f: impl Fn(MatRef<'_, f64>) -> Mat<f64>) -> Self {
+        let constant = f(self.constant.as_ref());
+        let mut data = Vec::with_capacity(self.keys.len() * constant.nrows() * constant.ncols());
+        for (_, m) in self.terms() {
+            data.extend(Self::entries(f(m).as_ref()));
+        }
         AffineMat {
-            constant: f(&self.constant),
-            terms: self.terms.iter().map(|(k, m)| (*k, f(m))).collect(),
+            constant,
+            keys: self.keys.clone(),
+            data,
         }
     }
 
@@ -82,20 +124,54 @@ impl AffineMat {
 
     /// Scaled by `s`.
     pub fn scale_by(&self, s: f64) -> Self {
-        self.map(|m| m * faer::Scale(s))
+        let mut out = self.clone();
+        out.constant = &out.constant * faer::Scale(s);
+        out.data.iter_mut().for_each(|v| *v *= s);
+        out
     }
 
-    /// The sum.
+    /// The sum (a merge of the two coefficient lists).
     pub fn plus(&self, other: &AffineMat) -> Self {
         assert_eq!(
             (self.rows(), self.cols()),
             (other.rows(), other.cols()),
             "plus: dimension mismatch"
         );
-        let mut out = self.clone();
-        out.constant += &other.constant;
-        for (k, m) in &other.terms {
-            out.add_term(*k, m.clone());
+        let rc = self.size();
+        let mut out = AffineMat::constant(&self.constant + &other.constant);
+        out.keys.reserve(self.keys.len() + other.keys.len());
+        out.data.reserve(self.data.len() + other.data.len());
+        let (mut a, mut b) = (0, 0);
+        while a < self.keys.len() || b < other.keys.len() {
+            let (ka, kb) = (self.keys.get(a), other.keys.get(b));
+            match (ka, kb) {
+                (Some(x), Some(y)) if x == y => {
+                    out.keys.push(*x);
+                    out.data.extend(
+                        self.data[a * rc..(a + 1) * rc]
+                            .iter()
+                            .zip(&other.data[b * rc..(b + 1) * rc])
+                            .map(|(u, v)| u + v),
+                    );
+                    (a, b) = (a + 1, b + 1);
+                }
+                (Some(x), Some(y)) if x < y => {
+                    out.keys.push(*x);
+                    out.data.extend_from_slice(&self.data[a * rc..(a + 1) * rc]);
+                    a += 1;
+                }
+                (Some(x), None) => {
+                    out.keys.push(*x);
+                    out.data.extend_from_slice(&self.data[a * rc..(a + 1) * rc]);
+                    a += 1;
+                }
+                (_, Some(y)) => {
+                    out.keys.push(*y);
+                    out.data.extend_from_slice(&other.data[b * rc..(b + 1) * rc]);
+                    b += 1;
+                }
+                (None, None) => unreachable!("the loop runs while a list has terms"),
+            }
         }
         out
     }
@@ -133,7 +209,9 @@ impl AffineMat {
         let heights: Vec<usize> = rows.iter().map(|r| r[0].rows()).collect();
         let widths: Vec<usize> = rows[0].iter().map(|b| b.cols()).collect();
         let (h, w) = (heights.iter().sum(), widths.iter().sum());
-        let mut out = AffineMat::zeros(h, w);
+        let mut constant = Mat::zeros(h, w);
+        // the sub-blocks are disjoint: a scalar's places are copied, never summed
+        let mut placed: BTreeMap<usize, Mat<f64>> = BTreeMap::new();
         let mut r0 = 0;
         for (bi, row) in rows.iter().enumerate() {
             assert_eq!(row.len(), widths.len(), "block: ragged block rows");
@@ -144,21 +222,19 @@ impl AffineMat {
                     (heights[bi], widths[bj]),
                     "block: size mismatch at ({bi},{bj})"
                 );
-                let place = |m: &Mat<f64>| {
-                    let mut big = Mat::zeros(h, w);
-                    big.as_mut().submatrix_mut(r0, c0, m.nrows(), m.ncols()).copy_from(m);
-                    big
-                };
-                out.constant
-                    .as_mut()
-                    .submatrix_mut(r0, c0, blk.rows(), blk.cols())
-                    .copy_from(&blk.constant);
-                for (k, m) in &blk.terms {
-                    out.add_term(*k, place(m));
+                let (r, c) = (blk.rows(), blk.cols());
+                constant.as_mut().submatrix_mut(r0, c0, r, c).copy_from(&blk.constant);
+                for (k, m) in blk.terms() {
+                    let big = placed.entry(k).or_insert_with(|| Mat::zeros(h, w));
+                    big.as_mut().submatrix_mut(r0, c0, r, c).copy_from(m);
                 }
                 c0 += widths[bj];
             }
             r0 += heights[bi];
+        }
+        let mut out = AffineMat::constant(constant);
+        for (k, m) in placed {
+            out.add_term(k, m.as_ref());
         }
         out
     }
@@ -167,23 +243,21 @@ impl AffineMat {
     /// from the theorem's formulas, not from this representation).
     pub fn eval(&self, x: &[f64]) -> Mat<f64> {
         let mut m = self.constant.clone();
-        for (k, c) in &self.terms {
-            m += c * faer::Scale(x[*k]);
+        for (k, c) in self.terms() {
+            m += c * faer::Scale(x[k]);
         }
         m
     }
 
     pub(super) fn asymmetry(&self) -> f64 {
-        self.terms
-            .values()
-            .map(|m| asymmetry(m.as_ref()))
+        self.terms()
+            .map(|(_, m)| asymmetry(m))
             .fold(asymmetry(self.constant.as_ref()), f64::max)
     }
 
     pub(super) fn scale(&self) -> f64 {
-        self.terms
-            .values()
-            .map(|m| max_abs(m.as_ref()))
+        self.terms()
+            .map(|(_, m)| max_abs(m))
             .fold(max_abs(self.constant.as_ref()), f64::max)
     }
 }
@@ -226,5 +300,33 @@ mod tests {
         let blk = AffineMat::block(&[vec![p.var(s), one.clone()], vec![one, p.var(s).scale_by(2.0)]]);
         let v = blk.eval(&[3.0]);
         assert_eq!((v[(0, 0)], v[(0, 1)], v[(1, 0)], v[(1, 1)]), (3.0, 1.0, 1.0, 6.0));
+    }
+
+    /// The shared buffer keeps each coefficient with its scalar: sums of expressions with
+    /// interleaved and shared scalars, and a term added in the middle, evaluate like the
+    /// matrices they stand for, and list their scalars in increasing order.
+    #[test]
+    fn sums_of_interleaved_terms_evaluate_like_their_matrices() {
+        let mat = |v: f64| from_rows(&[vec![v, 1.0, 0.0], vec![2.0, -v, 3.0]], 3);
+        let single = |k: usize, v: f64| {
+            let mut e = AffineMat::zeros(2, 3);
+            e.add_term(k, mat(v).as_ref());
+            e
+        };
+        let a = single(0, 1.0).plus(&single(3, 2.0));
+        let b = single(5, 4.0).plus(&single(1, 3.0)).plus(&single(3, -1.0));
+        let mut sum = a.plus(&b).plus_const(&mat(0.5));
+        sum.add_term(2, mat(7.0).as_ref());
+        let keys: Vec<usize> = sum.terms().map(|(k, _)| k).collect();
+        assert_eq!(keys, vec![0, 1, 2, 3, 5]);
+        let x = [1.5, -2.0, 0.25, 3.0, 0.0, -0.5];
+        let mut want = mat(0.5);
+        for (k, v) in [(0, 1.0), (3, 2.0), (5, 4.0), (1, 3.0), (3, -1.0), (2, 7.0)] {
+            want += mat(v) * faer::Scale(x[k]);
+        }
+        let got = sum.eval(&x);
+        assert!((0..2).all(|i| (0..3).all(|j| (got[(i, j)] - want[(i, j)]).abs() < 1e-12)));
+        let scaled = sum.t().scale_by(-2.0).eval(&x);
+        assert!((0..2).all(|i| (0..3).all(|j| (scaled[(j, i)] + 2.0 * want[(i, j)]).abs() < 1e-12)));
     }
 }

@@ -141,7 +141,7 @@ impl LmiProblem {
                                 0.0
                             }
                         });
-                        e.add_term(k, coeff);
+                        e.add_term(k, coeff.as_ref());
                         k += 1;
                     }
                 }
@@ -150,7 +150,7 @@ impl LmiProblem {
                 for j in 0..c {
                     for i in 0..r {
                         let coeff = Mat::from_fn(r, c, |p, q| if p == i && q == j { 1.0 } else { 0.0 });
-                        e.add_term(b.offset + i + j * r, coeff);
+                        e.add_term(b.offset + i + j * r, coeff.as_ref());
                     }
                 }
             }

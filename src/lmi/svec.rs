@@ -15,7 +15,7 @@ pub fn svec_index(i: usize, j: usize) -> usize {
 }
 
 /// `svec` of the symmetric part of `m` (the upper triangle is read).
-pub fn svec(m: &Mat<f64>) -> Vec<f64> {
+pub fn svec(m: faer::MatRef<'_, f64>) -> Vec<f64> {
     let n = m.nrows();
     let mut v = Vec::with_capacity(svec_len(n));
     for j in 0..n {
@@ -49,11 +49,11 @@ mod tests {
     fn round_trip_and_inner_product() {
         let a = Mat::from_fn(4, 4, |i, j| ((i + 1) * (j + 1)) as f64 + if i == j { 0.5 } else { 0.0 });
         let b = Mat::from_fn(4, 4, |i, j| (i as f64 - j as f64).powi(2) - 1.0);
-        assert_eq!(smat(&svec(&a), 4), a);
+        assert_eq!(smat(&svec(a.as_ref()), 4), a);
         let tr: f64 = (0..4).map(|i| (&a * &b)[(i, i)]).sum();
-        let ip: f64 = svec(&a).iter().zip(svec(&b)).map(|(x, y)| x * y).sum();
+        let ip: f64 = svec(a.as_ref()).iter().zip(svec(b.as_ref())).map(|(x, y)| x * y).sum();
         assert!((tr - ip).abs() < 1e-12);
         assert_eq!(svec_index(1, 2), 4);
-        assert_eq!(svec(&a)[svec_index(0, 0)], a[(0, 0)]);
+        assert_eq!(svec(a.as_ref())[svec_index(0, 0)], a[(0, 0)]);
     }
 }

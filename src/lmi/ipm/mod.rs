@@ -29,7 +29,6 @@ use dense::{
     SchurFactor, add_transpose, axpy, cholesky_inverse_factor, dot, identity, inverse_from_factor, matmul, max_step,
     symmetrize,
 };
-use faer::Mat;
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -90,9 +89,9 @@ struct Block {
 impl Block {
     fn from_constraint(expr: &super::AffineMat) -> Block {
         let n = expr.rows();
-        let sym = |m: &Mat<f64>, p: usize, q: usize| 0.5 * (m[(p, q)] + m[(q, p)]);
+        let sym = |m: faer::MatRef<'_, f64>, p: usize, q: usize| 0.5 * (m[(p, q)] + m[(q, p)]);
         let c0 = expr.constant_part();
-        let f0 = (0..n * n).map(|i| sym(c0, i % n, i / n)).collect();
+        let f0 = (0..n * n).map(|i| sym(c0.as_ref(), i % n, i / n)).collect();
         let mut b = Block {
             n,
             scale: 1.0,
@@ -874,6 +873,7 @@ mod tests {
     use crate::lmi::clarabel::ClarabelSolver;
     use crate::lmi::test_problems::{capped_step, lyapunov, stable_chain, tiny};
     use crate::lmi::{AffineMat, VarId};
+    use faer::Mat;
     use std::sync::Arc;
 
     /// A block with a large constant (an inactive size cap) is scaled down before the run:
