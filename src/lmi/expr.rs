@@ -147,20 +147,11 @@ impl AffineMat {
             match (ka, kb) {
                 (Some(x), Some(y)) if x == y => {
                     out.keys.push(*x);
-                    out.data.extend(
-                        self.data[a * rc..(a + 1) * rc]
-                            .iter()
-                            .zip(&other.data[b * rc..(b + 1) * rc])
-                            .map(|(u, v)| u + v),
-                    );
+                    let (u, v) = (&self.data[a * rc..(a + 1) * rc], &other.data[b * rc..(b + 1) * rc]);
+                    out.data.extend(u.iter().zip(v).map(|(u, v)| u + v));
                     (a, b) = (a + 1, b + 1);
                 }
-                (Some(x), Some(y)) if x < y => {
-                    out.keys.push(*x);
-                    out.data.extend_from_slice(&self.data[a * rc..(a + 1) * rc]);
-                    a += 1;
-                }
-                (Some(x), None) => {
+                (Some(x), y) if y.is_none_or(|y| x < y) => {
                     out.keys.push(*x);
                     out.data.extend_from_slice(&self.data[a * rc..(a + 1) * rc]);
                     a += 1;
@@ -170,7 +161,7 @@ impl AffineMat {
                     out.data.extend_from_slice(&other.data[b * rc..(b + 1) * rc]);
                     b += 1;
                 }
-                (None, None) => unreachable!("the loop runs while a list has terms"),
+                (_, None) => unreachable!("the loop runs while a list has terms"),
             }
         }
         out
