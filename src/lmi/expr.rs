@@ -139,8 +139,10 @@ impl AffineMat {
         );
         let rc = self.size();
         let mut out = AffineMat::constant(&self.constant + &other.constant);
-        out.keys.reserve(self.keys.len() + other.keys.len());
-        out.data.reserve(self.data.len() + other.data.len());
+        // exactly the union's size: a problem keeps its expressions as built
+        let union = union_len(&self.keys, &other.keys);
+        out.keys.reserve_exact(union);
+        out.data.reserve_exact(union * rc);
         let (mut a, mut b) = (0, 0);
         while a < self.keys.len() || b < other.keys.len() {
             let (ka, kb) = (self.keys.get(a), other.keys.get(b));
@@ -253,6 +255,18 @@ impl AffineMat {
     }
 }
 
+/// The number of distinct entries of two increasing lists.
+fn union_len(a: &[usize], b: &[usize]) -> usize {
+    let (mut i, mut j, mut n) = (0, 0, 0);
+    while i < a.len() && j < b.len() {
+        let (x, y) = (a[i], b[j]);
+        i += usize::from(x <= y);
+        j += usize::from(y <= x);
+        n += 1;
+    }
+    n + (a.len() - i) + (b.len() - j)
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::LmiProblem;
@@ -310,6 +324,12 @@ mod tests {
         sum.add_term(2, mat(7.0).as_ref());
         let keys: Vec<usize> = sum.terms().map(|(k, _)| k).collect();
         assert_eq!(keys, vec![0, 1, 2, 3, 5]);
+        let merged = a.plus(&b);
+        assert_eq!(
+            merged.data.capacity(),
+            4 * 6,
+            "no spare room kept for the shared scalar 3"
+        );
         let x = [1.5, -2.0, 0.25, 3.0, 0.0, -0.5];
         let mut want = mat(0.5);
         for (k, v) in [(0, 1.0), (3, 2.0), (5, 4.0), (1, 3.0), (3, -1.0), (2, 7.0)] {
