@@ -139,10 +139,8 @@ impl AffineMat {
         );
         let rc = self.size();
         let mut out = AffineMat::constant(&self.constant + &other.constant);
-        // exactly the union's size: a problem keeps its expressions as built
-        let union = union_len(&self.keys, &other.keys);
-        out.keys.reserve_exact(union);
-        out.data.reserve_exact(union * rc);
+        out.keys.reserve(self.keys.len() + other.keys.len());
+        out.data.reserve(self.data.len() + other.data.len());
         let (mut a, mut b) = (0, 0);
         while a < self.keys.len() || b < other.keys.len() {
             let (ka, kb) = (self.keys.get(a), other.keys.get(b));
@@ -166,6 +164,9 @@ impl AffineMat {
                 (_, None) => unreachable!("the loop runs while a list has terms"),
             }
         }
+        // shared scalars leave room unused: a problem keeps its expressions as built
+        out.keys.shrink_to_fit();
+        out.data.shrink_to_fit();
         out
     }
 
@@ -253,18 +254,6 @@ impl AffineMat {
             .map(|(_, m)| max_abs(m))
             .fold(max_abs(self.constant.as_ref()), f64::max)
     }
-}
-
-/// The number of distinct entries of two increasing lists.
-fn union_len(a: &[usize], b: &[usize]) -> usize {
-    let (mut i, mut j, mut n) = (0, 0, 0);
-    while i < a.len() && j < b.len() {
-        let (x, y) = (a[i], b[j]);
-        i += usize::from(x <= y);
-        j += usize::from(y <= x);
-        n += 1;
-    }
-    n + (a.len() - i) + (b.len() - j)
 }
 
 #[cfg(test)]
