@@ -84,16 +84,22 @@ impl Infeasibility {
         self.radius() >= MIN_RADIUS
     }
 
-    /// The norm below which no `x` satisfies the LMIs: `−value / residual` (infinite for an
-    /// exact certificate, 0 when `value ≥ 0` and the certificate proves nothing).
+    /// The norm below which no `x` satisfies the LMIs ([`radius`]).
     pub fn radius(&self) -> f64 {
-        if self.value >= 0.0 {
-            0.0
-        } else if self.residual == 0.0 {
-            f64::INFINITY
-        } else {
-            -self.value / self.residual
-        }
+        radius(self.value, self.residual)
+    }
+}
+
+/// The norm below which a certificate of `Σ_b ⟨F_b0, Z_b⟩ = value` and `‖A* Z‖₂ = residual`
+/// excludes every `x`: `−value / residual` (infinite for an exact certificate, 0 when
+/// `value ≥ 0` and the certificate proves nothing).
+pub fn radius(value: f64, residual: f64) -> f64 {
+    if value >= 0.0 {
+        0.0
+    } else if residual == 0.0 {
+        f64::INFINITY
+    } else {
+        -value / residual
     }
 }
 

@@ -51,11 +51,13 @@ fn failing_end_mismatch(d: &DesignResult) -> Option<String> {
                 residual,
                 ..
             }) => {
-                let proves = match radius {
-                    None => *residual == 0.0,
-                    Some(r) => within(*r, -value / residual, 1e-9, 0.0) && *r >= crate::lmi::dual::MIN_RADIUS,
+                // the radius as `lmi::dual` derives it from the numbers
+                let derived = crate::lmi::dual::radius(*value, *residual);
+                let stated = match radius {
+                    None => derived == f64::INFINITY,
+                    Some(r) => within(*r, derived, 1e-9, 0.0) && *r >= crate::lmi::dual::MIN_RADIUS,
                 };
-                (!(*value < 0.0 && proves)).then_some(*key)
+                (!(derived >= crate::lmi::dual::MIN_RADIUS && stated)).then_some(*key)
             }
             _ => None,
         })
