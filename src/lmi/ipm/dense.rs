@@ -372,16 +372,25 @@ const NEVER_LIMITS: f64 = -0.9;
 /// per step but took attitude_fastest from 22 to 40 iterations (536 in all against 516).
 const STEP_RTOL: f64 = 1e-9;
 
-/// Largest α with `A + α D ⪰ 0`, for `A ≻ 0` (also given by its inverse Cholesky factor):
-/// `−1/λmin(L⁻¹ D L⁻ᵀ)` when that is below `1/0.9`, infinite otherwise (see
-/// [`NEVER_LIMITS`]). Most blocks do not limit a step; a Cholesky factorization of
-/// `A − D / NEVER_LIMITS` (n³/6 multiply-adds) shows that before the congruence and
-/// tridiagonalization (about 2n³) are paid for.
-pub fn max_step(a: &[f64], linv: &[f64], d: &[f64], n: usize, work: &mut Vec<f64>) -> f64 {
+/// Room above a step length already found before a block is tested against it (see
+/// [`max_step`]): a block whose `A + α D` is positive definite at `(1 + SKIP_MARGIN) α` would
+/// not have given a shorter step. The margin keeps the answer the same as computing every
+/// block's step except where the two tests disagree by more than it (5 of about 25,000
+/// tests in the quad's hybrid run: the congruence loses accuracy on ill-conditioned blocks).
+const SKIP_MARGIN: f64 = 1e-6;
+
+/// Largest α with `A + α D ⪰ 0`, for `A ≻ 0` (also given by its inverse Cholesky factor),
+/// when it is below `shortest` and below `1/0.9`: `−1/λmin(L⁻¹ D L⁻ᵀ)`; infinite otherwise
+/// (see [`NEVER_LIMITS`]). `shortest` is the step the other blocks allow so far (infinite
+/// for the first): a step is the minimum over the blocks, and most blocks do not limit it.
+/// A Cholesky factorization of `A + t D` at the smaller of the two (n³/6 multiply-adds)
+/// shows that before the congruence and tridiagonalization (about 2n³) are paid for.
+pub fn max_step(a: &[f64], linv: &[f64], d: &[f64], n: usize, work: &mut Vec<f64>, shortest: f64) -> f64 {
     // one buffer for every temporary (a step computes up to twenty per iteration)
     work.resize(3 * n * n + 5 * n, 0.0);
     let (factor, rest) = work.split_at_mut(n * n);
-    if positive_definite_along(a, d, -1.0 / NEVER_LIMITS, n, factor) {
+    let test_at = (shortest * (1.0 + SKIP_MARGIN)).min(-1.0 / NEVER_LIMITS);
+    if positive_definite_along(a, d, test_at, n, factor) {
         return f64::INFINITY;
     }
     let (h, rest) = rest.split_at_mut(n * n);
@@ -653,7 +662,7 @@ mod tests {
         // The step is the one to the boundary, read on the short side within STEP_RTOL:
         // A + α D stays positive definite, A + α (1 + 2 STEP_RTOL) D does not.
         let d = random_sym(n, 10);
-        let alpha = max_step(&a, &linv, &d, n, &mut Vec::new());
+        let alpha = max_step(&a, &linv, &d, n, &mut Vec::new(), f64::INFINITY);
         assert!(alpha.is_finite());
         let along = |t: f64| {
             let mut at = a.clone();
@@ -662,7 +671,7 @@ mod tests {
         };
         assert!(along(alpha) > 0.0 && along(alpha * (1.0 + 2.0 * STEP_RTOL)) < 0.0);
         assert_eq!(
-            max_step(&a, &linv, &identity(n, 1.0), n, &mut Vec::new()),
+            max_step(&a, &linv, &identity(n, 1.0), n, &mut Vec::new(), f64::INFINITY),
             f64::INFINITY
         );
         // A step the Cholesky pre-test lets through is one the eigenvalue would not limit
@@ -678,12 +687,30 @@ mod tests {
             } else {
                 -1.0 / lmin
             };
-            let got = max_step(&a, &linv, &dd, n, &mut Vec::new());
+            let got = max_step(&a, &linv, &dd, n, &mut Vec::new(), f64::INFINITY);
             assert!(
                 got == want || (got <= want && want - got < 2.0 * STEP_RTOL * want),
                 "{got} vs {want}"
             );
+            // Against a shorter step found on another block, this one does not limit;
+            // against a longer one, its own step is the one computed without it.
+            if got.is_finite() {
+                let bounded = |shortest: f64| max_step(&a, &linv, &dd, n, &mut Vec::new(), shortest);
+                assert_eq!(bounded(0.5 * got), f64::INFINITY, "scale {scale}");
+                assert_eq!(bounded(got * (1.0 + 1e-3)), got, "scale {scale}");
+                assert_eq!(bounded(f64::INFINITY), got, "scale {scale}");
+            }
         }
+        assert!(
+            [(0.01, 11), (0.3, 12), (1.0, 13), (5.0, 14)]
+                .iter()
+                .any(|&(scale, seed)| {
+                    let mut dd = random_sym(n, seed);
+                    dd.iter_mut().for_each(|v| *v *= scale);
+                    max_step(&a, &linv, &dd, n, &mut Vec::new(), f64::INFINITY).is_finite()
+                }),
+            "some direction limits the step"
+        );
     }
 
     /// At a size where faer's factorization is blocked (and uses the upper triangle as

@@ -334,6 +334,8 @@ impl InteriorPointSolver {
         let mut best: Option<(f64, Vec<f64>, f64)> = None;
         // (iteration, value) of the last halving of the dual residual
         let mut pinf_progress = (0u32, f64::INFINITY);
+        // the blocks that limited the last primal and dual steps (tried first next time)
+        let mut limiting = [0usize; 2];
         for iter in 0..self.max_iter {
             let ms = Measures::at(blocks, c, &y, &s, &z, scales);
             if self.propose_dual && ms.relgap < WARM_GAP {
@@ -384,7 +386,7 @@ impl InteriorPointSolver {
             let Some(newton) = Newton::new(blocks, c, &s, &z, &ms.rd, nvar, (&ms.rp, enough)) else {
                 return stop(SolverStatus::NumericalError, y, saved);
             };
-            let ((dy, ds, dz), ap, ad) = newton.predictor_corrector(&s, &z, ms.gap, ms.mu);
+            let ((dy, ds, dz), ap, ad) = newton.predictor_corrector(&s, &z, (ms.gap, ms.mu), &mut limiting);
             if ap < 1e-10 && ad < 1e-10 {
                 return stop(SolverStatus::InsufficientProgress, y, saved);
             }
@@ -681,24 +683,51 @@ impl<'a> Newton<'a> {
         (ds, dz)
     }
 
-    /// The longest primal and dual steps that keep S and Z positive definite.
-    fn steps(&self, s: &[Vec<f64>], ds: &[Vec<f64>], dz: &[Vec<f64>]) -> (f64, f64) {
-        let mut ap = f64::INFINITY;
-        let mut ad = f64::INFINITY;
+    /// The longest primal and dual steps that keep S and Z positive definite, and the blocks
+    /// that limit them. Only the smallest step over the blocks matters, so a block is first
+    /// tested at the shortest step found so far (one Cholesky factorization, n³/6) and its
+    /// own step computed (about 3n³) only if that test fails. The blocks that limited the
+    /// last steps (`first`, primal and dual) are tried first: they usually limit again.
+    /// Steps longer than `cap` are reported as `cap`.
+    fn steps(
+        &self,
+        s: &[Vec<f64>],
+        ds: &[Vec<f64>],
+        dz: &[Vec<f64>],
+        first: [usize; 2],
+        cap: f64,
+    ) -> ((f64, f64), [usize; 2]) {
+        let mut limits = [(cap, first[0]), (cap, first[1])];
         let mut work = Vec::new();
-        for (i, b) in self.blocks.iter().enumerate() {
-            ap = ap.min(max_step(&s[i], &self.fac[i].s_linv, &ds[i], b.n, &mut work));
-            ad = ad.min(max_step(&self.z[i], &self.fac[i].z_linv, &dz[i], b.n, &mut work));
+        let nb = self.blocks.len();
+        for (side, lim) in limits.iter_mut().enumerate() {
+            let start = first[side].min(nb.saturating_sub(1));
+            for i in std::iter::once(start).chain((0..nb).filter(|&i| i != start)) {
+                let n = self.blocks[i].n;
+                let a = match side {
+                    0 => max_step(&s[i], &self.fac[i].s_linv, &ds[i], n, &mut work, lim.0),
+                    _ => max_step(&self.z[i], &self.fac[i].z_linv, &dz[i], n, &mut work, lim.0),
+                };
+                if a < lim.0 {
+                    *lim = (a, i);
+                }
+            }
         }
-        (ap, ad)
+        ((limits[0].0, limits[1].0), [limits[0].1, limits[1].1])
     }
 
     /// Mehrotra's predictor (affine scaling) and corrector (centring with the second-order
     /// term `S⁻¹ ΔS_a ΔZ_a`); returns the direction and the primal and dual step lengths.
-    fn predictor_corrector(&self, s: &[Vec<f64>], z: &[Vec<f64>], gap: f64, mu: f64) -> (Direction, f64, f64) {
+    fn predictor_corrector(
+        &self,
+        s: &[Vec<f64>],
+        z: &[Vec<f64>],
+        (gap, mu): (f64, f64),
+        limiting: &mut [usize; 2],
+    ) -> (Direction, f64, f64) {
         let (_, ds_a, dz_a) = self.direction(0.0, None);
-        let (ap, ad) = self.steps(s, &ds_a, &dz_a);
-        let (ap, ad) = (ap.min(1.0), ad.min(1.0));
+        // the predictor's steps only set σ, and are capped at 1
+        let ((ap, ad), lim) = self.steps(s, &ds_a, &dz_a, *limiting, 1.0);
         let mut gap_aff = 0.0;
         for i in 0..self.blocks.len() {
             let mut sa = s[i].clone();
@@ -715,7 +744,8 @@ impl<'a> Newton<'a> {
             .map(|(i, b)| matmul(&matmul(&self.fac[i].s_inv, &ds_a[i], b.n), &dz_a[i], b.n))
             .collect();
         let (dy, ds, dz) = self.direction(sigma * mu, Some(&corr));
-        let (ap, ad) = self.steps(s, &ds, &dz);
+        let ((ap, ad), lim) = self.steps(s, &ds, &dz, lim, f64::INFINITY);
+        *limiting = lim;
         // Step-length factor after SDPT3: closer to the boundary when the steps are long.
         let t = 0.9 + 0.09 * ap.min(ad).min(1.0);
         ((dy, ds, dz), (t * ap).min(1.0), (t * ad).min(1.0))
