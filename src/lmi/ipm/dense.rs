@@ -375,8 +375,9 @@ const STEP_RTOL: f64 = 1e-9;
 /// Room above a step length already found before a block is tested against it (see
 /// [`max_step`]): a block whose `A + α D` is positive definite at `(1 + SKIP_MARGIN) α` would
 /// not have given a shorter step. The margin keeps the answer the same as computing every
-/// block's step except where the two tests disagree by more than it (5 of about 25,000
-/// tests in the quad's hybrid run: the congruence loses accuracy on ill-conditioned blocks).
+/// block's step except where the two tests disagree by more than it (5 times in the 2,298
+/// online solves' iterations of the quad's hybrid run: the congruence loses accuracy on
+/// ill-conditioned blocks).
 const SKIP_MARGIN: f64 = 1e-6;
 
 /// Largest α with `A + α D ⪰ 0`, for `A ≻ 0` (also given by its inverse Cholesky factor),
