@@ -677,6 +677,7 @@ mod tests {
         );
         // A step the Cholesky pre-test lets through is one the eigenvalue would not limit
         // (α ≥ 1/0.9), and one it stops is decided by the eigenvalue.
+        let mut limited = 0;
         for (scale, seed) in [(0.01, 11), (0.3, 12), (1.0, 13), (5.0, 14)] {
             let mut dd = random_sym(n, seed);
             dd.iter_mut().for_each(|v| *v *= scale);
@@ -696,22 +697,14 @@ mod tests {
             // Against a shorter step found on another block, this one does not limit;
             // against a longer one, its own step is the one computed without it.
             if got.is_finite() {
+                limited += 1;
                 let bounded = |shortest: f64| max_step(&a, &linv, &dd, n, &mut Vec::new(), shortest);
                 assert_eq!(bounded(0.5 * got), f64::INFINITY, "scale {scale}");
                 assert_eq!(bounded(got * (1.0 + 1e-3)), got, "scale {scale}");
                 assert_eq!(bounded(f64::INFINITY), got, "scale {scale}");
             }
         }
-        assert!(
-            [(0.01, 11), (0.3, 12), (1.0, 13), (5.0, 14)]
-                .iter()
-                .any(|&(scale, seed)| {
-                    let mut dd = random_sym(n, seed);
-                    dd.iter_mut().for_each(|v| *v *= scale);
-                    max_step(&a, &linv, &dd, n, &mut Vec::new(), f64::INFINITY).is_finite()
-                }),
-            "some direction limits the step"
-        );
+        assert!(limited > 0, "some direction limits the step");
     }
 
     /// At a size where faer's factorization is blocked (and uses the upper triangle as
