@@ -65,3 +65,42 @@ pub fn capped_step(cap: f64) -> LmiProblem {
     p.minimize_scalar(tau, 1.0);
     p
 }
+
+/// A Tanaka–Wang-shaped problem large enough for [`crate::lmi::ipm`]'s parallel iterations:
+/// `rules` random 6-state, 2-input vertices `(A_i, B_i)`, a common `X ⪰ I`, gains `M_i`
+/// and, for every pair `i ≤ j`, `He(A_i X + B_i M_j + A_j X + B_j M_i) ⪯ −I` (one condition
+/// per vertex for `i = j`), with `X ⪯ t I` and min t. Deterministic in `seed`; whether it is
+/// feasible does not matter to the tests that use it.
+pub fn random_pairs(rules: usize, seed: u64) -> LmiProblem {
+    let (n, m) = (6, 2);
+    let mut state = seed;
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut random = |rows: usize, cols: usize, shift: f64| {
+        Mat::from_fn(rows, cols, |i, j| 2.0 * next() - 1.0 - if i == j { shift } else { 0.0 })
+    };
+    let vertices: Vec<(Mat<f64>, Mat<f64>)> = (0..rules).map(|_| (random(n, n, 1.5), random(n, m, 0.0))).collect();
+    let mut p = LmiProblem::new();
+    let x = p.symmetric("X", n);
+    let gains: Vec<VarId> = (0..rules).map(|i| p.full(&format!("M{i}"), m, n)).collect();
+    let t = p.scalar("t");
+    let identity = Mat::<f64>::identity(n, n);
+    p.require_psd("X >= I", p.var(x).plus_const(&(&identity * faer::Scale(-1.0))));
+    p.require_psd("tI - X", p.var(x).scale_by(-1.0).plus(&p.var(t).times_identity(n)));
+    let closed = |p: &LmiProblem, i: usize, j: usize| {
+        let (a, b) = &vertices[i];
+        p.var(x).lmul(a).plus(&p.var(gains[j]).lmul(b))
+    };
+    for i in 0..rules {
+        for j in i..rules {
+            let sum = closed(&p, i, j).plus(&closed(&p, j, i)).he();
+            p.require_nsd(format!("pair {i} {j}"), sum.plus_const(&identity));
+        }
+    }
+    p.minimize_scalar(t, 1.0);
+    p
+}

@@ -106,7 +106,24 @@ impl Arrows {
 
     /// Every coefficient in order, as [`Coef`]s.
     pub fn coefs(&self) -> impl Iterator<Item = Coef<'_>> + '_ {
-        self.first.windows(2).zip(self.entries.windows(2)).map(|(f, e)| {
+        self.coefs_in(0..self.first.len() - 1)
+    }
+
+    /// Whether inner products of one G with coefficients `0..=l` read more entries than G
+    /// has, so that [`Coef::dot_sym`] pays for forming `G + G'`. Measured: with it always, the
+    /// online attitude MPC step (21×21 blocks whose scalars have a few entries each) took
+    /// 3.7–3.8 ms at the median of the hybrid run against 3.1–3.3 ms.
+    pub fn sym_pays(&self, l: usize) -> bool {
+        self.entries[l + 1] as usize > self.n * self.n
+    }
+
+    /// Coefficients `local` in order.
+    pub fn coefs_in(&self, local: std::ops::Range<usize>) -> impl Iterator<Item = Coef<'_>> + '_ {
+        let (first, entries) = (
+            &self.first[local.start..=local.end],
+            &self.entries[local.start..=local.end],
+        );
+        first.windows(2).zip(entries.windows(2)).map(|(f, e)| {
             let r = e[0] as usize..e[1] as usize;
             Coef {
                 arrows: self,
@@ -152,6 +169,16 @@ impl<'a> Coef<'a> {
         })
     }
 
+    /// How many arrows it has.
+    pub fn arrow_count(self) -> usize {
+        self.end - self.first
+    }
+
+    /// How many entries its arrows have (the nonzeros of its lower triangle).
+    pub fn entries(self) -> usize {
+        self.val.len()
+    }
+
     /// `⟨F, G⟩ = Σ u_i (G[i, a] + G[a, i])` for any column-major G.
     pub fn dot(self, g: &[f64]) -> f64 {
         self.pos
@@ -160,6 +187,15 @@ impl<'a> Coef<'a> {
             .zip(self.val)
             .map(|((&p, &q), v)| v * (g[p as usize] + g[q as usize]))
             .sum()
+    }
+
+    /// [`Coef::dot`] from `g_sym = G + G'` ([`sym_sum`]), bit for bit: each term is `u_i`
+    /// times `G[i, a] + G[a, i]`, added in the same order. Why: where a block takes more
+    /// inner products with one G than G has entries (the Schur assembly of a block with many
+    /// scalars, [`Arrows::sym_pays`]), forming `G + G'` once and reading one place of it per
+    /// entry costs less than reading two.
+    pub fn dot_sym(self, g_sym: &[f64]) -> f64 {
+        self.pos.iter().zip(self.val).map(|(&p, v)| v * g_sym[p as usize]).sum()
     }
 
     /// `out += d H` for the half `H = Σ_a u_a e_a'` of `F = H + H'` (column-major); the
@@ -184,6 +220,14 @@ impl<'a> Coef<'a> {
             })
             .sum();
         sq.sqrt()
+    }
+}
+
+/// `g + g'` for a column-major `n × n` matrix `g`, into `out`.
+pub fn sym_sum(g: &[f64], n: usize, out: &mut Vec<f64>) {
+    out.clear();
+    for a in 0..n {
+        out.extend((0..n).map(|i| g[i + a * n] + g[a + i * n]));
     }
 }
 
@@ -325,6 +369,9 @@ mod tests {
             let g = matmul(&s_inv, &z, n);
             let fg: f64 = f.iter().zip(&g).map(|(x, y)| x * y).sum();
             assert!((coef.dot(&g) - fg).abs() < 1e-12 * (1.0 + fg.abs()), "pattern {k}");
+            let mut g_sym = Vec::new();
+            sym_sum(&g, n, &mut g_sym);
+            assert_eq!(coef.dot_sym(&g_sym).to_bits(), coef.dot(&g).to_bits(), "pattern {k}");
             let fro = f.iter().map(|x| x * x).sum::<f64>().sqrt();
             assert!((coef.norm() - fro).abs() < 1e-12 * fro, "pattern {k}");
         }

@@ -77,6 +77,9 @@ pub struct SchurFactor {
     shifted: bool,
 }
 
+/// Order of M from which its factorization uses the threads of the rayon pool.
+const PARALLEL_FACTOR_FROM: usize = 256;
+
 /// Where column j of a packed upper triangle starts.
 fn packed_start(j: usize) -> usize {
     j * (j + 1) / 2
@@ -139,15 +142,19 @@ impl SchurFactor {
             self.l[j + j * n] += shift;
         }
         self.shifted = shift != 0.0;
-        let mut scratch = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(
-            n,
-            faer::Par::Seq,
-            Default::default(),
-        ));
+        // faer splits the updates of a large factor over the pool by blocks of the output,
+        // so each entry is computed as on one thread (the test
+        // `a_large_factor_is_the_same_on_two_threads` checks the bits)
+        let par = if n >= PARALLEL_FACTOR_FROM && rayon::current_num_threads() > 1 {
+            faer::Par::rayon(0)
+        } else {
+            faer::Par::Seq
+        };
+        let mut scratch = MemBuffer::new(factor::cholesky_in_place_scratch::<f64>(n, par, Default::default()));
         factor::cholesky_in_place(
             faer::MatMut::from_column_major_slice_mut(&mut self.l, n, n),
             Default::default(),
-            faer::Par::Seq,
+            par,
             MemStack::new(&mut scratch),
             Default::default(),
         )
@@ -618,6 +625,22 @@ mod tests {
         let d = vec![2.0, 0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, -3.0];
         assert!((min_eigenvalue(d, 3) + 3.0).abs() < 1e-11);
         assert!((min_eigenvalue(identity(5, 1.0), 5) - 1.0).abs() < 1e-11);
+    }
+
+    /// A factor large enough for the pool's threads has the bits of a one-thread factor.
+    #[test]
+    fn a_large_factor_is_the_same_on_two_threads() {
+        let n = PARALLEL_FACTOR_FROM + 57;
+        let b = random_sym(n, 11);
+        let mut a = matmul(&b, &b, n);
+        axpy(&mut a, 1.0, &identity(n, 0.5));
+        let factor = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            let mut sf = SchurFactor::new(a.clone(), n);
+            assert!(pool.install(|| sf.factor(0.0)));
+            sf.l.iter().map(|v| v.to_bits()).collect::<Vec<u64>>()
+        };
+        assert_eq!(factor(1), factor(2));
     }
 
     #[test]

@@ -21,6 +21,7 @@
 mod arrow;
 mod dense;
 mod dual;
+mod par;
 
 use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
 use crate::error::Result;
@@ -29,6 +30,7 @@ use dense::{
     SchurFactor, add_transpose, axpy, cholesky_inverse_factor, dot, identity, inverse_from_factor, matmul, max_step,
     symmetrize,
 };
+use par::Plan;
 use std::sync::Mutex;
 use std::time::Instant;
 
@@ -111,6 +113,9 @@ impl Block {
                 b.vars.push(k);
             }
         }
+        // the Schur assembly writes M_kj for k ≤ j into column j, and the ranges of `par`
+        // find a block's scalars by bisection: both need increasing scalars
+        debug_assert!(b.vars.windows(2).all(|p| p[0] < p[1]));
         b.arrows.shrink_to_fit();
         b.vars.shrink_to_fit();
         b
@@ -157,11 +162,37 @@ impl Block {
         out
     }
 
-    /// `⟨F_k, G⟩` for every scalar of the block, added into `out`.
-    fn adjoint_into(&self, g: &[f64], scale: f64, out: &mut [f64]) {
-        for (k, e) in self.coefs() {
-            out[k] += scale * e.dot(g);
+    /// `scale ⟨F_k, G⟩` for every scalar of the block, added into `out` (the sums over
+    /// blocks are [`Plan::adjoint_into`]'s).
+    /// `g_sym` is scratch space.
+    fn adjoint_into(&self, g: &[f64], scale: f64, out: &mut [f64], g_sym: &mut Vec<f64>) {
+        if self.vars.is_empty() {
+            return;
         }
+        if self.arrows.sym_pays(self.vars.len() - 1) {
+            arrow::sym_sum(g, self.n, g_sym);
+            for (k, e) in self.coefs() {
+                out[k] += scale * e.dot_sym(g_sym);
+            }
+        } else {
+            for (k, e) in self.coefs() {
+                out[k] += scale * e.dot(g);
+            }
+        }
+    }
+
+    /// `⟨F_k, G⟩` for every scalar of the block, in order (`g_sym` is scratch space).
+    fn inner_products(&self, g: &[f64], g_sym: &mut Vec<f64>) -> Vec<f64> {
+        if self.vars.is_empty() || !self.arrows.sym_pays(self.vars.len() - 1) {
+            return self.coefs().map(|(_, e)| e.dot(g)).collect();
+        }
+        arrow::sym_sum(g, self.n, g_sym);
+        self.coefs().map(|(_, e)| e.dot_sym(g_sym)).collect()
+    }
+
+    /// The places in `vars` of the block's scalars in `cols` (`vars` is increasing).
+    fn local(&self, cols: &std::ops::Range<usize>) -> std::ops::Range<usize> {
+        self.vars.partition_point(|&k| k < cols.start)..self.vars.partition_point(|&k| k < cols.end)
     }
 }
 
@@ -326,6 +357,7 @@ impl InteriorPointSolver {
             return done(SolverStatus::Solved, vec![0.0; nvar], 0, None);
         }
         let scales = (norm2(c).sqrt(), blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt());
+        let plan = Plan::new(blocks, nvar);
         let Iterate { mut y, mut s, mut z } = match start {
             Some(it) => recentred(it, blocks),
             None => default_start(blocks, c, nvar),
@@ -337,7 +369,7 @@ impl InteriorPointSolver {
         // the blocks that limited the last primal and dual steps (tried first next time)
         let mut limiting = [0usize; 2];
         for iter in 0..self.max_iter {
-            let ms = Measures::at(blocks, c, &y, &s, &z, scales);
+            let ms = Measures::at(&plan, blocks, c, &y, &s, &z, scales);
             if self.propose_dual && ms.relgap < WARM_GAP {
                 dual::keep(duals, &z, &ms.rp, ms.dobj);
             }
@@ -383,7 +415,7 @@ impl InteriorPointSolver {
                 };
             }
             let enough = ENOUGH * (self.tol_feas * (1.0 + scales.0)).max(ENOUGH_REL * norm2(&ms.rp).sqrt());
-            let Some(newton) = Newton::new(blocks, c, &s, &z, &ms.rd, nvar, (&ms.rp, enough)) else {
+            let Some(newton) = Newton::new(&plan, blocks, c, (&s, &z), &ms.rd, nvar, (&ms.rp, enough)) else {
                 return stop(SolverStatus::NumericalError, y, saved);
             };
             let ((dy, ds, dz), ap, ad) = newton.predictor_corrector(&s, &z, (ms.gap, ms.mu), &mut limiting);
@@ -453,6 +485,7 @@ struct Measures {
 
 impl Measures {
     fn at(
+        plan: &Plan,
         blocks: &[&Block],
         c: &[f64],
         y: &[f64],
@@ -461,20 +494,14 @@ impl Measures {
         (c_norm, f0_norm): (f64, f64),
     ) -> Self {
         let total: usize = blocks.iter().map(|b| b.n).sum();
-        let rd: Vec<Vec<f64>> = blocks
-            .iter()
-            .zip(s)
-            .map(|(b, sb)| {
-                let mut r = b.linear(y);
-                axpy(&mut r, 1.0, &b.f0);
-                axpy(&mut r, -1.0, sb);
-                r
-            })
-            .collect();
+        let rd: Vec<Vec<f64>> = plan.map(blocks.len(), |i| {
+            let mut r = blocks[i].linear(y);
+            axpy(&mut r, 1.0, &blocks[i].f0);
+            axpy(&mut r, -1.0, &s[i]);
+            r
+        });
         let mut az = vec![0.0; y.len()];
-        for (b, zb) in blocks.iter().zip(z) {
-            b.adjoint_into(zb, 1.0, &mut az);
-        }
+        plan.adjoint_into(blocks, z, 1.0, &mut az);
         let rp: Vec<f64> = c.iter().zip(&az).map(|(ck, a)| ck - a).collect();
         let gap: f64 = s.iter().zip(z).map(|(a, b)| dot(a, b)).sum();
         let pobj = dot(c, y);
@@ -525,6 +552,7 @@ type Direction = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
 /// The Newton system of one iteration: each block's factors, the Schur complement
 /// `M_kj = Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` and its Cholesky factor.
 struct Newton<'a> {
+    plan: &'a Plan,
     blocks: &'a [&'a Block],
     c: &'a [f64],
     rd: &'a [Vec<f64>],
@@ -544,33 +572,30 @@ struct Newton<'a> {
 impl<'a> Newton<'a> {
     /// `None` when a block or M cannot be factored.
     fn new(
+        plan: &'a Plan,
         blocks: &'a [&'a Block],
         c: &'a [f64],
-        s: &[Vec<f64>],
-        z: &'a [Vec<f64>],
+        (s, z): (&[Vec<f64>], &'a [Vec<f64>]),
         rd: &'a [Vec<f64>],
         nvar: usize,
         (rp, enough): (&'a [f64], f64),
     ) -> Option<Self> {
-        let mut fac = Vec::with_capacity(blocks.len());
-        for ((b, sb), zb) in blocks.iter().zip(s).zip(z) {
-            let s_linv = cholesky_inverse_factor(sb, b.n)?;
-            let z_linv = cholesky_inverse_factor(zb, b.n)?;
-            let s_inv = inverse_from_factor(&s_linv, b.n);
-            fac.push(Factored { s_linv, z_linv, s_inv });
-        }
+        let fac = plan.try_map(blocks.len(), |i| {
+            let n = blocks[i].n;
+            let s_linv = cholesky_inverse_factor(&s[i], n)?;
+            let z_linv = cholesky_inverse_factor(&z[i], n)?;
+            let s_inv = inverse_from_factor(&s_linv, n);
+            Some(Factored { s_linv, z_linv, s_inv })
+        })?;
         let mut m = vec![0.0; nvar * nvar];
-        for ((b, f), zb) in blocks.iter().zip(&fac).zip(z) {
-            schur_block(b, &f.s_inv, zb, &mut m, nvar);
-        }
+        let s_inv: Vec<&[f64]> = fac.iter().map(|f| f.s_inv.as_slice()).collect();
+        plan.schur_into(blocks, &s_inv, z, &mut m, nvar);
         let m = pinned_factor(m, nvar)?;
-        let s_rd_z: Vec<Vec<f64>> = blocks
-            .iter()
-            .zip(&fac)
-            .zip(rd.iter().zip(z))
-            .map(|((b, f), (r, zb))| matmul(&matmul(&f.s_inv, r, b.n), zb, b.n))
-            .collect();
+        let s_rd_z = plan.map(blocks.len(), |i| {
+            matmul(&matmul(&fac[i].s_inv, &rd[i], blocks[i].n), &z[i], blocks[i].n)
+        });
         Some(Newton {
+            plan,
             blocks,
             c,
             rd,
@@ -592,14 +617,15 @@ impl<'a> Newton<'a> {
     fn direction(&self, sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Direction {
         let (blocks, fac) = (self.blocks, &self.fac);
         let mut rhs: Vec<f64> = self.c.iter().map(|v| -v).collect();
-        for (i, b) in blocks.iter().enumerate() {
+        let g = self.plan.map(blocks.len(), |i| {
             let mut g = self.s_rd_z[i].iter().map(|v| -v).collect::<Vec<f64>>();
             axpy(&mut g, sigma_mu, &fac[i].s_inv);
             if let Some(cr) = corr {
                 axpy(&mut g, -1.0, &cr[i]);
             }
-            b.adjoint_into(&g, 1.0, &mut rhs);
-        }
+            g
+        });
+        self.plan.adjoint_into(blocks, &g, 1.0, &mut rhs);
         match corr {
             None => {
                 let dy = self.m.solve_refined(&rhs, None);
@@ -624,9 +650,7 @@ impl<'a> Newton<'a> {
         let candidate = |dy: Vec<f64>| {
             let (ds, dz) = self.slacks(&dy, sigma_mu, corr);
             let mut e: Vec<f64> = self.rp.iter().map(|v| -v).collect();
-            for (b, dzb) in self.blocks.iter().zip(&dz) {
-                b.adjoint_into(dzb, 1.0, &mut e);
-            }
+            self.plan.adjoint_into(self.blocks, &dz, 1.0, &mut e);
             let size = norm2(&e).sqrt();
             ((dy, ds, dz), e, size)
         };
@@ -661,11 +685,9 @@ impl<'a> Newton<'a> {
     /// `ΔS = Σ F_k Δy_k + Rd` and the HKM `ΔZ = σμ S⁻¹ − Z − sym(S⁻¹ ΔS Z + corr)` per block.
     fn slacks(&self, dy: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
         let (blocks, fac) = (self.blocks, &self.fac);
-        let mut ds = Vec::with_capacity(blocks.len());
-        let mut dz = Vec::with_capacity(blocks.len());
-        for (i, b) in blocks.iter().enumerate() {
-            let n = b.n;
-            let mut dsb = b.linear(dy);
+        let both = self.plan.map(blocks.len(), |i| {
+            let n = blocks[i].n;
+            let mut dsb = blocks[i].linear(dy);
             axpy(&mut dsb, 1.0, &self.rd[i]);
             let mut dzb = matmul(&matmul(&fac[i].s_inv, &dsb, n), &self.z[i], n);
             if let Some(cr) = corr {
@@ -677,10 +699,9 @@ impl<'a> Newton<'a> {
             }
             axpy(&mut dzb, sigma_mu, &fac[i].s_inv);
             axpy(&mut dzb, -1.0, &self.z[i]);
-            ds.push(dsb);
-            dz.push(dzb);
-        }
-        (ds, dz)
+            (dsb, dzb)
+        });
+        both.into_iter().unzip()
     }
 
     /// The longest primal and dual steps that keep S and Z positive definite, and the blocks
@@ -737,12 +758,10 @@ impl<'a> Newton<'a> {
             gap_aff += dot(&sa, &za);
         }
         let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
-        let corr: Vec<Vec<f64>> = self
-            .blocks
-            .iter()
-            .enumerate()
-            .map(|(i, b)| matmul(&matmul(&self.fac[i].s_inv, &ds_a[i], b.n), &dz_a[i], b.n))
-            .collect();
+        let corr = self.plan.map(self.blocks.len(), |i| {
+            let n = self.blocks[i].n;
+            matmul(&matmul(&self.fac[i].s_inv, &ds_a[i], n), &dz_a[i], n)
+        });
         let (dy, ds, dz) = self.direction(sigma * mu, Some(&corr));
         let ((ap, ad), lim) = self.steps(s, &ds, &dz, lim, f64::INFINITY);
         *limiting = lim;
@@ -870,19 +889,49 @@ fn default_start(blocks: &[&Block], c: &[f64], nvar: usize) -> Iterate {
 
 /// Adds block b's contribution `⟨F_k, S⁻¹ F_j Z⟩` to M's upper triangle.
 fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) {
-    let n = b.n;
-    let mut t = vec![0.0; n * n];
-    let (mut su, mut zu) = (vec![0.0; n], vec![0.0; n]);
-    let coefs: Vec<(usize, Coef)> = b.coefs().collect();
-    for (lj, &(j, ej)) in coefs.iter().enumerate() {
+    let all = Columns {
+        local: 0..b.vars.len(),
+        start: 0,
+        nvar,
+    };
+    schur_columns(b, s_inv, z, all, m, &mut SchurScratch::default());
+}
+
+/// Which of M's columns [`schur_columns`] adds a block's terms to: those of the block's
+/// scalars `vars[l]`, `l` in `local`, into a part of M that starts at column `start`.
+struct Columns {
+    local: std::ops::Range<usize>,
+    start: usize,
+    nvar: usize,
+}
+
+/// Work space of [`schur_columns`], reused from block to block.
+#[derive(Default)]
+struct SchurScratch {
+    t: Vec<f64>,
+    t_sym: Vec<f64>,
+    su: Vec<f64>,
+    zu: Vec<f64>,
+}
+
+/// [`schur_block`] for some of M's columns, into `m = M[:, start..]` (column-major, `nvar`
+/// rows).
+fn schur_columns(b: &Block, s_inv: &[f64], z: &[f64], cols: Columns, m: &mut [f64], scratch: &mut SchurScratch) {
+    let (n, nvar, start) = (b.n, cols.nvar, cols.start);
+    let SchurScratch { t, t_sym, su, zu } = scratch;
+    t.resize(n * n, 0.0);
+    su.resize(n, 0.0);
+    zu.resize(n, 0.0);
+    for (lj, ej) in cols.local.clone().zip(b.arrows.coefs_in(cols.local)) {
+        let j = b.vars[lj];
         // T = S⁻¹ F_j Z, two rank-one terms per arrow of F_j (the first writes T over)
         let mut arrows = ej.arrows();
         match arrows.next() {
-            Some(a) => arrow::add_product::<true>(&mut t, &a, s_inv, z, n, &mut su, &mut zu),
+            Some(a) => arrow::add_product::<true>(t, &a, s_inv, z, n, su, zu),
             None => t.iter_mut().for_each(|v| *v = 0.0),
         }
         for a in arrows {
-            arrow::add_product::<false>(&mut t, &a, s_inv, z, n, &mut su, &mut zu);
+            arrow::add_product::<false>(t, &a, s_inv, z, n, su, zu);
         }
         // M_kj += ⟨F_k, T⟩ for the block's pairs, into the upper triangle only (all that
         // SchurFactor reads): a column of M takes the block's variables in a few runs of
@@ -890,9 +939,13 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) 
         // 64-rule model (a 5 MB M) `run`, where this loop is inlined, went from 28 % to 23 %
         // of the samples in `perf`, though the solve's wall time did not change measurably
         // (half the writes, and SchurFactor keeps only the upper triangle). M is bit-identical.
-        for &(k, ek) in &coefs[..=lj] {
-            let v = ek.dot(&t);
-            m[k.min(j) + k.max(j) * nvar] += v;
+        let col = &mut m[(j - start) * nvar..(j - start + 1) * nvar];
+        let earlier = b.vars[..=lj].iter().zip(b.arrows.coefs_in(0..lj + 1));
+        if b.arrows.sym_pays(lj) {
+            arrow::sym_sum(t, n, t_sym);
+            earlier.for_each(|(&k, ek)| col[k] += ek.dot_sym(t_sym));
+        } else {
+            earlier.for_each(|(&k, ek)| col[k] += ek.dot(t));
         }
     }
 }
@@ -901,7 +954,7 @@ fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) 
 mod tests {
     use super::*;
     use crate::lmi::clarabel::ClarabelSolver;
-    use crate::lmi::test_problems::{capped_step, lyapunov, stable_chain, tiny};
+    use crate::lmi::test_problems::{capped_step, lyapunov, random_pairs, stable_chain, tiny};
     use crate::lmi::{AffineMat, VarId};
     use faer::Mat;
     use std::sync::Arc;
@@ -1027,6 +1080,39 @@ mod tests {
     /// solver builds the shared blocks once and answers each problem as a cold solve of the
     /// same constraints, unshared, does; a problem with other shared constraints is not
     /// answered from the kept blocks.
+    /// A problem above [`par`]'s threshold runs its per-block work on both threads of a
+    /// two-thread pool and gives the one-thread answer bit for bit: every scalar, the
+    /// iteration count, the status and the proposed dual point.
+    #[test]
+    fn two_threads_give_the_one_thread_answer_bit_for_bit() {
+        let problem = random_pairs(16, 3);
+        let pool = |threads| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let blocks = blocks_of(problem.own_constraints());
+        let refs: Vec<&Block> = blocks.iter().collect();
+        let parallel = |threads: usize| pool(threads).install(|| Plan::new(&refs, problem.n_scalars()).is_parallel());
+        assert!(!parallel(1) && parallel(2));
+        let solver = InteriorPointSolver {
+            propose_dual: true,
+            ..Default::default()
+        };
+        let solve = |threads: usize| pool(threads).install(|| solver.solve(&problem).unwrap());
+        let (one, two) = (solve(1), solve(2));
+        assert!(one.iterations > 5, "{} iterations", one.iterations);
+        assert_eq!((one.status, one.iterations), (two.status, two.iterations));
+        let differ = |a: &[f64], b: &[f64]| a.iter().zip(b).filter(|(u, v)| u.to_bits() != v.to_bits()).count();
+        assert_eq!(differ(&one.x, &two.x), 0, "scalars that differ, of {}", one.x.len());
+        let dual_entries = |d: &Option<Vec<Mat<f64>>>| {
+            d.iter()
+                .flatten()
+                .flat_map(|z| (0..z.nrows()).flat_map(move |i| (0..z.ncols()).map(move |j| z[(i, j)])))
+                .collect::<Vec<f64>>()
+        };
+        assert!(one.dual.is_some());
+        let (d1, d2) = (dual_entries(&one.dual), dual_entries(&two.dual));
+        assert_eq!(d1.len(), d2.len());
+        assert_eq!(differ(&d1, &d2), 0, "dual entries that differ, of {}", d1.len());
+    }
+
     #[test]
     fn shared_constraints_are_built_once_and_answer_like_unshared_ones() {
         let floor = |p: &mut LmiProblem, t: VarId, v: f64| {
