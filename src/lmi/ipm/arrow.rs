@@ -109,12 +109,16 @@ impl Arrows {
         self.coefs_in(0..self.first.len() - 1)
     }
 
-    /// Whether inner products of one G with coefficients `0..=l` read more entries than G
-    /// has, so that [`Coef::dot_sym`] pays for forming `G + G'`. Measured: with it always, the
-    /// online attitude MPC step (21×21 blocks whose scalars have a few entries each) took
-    /// 3.7–3.8 ms at the median of the hybrid run against 3.1–3.3 ms.
+    /// Whether inner products of one G with coefficients `0..=l` read enough entries
+    /// (more than `2 n²`) that [`Coef::dot_sym`] pays for forming `G + G'` (n² sums, about
+    /// as many instructions as two entries save). Measured: with `G + G'` always, the online
+    /// attitude MPC step (21×21 blocks whose scalars have a few entries each) took 3.7–3.8 ms
+    /// at the median of the hybrid run against 3.1–3.3 ms before; with this test, callgrind
+    /// counts per solve against the build before `dot_sym` were: attitude_pdlf 185.5 M →
+    /// 175.7 M, the cold online step 94.9 M → 91.8 M, a random 16-rule Tanaka–Wang model
+    /// 1,045 M → 977 M (the same counts with `3 n²`).
     pub fn sym_pays(&self, l: usize) -> bool {
-        self.entries[l + 1] as usize > self.n * self.n
+        self.entries[l + 1] as usize > 2 * self.n * self.n
     }
 
     /// Coefficients `local` in order.

@@ -9,7 +9,8 @@
 //! a smaller residual, and its corrected Z certifies nearly as much: the candidates are
 //! tried from the highest dual objective down.
 use super::dense::{SchurFactor, axpy, cholesky_inverse_factor, identity, matmul};
-use super::{Block, pinned_factor, schur_block};
+use super::par::Plan;
+use super::{Block, pinned_factor};
 use faer::Mat;
 
 /// A dual iterate kept for [`proposed`]: Z per block, its residual `c − A* Z` and its dual
@@ -127,14 +128,11 @@ fn largest_diagonal(z: &[f64], n: usize) -> f64 {
 /// W`; `W = I` without `weight`), factored as the Newton system's ([`pinned_factor`]).
 fn gram_factor(blocks: &[&Block], nvar: usize, weight: Option<&[Vec<f64>]>) -> Option<SchurFactor> {
     let mut g = vec![0.0; nvar * nvar];
-    for (i, b) in blocks.iter().enumerate() {
-        match weight {
-            Some(wt) => schur_block(b, &wt[i], &wt[i], &mut g, nvar),
-            None => {
-                let id = identity(b.n, 1.0);
-                schur_block(b, &id, &id, &mut g, nvar);
-            }
-        }
-    }
+    let w: Vec<Vec<f64>> = match weight {
+        Some(wt) => wt.to_vec(),
+        None => blocks.iter().map(|b| identity(b.n, 1.0)).collect(),
+    };
+    let w_refs: Vec<&[f64]> = w.iter().map(Vec::as_slice).collect();
+    Plan::new(blocks, nvar).schur_into(blocks, &w_refs, &w, &mut g, nvar);
     pinned_factor(g, nvar)
 }

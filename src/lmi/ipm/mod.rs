@@ -887,16 +887,6 @@ fn default_start(blocks: &[&Block], c: &[f64], nvar: usize) -> Iterate {
     }
 }
 
-/// Adds block b's contribution `⟨F_k, S⁻¹ F_j Z⟩` to M's upper triangle.
-fn schur_block(b: &Block, s_inv: &[f64], z: &[f64], m: &mut [f64], nvar: usize) {
-    let all = Columns {
-        local: 0..b.vars.len(),
-        start: 0,
-        nvar,
-    };
-    schur_columns(b, s_inv, z, all, m, &mut SchurScratch::default());
-}
-
 /// Which of M's columns [`schur_columns`] adds a block's terms to: those of the block's
 /// scalars `vars[l]`, `l` in `local`, into a part of M that starts at column `start`.
 struct Columns {
@@ -914,8 +904,8 @@ struct SchurScratch {
     zu: Vec<f64>,
 }
 
-/// [`schur_block`] for some of M's columns, into `m = M[:, start..]` (column-major, `nvar`
-/// rows).
+/// Adds block b's contribution `⟨F_k, S⁻¹ F_j Z⟩` to some of M's columns (upper triangle),
+/// into `m = M[:, start..]` (column-major, `nvar` rows); [`Plan::schur_into`] sums the blocks.
 fn schur_columns(b: &Block, s_inv: &[f64], z: &[f64], cols: Columns, m: &mut [f64], scratch: &mut SchurScratch) {
     let (n, nvar, start) = (b.n, cols.nvar, cols.start);
     let SchurScratch { t, t_sym, su, zu } = scratch;
