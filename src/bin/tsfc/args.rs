@@ -357,7 +357,8 @@ pub struct SynthArgs {
     /// real part and modulus and the least stable loop, or also every loop's poles.
     #[arg(long, value_enum, default_value_t = CrossLoopsArg::Summary)]
     pub cross_loops: CrossLoopsArg,
-    /// Worker threads, one design each (default: all cores); the results do not depend on it.
+    /// Worker threads, one design each, and the iterations of a large design (default: all
+    /// cores); the results do not depend on it.
     #[arg(long, value_parser = parse_threads)]
     pub threads: Option<usize>,
 }
