@@ -194,8 +194,8 @@ impl<'a> Coef<'a> {
     }
 
     /// [`Coef::dot`] from `g_sym = G + G'` ([`sym_sum`]), bit for bit: each term is `u_i`
-    /// times `G[i, a] + G[a, i]`, added in the same order. Why: where a block takes more
-    /// inner products with one G than G has entries (the Schur assembly of a block with many
+    /// times `G[i, a] + G[a, i]`, added in the same order. Why: where a block's inner
+    /// products with one G read many entries (the Schur assembly of a block with many
     /// scalars, [`Arrows::sym_pays`]), forming `G + G'` once and reading one place of it per
     /// entry costs less than reading two.
     pub fn dot_sym(self, g_sym: &[f64]) -> f64 {

@@ -1066,10 +1066,6 @@ mod tests {
         assert_eq!(answered, [false, true, false]);
     }
 
-    /// Problems that share constraints (one `Arc`) and add their own: the warm-started
-    /// solver builds the shared blocks once and answers each problem as a cold solve of the
-    /// same constraints, unshared, does; a problem with other shared constraints is not
-    /// answered from the kept blocks.
     /// A problem above [`par`]'s threshold runs its per-block work on both threads of a
     /// two-thread pool and gives the one-thread answer bit for bit: every scalar, the
     /// iteration count, the status and the proposed dual point.
@@ -1103,6 +1099,10 @@ mod tests {
         assert_eq!(differ(&d1, &d2), 0, "dual entries that differ, of {}", d1.len());
     }
 
+    /// Problems that share constraints (one `Arc`) and add their own: the warm-started
+    /// solver builds the shared blocks once and answers each problem as a cold solve of the
+    /// same constraints, unshared, does; a problem with other shared constraints is not
+    /// answered from the kept blocks.
     #[test]
     fn shared_constraints_are_built_once_and_answer_like_unshared_ones() {
         let floor = |p: &mut LmiProblem, t: VarId, v: f64| {

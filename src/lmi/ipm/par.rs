@@ -92,17 +92,10 @@ impl Plan {
         }
     }
 
-    /// Like [`Plan::map`] for results that can fail: `None` if any does.
+    /// Like [`Plan::map`] for results that can fail: `None` if any does (after all are
+    /// tried; a failure ends the solve, so it need not be quick).
     pub fn try_map<T: Send>(&self, count: usize, f: impl Fn(usize) -> Option<T> + Sync + Send) -> Option<Vec<T>> {
-        if self.parallel {
-            (0..count)
-                .into_par_iter()
-                .with_min_len(self.min_blocks)
-                .map(f)
-                .collect()
-        } else {
-            (0..count).map(f).collect()
-        }
+        self.map(count, f).into_iter().collect()
     }
 
     /// `out[k] += scale ⟨F_bk, g_b⟩` summed over the blocks, each entry in block order. In
