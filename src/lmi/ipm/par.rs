@@ -43,8 +43,11 @@ pub struct Plan {
 /// the places of those scalars in the block's `vars`.
 struct Ranges {
     ranges: Vec<Range<usize>>,
-    touching: Vec<Vec<(usize, Range<usize>)>>,
+    touching: Vec<Vec<Touching>>,
 }
+
+/// A block (its index) and the places in its `vars` of its scalars in a range.
+type Touching = (usize, Range<usize>);
 
 impl Ranges {
     fn new(blocks: &[&Block], ranges: Vec<Range<usize>>) -> Ranges {
@@ -120,9 +123,10 @@ impl Plan {
     }
 
     /// `M_kj += Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` into the upper triangle of the column-major
-    /// `nvar × nvar` matrix `m`, each column summed in block order.
+    /// `nvar × nvar` matrix `m`, each column summed in block order: one task per range of
+    /// columns, over the blocks that touch it.
     pub fn schur_into(&self, blocks: &[&Block], s_inv: &[&[f64]], z: &[Vec<f64>], m: &mut [f64], nvar: usize) {
-        self.over_ranges(&self.schur, m, nvar, |start, touching, part| {
+        let columns = |(start, touching, part): (usize, &[Touching], &mut [f64])| {
             let mut scratch = super::SchurScratch::default();
             for (i, local) in touching {
                 let one = super::Columns {
@@ -132,33 +136,18 @@ impl Plan {
                 };
                 super::schur_columns(blocks[*i], s_inv[*i], &z[*i], one, part, &mut scratch);
             }
-        });
-    }
-
-    /// `f(range's first scalar, the blocks touching it, out's part for it)` for each range
-    /// (`stride` entries of `out` per scalar).
-    fn over_ranges(
-        &self,
-        ranges: &Ranges,
-        out: &mut [f64],
-        stride: usize,
-        f: impl Fn(usize, &[(usize, Range<usize>)], &mut [f64]) + Sync + Send,
-    ) {
-        let mut parts = Vec::with_capacity(ranges.ranges.len());
-        let mut rest = out;
-        for (r, touching) in ranges.ranges.iter().zip(&ranges.touching) {
-            let (part, tail) = rest.split_at_mut(r.len() * stride);
+        };
+        let mut parts = Vec::with_capacity(self.schur.ranges.len());
+        let mut rest = m;
+        for (r, touching) in self.schur.ranges.iter().zip(&self.schur.touching) {
+            let (part, tail) = rest.split_at_mut(r.len() * nvar);
             parts.push((r.start, touching.as_slice(), part));
             rest = tail;
         }
         if self.parallel {
-            parts
-                .into_par_iter()
-                .for_each(|(start, touching, part)| f(start, touching, part));
+            parts.into_par_iter().for_each(columns);
         } else {
-            parts
-                .into_iter()
-                .for_each(|(start, touching, part)| f(start, touching, part));
+            parts.into_iter().for_each(columns);
         }
     }
 }
