@@ -163,31 +163,30 @@ impl Block {
     }
 
     /// `scale ⟨F_k, G⟩` for every scalar of the block, added into `out` (the sums over
-    /// blocks are [`Plan::adjoint_into`]'s).
-    /// `g_sym` is scratch space.
+    /// blocks are [`Plan::adjoint_into`]'s); `g_sym` is scratch space.
     fn adjoint_into(&self, g: &[f64], scale: f64, out: &mut [f64], g_sym: &mut Vec<f64>) {
+        self.each_inner_product(g, g_sym, |k, v| out[k] += scale * v);
+    }
+
+    /// `⟨F_k, G⟩` for every scalar of the block, in order (`g_sym` is scratch space).
+    fn inner_products(&self, g: &[f64], g_sym: &mut Vec<f64>) -> Vec<f64> {
+        let mut dots = Vec::with_capacity(self.vars.len());
+        self.each_inner_product(g, g_sym, |_, v| dots.push(v));
+        dots
+    }
+
+    /// `f(k, ⟨F_k, G⟩)` for every scalar `k` of the block, in order, from `G + G'` where
+    /// that pays ([`arrow::Arrows::sym_pays`]).
+    fn each_inner_product(&self, g: &[f64], g_sym: &mut Vec<f64>, mut f: impl FnMut(usize, f64)) {
         if self.vars.is_empty() {
             return;
         }
         if self.arrows.sym_pays(self.vars.len() - 1) {
             arrow::sym_sum(g, self.n, g_sym);
-            for (k, e) in self.coefs() {
-                out[k] += scale * e.dot_sym(g_sym);
-            }
+            self.coefs().for_each(|(k, e)| f(k, e.dot_sym(g_sym)));
         } else {
-            for (k, e) in self.coefs() {
-                out[k] += scale * e.dot(g);
-            }
+            self.coefs().for_each(|(k, e)| f(k, e.dot(g)));
         }
-    }
-
-    /// `⟨F_k, G⟩` for every scalar of the block, in order (`g_sym` is scratch space).
-    fn inner_products(&self, g: &[f64], g_sym: &mut Vec<f64>) -> Vec<f64> {
-        if self.vars.is_empty() || !self.arrows.sym_pays(self.vars.len() - 1) {
-            return self.coefs().map(|(_, e)| e.dot(g)).collect();
-        }
-        arrow::sym_sum(g, self.n, g_sym);
-        self.coefs().map(|(_, e)| e.dot_sym(g_sym)).collect()
     }
 
     /// The places in `vars` of the block's scalars in `cols` (`vars` is increasing).
