@@ -128,11 +128,16 @@ fn largest_diagonal(z: &[f64], n: usize) -> f64 {
 /// W`; `W = I` without `weight`), factored as the Newton system's ([`pinned_factor`]).
 fn gram_factor(blocks: &[&Block], nvar: usize, weight: Option<&[Vec<f64>]>) -> Option<SchurFactor> {
     let mut g = vec![0.0; nvar * nvar];
-    let w: Vec<Vec<f64>> = match weight {
-        Some(wt) => wt.to_vec(),
-        None => blocks.iter().map(|b| identity(b.n, 1.0)).collect(),
+    // the candidate's Z is used in place; only the identities are built
+    let identities: Vec<Vec<f64>>;
+    let w = match weight {
+        Some(wt) => wt,
+        None => {
+            identities = blocks.iter().map(|b| identity(b.n, 1.0)).collect();
+            &identities
+        }
     };
     let w_refs: Vec<&[f64]> = w.iter().map(Vec::as_slice).collect();
-    Plan::new(blocks, nvar).schur_into(blocks, &w_refs, &w, &mut g, nvar);
+    Plan::new(blocks, nvar).schur_into(blocks, &w_refs, w, &mut g, nvar);
     pinned_factor(g, nvar)
 }
