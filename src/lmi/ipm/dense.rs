@@ -777,7 +777,8 @@ mod tests {
 
     /// `apply`'s grouped column sums add each entry's terms in the full product's order:
     /// bit-identical to `matvec` for orders below, at and around multiples of the group
-    /// size, with zeros in x (which an earlier version skipped and the full product adds).
+    /// size. With zeros in x: `matvec` skips their columns, `apply` adds their zero terms,
+    /// which changes no value.
     #[test]
     fn the_packed_product_is_the_full_product_bit_for_bit() {
         for n in [1, 3, 4, 5, 8, 11, 33] {
