@@ -278,9 +278,7 @@ impl SchurFactor {
                 let j = j0 + l;
                 let sum = (j0..j).fold(above[l], |s, k| s + x[k] * cols[l][k]);
                 out[j] = sum + xs[l] * cols[l][j];
-                for k in j0..j {
-                    out[k] += xs[l] * cols[l][k];
-                }
+                axpy(&mut out[j0..j], xs[l], &cols[l][j0..j]);
             }
         }
         for j in grouped..n {
