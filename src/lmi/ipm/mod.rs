@@ -359,7 +359,11 @@ impl InteriorPointSolver {
         let plan = Plan::new(blocks, nvar);
         let Iterate { mut y, mut s, mut z } = match start {
             Some(it) => recentred(it, blocks),
-            None => default_start(blocks, c, nvar),
+            None => {
+                let mut it = default_start(blocks, c, nvar);
+                rebalance_start(&plan, blocks, c, &mut it, scales);
+                it
+            }
         };
         let mut saved: Option<Iterate> = None;
         let mut best: Option<(f64, Vec<f64>, f64)> = None;
@@ -886,6 +890,39 @@ fn default_start(blocks: &[&Block], c: &[f64], nvar: usize) -> Iterate {
     }
 }
 
+/// Blocks that share one scalar, from which [`rebalance_start`] scales the start's Z.
+const REBALANCE_FAN_IN: usize = 200;
+/// Largest ratio of the start's relative residuals, dual over primal, that
+/// [`rebalance_start`] leaves alone.
+const REBALANCE_RATIO: f64 = 100.0;
+
+/// Scales the default start's Z down when one scalar is shared by many blocks.
+///
+/// Why: `Z_b = ζ_b I` in every block puts `Σ_b ⟨F_bk, Z_b⟩` of a scalar shared by K blocks
+/// at K times one block's share, so the start's dual residual grows with the block count
+/// (8.2e4 relative on the 64-rule Tanaka–Wang model, where X is in all 2,082 blocks,
+/// against 11 for the primal one), and the run spends its middle iterations on short dual
+/// steps. Scaling every Z_b by one factor keeps the start centred (S_b Z_b stays a multiple
+/// of I) and brings the dual residual to `REBALANCE_RATIO` times the primal one. Measured in
+/// docs/benchmarks.md "2026-12-24 (3)": the 64-rule models of three seeds took 28 / 35 / 33
+/// iterations instead of 39 / 39 / 40, and 128 rules 36 instead of 46. Below
+/// `REBALANCE_FAN_IN` (every shipped design shares a scalar among at most 64 blocks) the
+/// same rule changed the paths of quad solves and weakened their certified optimality bounds
+/// (one solve's bound fell to 1.70e-4 under its objective of 2.26e-4), so the SDPT3 start is
+/// kept there.
+fn rebalance_start(plan: &Plan, blocks: &[&Block], c: &[f64], start: &mut Iterate, scales: (f64, f64)) {
+    let mut shared = vec![0usize; start.y.len()];
+    blocks.iter().flat_map(|b| &b.vars).for_each(|&k| shared[k] += 1);
+    if shared.iter().all(|&n| n < REBALANCE_FAN_IN) {
+        return;
+    }
+    let ms = Measures::at(plan, blocks, c, &start.y, &start.s, &start.z, scales);
+    if ms.pinf > REBALANCE_RATIO * ms.dinf {
+        let factor = REBALANCE_RATIO * ms.dinf / ms.pinf;
+        start.z.iter_mut().flatten().for_each(|v| *v *= factor);
+    }
+}
+
 /// Which of M's columns [`schur_columns`] adds a block's terms to: those of the block's
 /// scalars `vars[l]`, `l` in `local`, into a part of M that starts at column `start`.
 struct Columns {
@@ -1063,6 +1100,54 @@ mod tests {
             answered.push(warm.answered_warm());
         }
         assert_eq!(answered, [false, true, false]);
+    }
+
+    /// The start is rebalanced only when a scalar is shared by `REBALANCE_FAN_IN` blocks:
+    /// 19 rules (192 blocks with X in each) keep the SDPT3 start; 20 rules (212 blocks) have
+    /// every Z_b scaled by one factor below 1, S left alone, and the start's dual residual
+    /// brought to `REBALANCE_RATIO` times its primal one (to the part that `c` adds).
+    #[test]
+    fn a_start_with_a_widely_shared_scalar_has_its_dual_scaled_down() {
+        for (rules, rebalanced) in [(19, false), (20, true)] {
+            let problem = random_pairs(rules, 5);
+            let blocks = blocks_of(problem.own_constraints());
+            let refs: Vec<&Block> = blocks.iter().collect();
+            let (c, nvar) = (problem.objective(), problem.n_scalars());
+            let plan = Plan::new(&refs, nvar);
+            let scales = (
+                norm2(&c).sqrt(),
+                blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt(),
+            );
+            let before = default_start(&refs, &c, nvar);
+            let mut after = default_start(&refs, &c, nvar);
+            rebalance_start(&plan, &refs, &c, &mut after, scales);
+            assert_eq!(before.s, after.s);
+            let factor = after.z[0][0] / before.z[0][0];
+            for (zb, za) in before.z.iter().zip(&after.z) {
+                zb.iter()
+                    .zip(za)
+                    .for_each(|(b, a)| assert!((a - factor * b).abs() <= 1e-12 * b.abs()));
+            }
+            let ratio = |it: &Iterate| {
+                let ms = Measures::at(&plan, &refs, &c, &it.y, &it.s, &it.z, scales);
+                ms.pinf / ms.dinf
+            };
+            if rebalanced {
+                assert!(factor < 0.1, "factor {factor}");
+                let r = ratio(&after);
+                assert!(
+                    (r / REBALANCE_RATIO - 1.0).abs() < 0.01,
+                    "ratio {r}, before {}",
+                    ratio(&before)
+                );
+            } else {
+                assert_eq!(factor, 1.0);
+                assert!(
+                    ratio(&before) > REBALANCE_RATIO,
+                    "the rule would have applied but for the fan-in"
+                );
+            }
+        }
     }
 
     /// A problem above [`par`]'s threshold runs its per-block work on both threads of a
