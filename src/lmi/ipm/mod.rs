@@ -895,6 +895,10 @@ const REBALANCE_FAN_IN: usize = 200;
 /// Largest ratio of the start's relative residuals, dual over primal, that
 /// [`rebalance_start`] leaves alone.
 const REBALANCE_RATIO: f64 = 100.0;
+/// Smallest factor [`rebalance_start`] applies: a start whose primal residual is 0 would
+/// otherwise get Z = 0, where M vanishes. On the 64-rule model a single scale of 1e-3 took
+/// 32 iterations and 1e-4 took 83 ("2026-12-23 (4)").
+const REBALANCE_FLOOR: f64 = 1e-3;
 
 /// Scales the default start's Z down when one scalar is shared by many blocks.
 ///
@@ -918,7 +922,7 @@ fn rebalance_start(plan: &Plan, blocks: &[&Block], c: &[f64], start: &mut Iterat
     }
     let ms = Measures::at(plan, blocks, c, &start.y, &start.s, &start.z, scales);
     if ms.pinf > REBALANCE_RATIO * ms.dinf {
-        let factor = REBALANCE_RATIO * ms.dinf / ms.pinf;
+        let factor = (REBALANCE_RATIO * ms.dinf / ms.pinf).max(REBALANCE_FLOOR);
         start.z.iter_mut().flatten().for_each(|v| *v *= factor);
     }
 }
@@ -1148,6 +1152,33 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// A start that is already primal feasible (`S = F_0` in 250 blocks of `50 + y ≥ 0`,
+    /// which share y) has no primal residual to balance: its Z is scaled by the floor, not
+    /// to 0, and the run finds the known optimum y = −50.
+    #[test]
+    fn a_rebalanced_start_keeps_its_dual_positive() {
+        let mut p = LmiProblem::new();
+        let y = p.scalar("y");
+        let fifty = Mat::<f64>::identity(1, 1) * faer::Scale(50.0);
+        for i in 0..250 {
+            p.require_psd(format!("y >= -50 ({i})"), p.var(y).plus_const(&fifty));
+        }
+        p.minimize_scalar(y, 1.0);
+        let blocks = blocks_of(p.own_constraints());
+        let refs: Vec<&Block> = blocks.iter().collect();
+        let c = p.objective();
+        let plan = Plan::new(&refs, 1);
+        let scales = (1.0, blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt());
+        let mut start = default_start(&refs, &c, 1);
+        assert_eq!(start.s[0], blocks[0].f0, "the start is meant to be primal feasible");
+        let before = start.z[0][0];
+        rebalance_start(&plan, &refs, &c, &mut start, scales);
+        assert_eq!(start.z[0][0], before * REBALANCE_FLOOR);
+        let sol = InteriorPointSolver::default().solve(&p).unwrap();
+        assert_eq!(sol.status, SolverStatus::Solved);
+        assert!((sol.x[0] + 50.0).abs() < 1e-6, "{}", sol.x[0]);
     }
 
     /// A problem above [`par`]'s threshold runs its per-block work on both threads of a
