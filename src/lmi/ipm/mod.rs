@@ -355,7 +355,7 @@ impl InteriorPointSolver {
         if total == 0 {
             return done(SolverStatus::Solved, vec![0.0; nvar], 0, None);
         }
-        let scales = (norm2(c).sqrt(), blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt());
+        let scales = data_scales(blocks, c);
         let plan = Plan::new(blocks, nvar);
         let Iterate { mut y, mut s, mut z } = match start {
             Some(it) => recentred(it, blocks),
@@ -869,6 +869,12 @@ impl SdpSolver for WarmStarted {
     }
 }
 
+/// `(‖c‖, ‖F_0‖)` (Frobenius over all blocks), the scales of [`Measures`]' relative
+/// residuals.
+fn data_scales(blocks: &[&Block], c: &[f64]) -> (f64, f64) {
+    (norm2(c).sqrt(), blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt())
+}
+
 /// Default starting point (after SDPT3): multiples of I scaled to the data of each block.
 fn default_start(blocks: &[&Block], c: &[f64], nvar: usize) -> Iterate {
     let mut s = Vec::with_capacity(blocks.len());
@@ -1118,10 +1124,7 @@ mod tests {
             let refs: Vec<&Block> = blocks.iter().collect();
             let (c, nvar) = (problem.objective(), problem.n_scalars());
             let plan = Plan::new(&refs, nvar);
-            let scales = (
-                norm2(&c).sqrt(),
-                blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt(),
-            );
+            let scales = data_scales(&refs, &c);
             let before = default_start(&refs, &c, nvar);
             let mut after = default_start(&refs, &c, nvar);
             rebalance_start(&plan, &refs, &c, &mut after, scales);
@@ -1170,7 +1173,7 @@ mod tests {
         let refs: Vec<&Block> = blocks.iter().collect();
         let c = p.objective();
         let plan = Plan::new(&refs, 1);
-        let scales = (1.0, blocks.iter().map(|b| norm2(&b.f0)).sum::<f64>().sqrt());
+        let scales = data_scales(&refs, &c);
         let mut start = default_start(&refs, &c, 1);
         assert_eq!(start.s[0], blocks[0].f0, "the start is meant to be primal feasible");
         let before = start.z[0][0];
