@@ -1322,3 +1322,25 @@ fn verify_and_codegen_refuse(bad: &Path, failed: &str, why: &str) {
         bad.display()
     );
 }
+
+#[test]
+fn an_mpc_design_without_a_certificate_prints_no_nan() {
+    // kappa = 0 removes the input: no certificate, so γ and the cost bound do not exist
+    let dir = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("examples/kothare_mpc.toml").unwrap();
+    assert!(text.contains("kappa = 0.787"));
+    let spec = write(dir.path(), "no_input.toml", &text.replace("kappa = 0.787", "kappa = 0"));
+    let out = tsfc()
+        .args(["synth", "-o"])
+        .arg(dir.path().join("r.json"))
+        .arg(&spec)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        stdout.contains("mpc: no certificate, so no gamma and no cost bound"),
+        "{stdout}"
+    );
+    assert!(!stdout.contains("NaN"), "{stdout}");
+}

@@ -185,11 +185,18 @@ fn decay_and_mpc(d: &DesignResult) -> String {
         );
     }
     if let Some(mp) = &d.mpc {
+        // γ and the cost bound are NaN (null in the file) without a certificate
+        let bound = if mp.gamma.is_finite() && mp.cost_bound.is_finite() {
+            format!(
+                "gamma = {:.4e}, worst-case cost bound x0' P x0 = {:.4e}",
+                mp.gamma, mp.cost_bound
+            )
+        } else {
+            "no certificate, so no gamma and no cost bound".to_string()
+        };
         let _ = writeln!(
             s,
-            "  mpc: gamma = {:.4e}, worst-case cost bound x0' P x0 = {:.4e}{}",
-            mp.gamma,
-            mp.cost_bound,
+            "  mpc: {bound}{}",
             mp.input_bound_imposed
                 .as_ref()
                 .map(|b| format!("; feedback bound |du| <= {b:?}"))
