@@ -143,6 +143,10 @@ pub struct DesignCheck {
     pub region: Option<crate::region::CertifiedRegion>,
     /// What was not compared, and why (not failures).
     pub notes: Vec<String>,
+    /// What the file states from the run that the re-check does not re-derive (the
+    /// theorem's own rebuild, the optimality bound's dual): its scope, said so that a passed
+    /// check is not read as re-proving them.
+    pub stated_only: Vec<String>,
 }
 
 /// Re-verifies every design a results file claims verified, from the file's own matrices;
@@ -168,6 +172,7 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
         verification: None,
         region: None,
         notes: Vec::new(),
+        stated_only: Vec::new(),
     };
     if !claims_verified {
         return Ok(check);
@@ -247,6 +252,25 @@ fn stated_claims(d: &DesignResult, check: &mut DesignCheck) {
     let (differ, notes) = super::controllability_mismatches(d);
     failures.extend(differ);
     check.notes.extend(notes);
+    check.stated_only = stated_only(d);
     check.passed &= failures.is_empty();
     check.failures.extend(failures);
+}
+
+/// What the file states from the run that `verify` does not re-derive: the theorem's own
+/// rebuild of its conditions (it needs the theorem code, which verification shares nothing
+/// with) and the optimality bound's dual point (not stored; its arithmetic is checked in
+/// [`super::objective_mismatches`]).
+fn stated_only(d: &DesignResult) -> Vec<String> {
+    let mut parts = Vec::new();
+    if let Some(r) = d.verification.as_ref().and_then(|v| v.theorem_rebuild.as_ref()) {
+        parts.push(format!("the theorem's own rebuild ({} conditions)", r.len()));
+    }
+    if let Some(o) = &d.optimality {
+        parts.push(format!(
+            "the optimality bound {} >= {:.6e} (its arithmetic and objective are checked; the file stores no dual point)",
+            o.minimized, o.lower_bound
+        ));
+    }
+    parts
 }

@@ -697,6 +697,13 @@ pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> 
         for n in &c.notes {
             let _ = writeln!(s, "    note: {n}");
         }
+        if !c.stated_only.is_empty() {
+            let _ = writeln!(
+                s,
+                "    stated by the run, not re-derived here: {}",
+                c.stated_only.join("; ")
+            );
+        }
     }
     let claimed = checks.iter().filter(|c| c.claims_verified).count();
     let passed = checks.iter().filter(|c| c.claims_verified && c.passed).count();
