@@ -523,11 +523,13 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
             "step {k}: gamma {} (ipm), certified lower bound {lb}",
             b.gamma
         );
-        // Clarabel's γ is 0.6e-5 to 5.5e-5 *below* that bound: its point violates the cost
-        // LMI of rule 2 by 3e-10 to 2.4e-9 relative, and γ is that sensitive to it. So the two
-        // agree to 1e-4 only, with the interior-point γ the higher.
+        // Clarabel's γ is *below* that bound: 0.6e-5 to 5.5e-5 on the full problem, where its
+        // point violates the cost LMI of rule 2 by 3e-10 to 2.4e-9 relative; 1.3e-6 to 2.3e-4
+        // on the problem with the Y_j eliminated (theory.md §7), 2.3e-4 at step 8, where the
+        // interior-point γ is that of the full problem to 2e-9. So the two agree to 5e-4
+        // only, with the interior-point γ the higher.
         assert!(
-            b.gamma >= a.gamma * (1.0 - 1e-6) && b.gamma <= a.gamma * (1.0 + 1e-4),
+            b.gamma >= a.gamma * (1.0 - 1e-6) && b.gamma <= a.gamma * (1.0 + 5e-4),
             "step {k}: gamma {} (Clarabel) vs {} (ipm)",
             a.gamma,
             b.gamma

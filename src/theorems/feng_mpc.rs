@@ -103,6 +103,66 @@ fn one() -> AffineMat {
 
 /// (b)/(c), (d) and the output blocks — everything that does not depend on x0 or on the
 /// state scale. Bounds on the diagonals of Uc and Z are added by the caller (they scale).
+/// Whether the online problem can leave out the Y_j (theory.md §7, "Y_j eliminated"): each
+/// Y_j is then in its rule's cost block (b) only, which holds with a common B (no pair blocks)
+/// and without input or output bounds (whose blocks (d) and (e) hold Y_j too).
+fn y_eliminable(mpc: &FengMpc, model: &TsModel) -> bool {
+    mpc.u_max.is_none() && mpc.output_bounds.is_empty() && model.common_b()
+}
+
+/// The cost blocks (b) with Y_j eliminated (theory.md §7): for every rule,
+/// `[X, *, *; A_j X, X + γ B_j R⁻¹ B_j', *; Q½ X, 0, γI] ⪰ 0`, 3n × 3n in X and γ only, which
+/// holds exactly when some Y_j makes (b) hold. `None` when R is not invertible.
+fn build_eliminated(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> Option<MpcVars> {
+    let n = model.states.len();
+    let r_inv = inverse_spd(mpc.r.as_ref())?;
+    let x = p.symmetric("X", n);
+    let gamma = p.scalar("gamma");
+    let xe = p.var(x);
+    let ge = p.var(gamma);
+    let zeros = AffineMat::zeros(n, n);
+    for (j, v) in model.rules.iter().enumerate() {
+        let brb = &v.b * &r_inv * v.b.transpose();
+        let ax = xe.lmul(&v.a);
+        let qx = xe.lmul(&mpc.q_half);
+        let lower = xe.plus(&ge.times_identity(n).lmul(&brb));
+        p.require_psd(
+            format!("(b) rule {}, Y_{} eliminated", j + 1, j + 1),
+            AffineMat::block(&[
+                vec![xe.clone(), ax.t(), qx.t()],
+                vec![ax, lower, zeros.clone()],
+                vec![qx, zeros.clone(), ge.times_identity(n)],
+            ]),
+        );
+    }
+    Some(MpcVars {
+        x,
+        ys: Vec::new(),
+        gamma,
+        uc: None,
+        z: None,
+    })
+}
+
+/// The gains that make every cost block (b) hold when its eliminated form does (theory.md
+/// §7): with `P = γ X⁻¹`, `K_j = (B_j' P B_j + R)⁻¹ B_j' P A_j`, the Y_j = −K_j X that
+/// minimizes the block's Schur complement. `None` when X or `B_j' P B_j + R` is not
+/// positive definite.
+fn eliminated_gains(mpc: &FengMpc, model: &TsModel, x: &Mat<f64>, gamma: f64) -> Option<Vec<Mat<f64>>> {
+    let p = inverse_spd(x.as_ref())? * faer::Scale(gamma);
+    model
+        .rules
+        .iter()
+        .map(|v| {
+            let bp = v.b.transpose() * &p;
+            let m = &bp * &v.b + &mpc.r;
+            // K = M⁻¹ B'PA, as (A'PB M⁻¹)' with M symmetric
+            let kt = right_solve_spd((&bp * &v.a).transpose(), m.as_ref())?;
+            Some(kt.transpose().to_owned())
+        })
+        .collect()
+}
+
 fn build_common(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> (MpcVars, usize, usize) {
     let n = model.states.len();
     let m = model.inputs.len();
@@ -417,8 +477,16 @@ pub struct OnlineMpc {
 
 impl OnlineMpc {
     /// Builds the state-independent part once; the weights must be valid (Q ⪰ 0, R ≻ 0) and
-    /// match the model's dimensions.
+    /// match the model's dimensions. Where each Y_j would be in its rule's cost block only,
+    /// the problem leaves the Y_j out (theory.md §7, "Y_j eliminated"): the quad's attitude
+    /// step then has 25 scalars instead of 97 and cost blocks of 18 rows instead of 21, and
+    /// the gains come from X and γ (docs/benchmarks.md "2026-12-24 (4)").
     pub fn new(model: &TsModel, spec: &MpcSpec) -> Result<Self> {
+        Self::build(model, spec, true)
+    }
+
+    /// [`OnlineMpc::new`], with the Y_j left out only when `eliminate` (and possible).
+    fn build(model: &TsModel, spec: &MpcSpec, eliminate: bool) -> Result<Self> {
         crate::linalg::sequential_kernels();
         let mpc = FengMpc::new(spec);
         mpc.weights_ok()
@@ -433,7 +501,13 @@ impl OnlineMpc {
             )));
         }
         let mut base = LmiProblem::new();
-        let (vars, _, _) = build_common(&mpc, model, &mut base);
+        let eliminated = (eliminate && y_eliminable(&mpc, model))
+            .then(|| build_eliminated(&mpc, model, &mut base))
+            .flatten();
+        let vars = match eliminated {
+            Some(vars) => vars,
+            None => build_common(&mpc, model, &mut base).0,
+        };
         let u = base.full("u", model.inputs.len(), 1);
         base.minimize_scalar(vars.gamma, 1.0);
         // a step's clone shares them, and the warm-started solver builds their blocks once
@@ -539,12 +613,15 @@ impl OnlineMpc {
         let xs = p.value(self.vars.x, &sol.x);
         let gamma_h = p.value(self.vars.gamma, &sol.x)[(0, 0)];
         let u: Vec<f64> = (0..m).map(|k| uh[(k, 0)] * s).collect();
-        let gains: Option<Vec<Mat<f64>>> = self
-            .vars
-            .ys
-            .iter()
-            .map(|y| right_solve_spd((p.value(*y, &sol.x) * faer::Scale(-1.0)).as_ref(), xs.as_ref()))
-            .collect();
+        let gains: Option<Vec<Mat<f64>>> = if self.vars.ys.is_empty() {
+            eliminated_gains(&self.mpc, &self.model, &xs, gamma_h)
+        } else {
+            self.vars
+                .ys
+                .iter()
+                .map(|y| right_solve_spd((p.value(*y, &sol.x) * faer::Scale(-1.0)).as_ref(), xs.as_ref()))
+                .collect()
+        };
         let gamma_lower_bound = sol
             .dual
             .as_ref()
@@ -564,5 +641,106 @@ impl OnlineMpc {
             iterations: sol.iterations,
             solve_time_s: sol.solve_time_s,
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lmi::ipm::InteriorPointSolver;
+    use crate::model::sector::memberships;
+    use crate::spec::TheoremSpec;
+
+    fn attitude_mpc() -> (TsModel, MpcSpec) {
+        let spec = crate::spec::load(std::path::Path::new("specs/quad.toml")).unwrap();
+        let d = spec.designs.iter().find(|d| d.name == "attitude_mpc").unwrap();
+        let TheoremSpec::FengMpc(m) = &d.theorem else {
+            unreachable!()
+        };
+        (crate::synth::models(&spec).unwrap()[d.subsystem].clone(), (**m).clone())
+    }
+
+    /// The (b) block of rule j with `Y_j = −K_j X`, as the offline condition writes it.
+    fn cost_block(mpc: &FengMpc, model: &TsModel, j: usize, k: &Mat<f64>, x: &Mat<f64>, gamma: f64) -> Mat<f64> {
+        let (n, m) = (model.states.len(), model.inputs.len());
+        let (v, y) = (&model.rules[j], k * x * faer::Scale(-1.0));
+        let mut b = BlockRows::new(&[n, n, n, m]);
+        b.set(0, 0, x);
+        b.set(1, 0, &(&v.a * x + &v.b * &y));
+        b.set(1, 1, x);
+        b.set(2, 0, &(&mpc.q_half * x));
+        b.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(gamma)));
+        b.set(3, 0, &(&mpc.r_half * &y));
+        b.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(gamma)));
+        b.finish()
+    }
+
+    /// Leaving the Y_j out changes the problem's size, not its optimum: at three states the
+    /// eliminated and the full online problem have the same optimal γ to their certified
+    /// bounds, and the gains computed from X and γ make every rule's full cost block (b) hold.
+    #[test]
+    fn eliminating_y_keeps_the_online_optimum_and_gives_gains_that_hold() {
+        let (model, m) = attitude_mpc();
+        let (full, reduced) = (
+            OnlineMpc::build(&model, &m, false).unwrap(),
+            OnlineMpc::build(&model, &m, true).unwrap(),
+        );
+        assert_eq!((full.base.n_scalars(), reduced.base.n_scalars()), (97, 25));
+        let solver = InteriorPointSolver {
+            propose_dual: true,
+            ..Default::default()
+        };
+        let h = memberships(&model.premises, &[1.5, -2.0]);
+        for x in [
+            [0.8, 0.1, 0.8, -0.2, -0.3, 0.05],
+            [0.1, -2.0, 0.0, 0.4, 0.0, 1.0],
+            [-0.5, 0.0, 0.2, 0.0, 0.9, 0.0],
+        ] {
+            let (a, b) = (
+                full.step(&x, &h, &solver).unwrap(),
+                reduced.step(&x, &h, &solver).unwrap(),
+            );
+            // each answer's γ is above the other problem's certified lower bound (theory.md
+            // §13): the brackets [bound, γ] of the two optima overlap (measured: the γ 1e-7
+            // apart, each bracket up to 1.2e-6 wide)
+            let (la, lb) = (a.gamma_lower_bound.unwrap(), b.gamma_lower_bound.unwrap());
+            assert!(
+                a.gamma >= lb && b.gamma >= la,
+                "{} >= {la}, {} >= {lb}",
+                a.gamma,
+                b.gamma
+            );
+            assert!(a.gamma - la <= 1e-5 * a.gamma && b.gamma - lb <= 1e-5 * b.gamma);
+            assert_eq!(b.gains.len(), model.rules.len());
+            for (j, k) in b.gains.iter().enumerate() {
+                let blk = cost_block(&reduced.mpc, &model, j, k, &b.lyapunov, b.gamma_normalized);
+                let low = crate::linalg::sym_eigenvalues(blk.as_ref()).unwrap()[0];
+                assert!(low >= -1e-7 * fro(&blk), "rule {}: smallest eigenvalue {low:e}", j + 1);
+            }
+        }
+    }
+
+    /// The gain formula on a scalar plant `x+ = a x + b u` with `P = γ/X`:
+    /// `K = b P a / (b² P + r)`, the Riccati gain.
+    #[test]
+    fn the_eliminated_gain_is_the_riccati_gain_of_p() {
+        let (mut model, _) = attitude_mpc();
+        let (a, b, q, r) = (1.2, 0.5, 2.0, 0.3);
+        model.rules.truncate(1);
+        model.rules[0].a = Mat::from_fn(1, 1, |_, _| a);
+        model.rules[0].b = Mat::from_fn(1, 1, |_, _| b);
+        let mpc = FengMpc {
+            x0: vec![1.0],
+            q: Mat::from_fn(1, 1, |_, _| q),
+            r: Mat::from_fn(1, 1, |_, _| r),
+            q_half: Mat::from_fn(1, 1, |_, _| q.sqrt()),
+            r_half: Mat::from_fn(1, 1, |_, _| r.sqrt()),
+            u_max: None,
+            output_bounds: Vec::new(),
+        };
+        let (x, gamma) = (Mat::from_fn(1, 1, |_, _| 4.0), 10.0);
+        let k = eliminated_gains(&mpc, &model, &x, gamma).unwrap();
+        let p = gamma / 4.0;
+        assert!((k[0][(0, 0)] - b * p * a / (b * b * p + r)).abs() < 1e-14);
     }
 }
