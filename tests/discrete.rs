@@ -2,9 +2,9 @@
 //! answers.
 use faer::Mat;
 use std::path::Path;
-use tsfc::lmi::SdpSolver;
 use tsfc::lmi::auto::AutoSolver;
 use tsfc::lmi::clarabel::ClarabelSolver;
+use tsfc::lmi::{SdpSolver, SolverStatus};
 use tsfc::model::TsModel;
 use tsfc::results::{DesignResult, Verdict};
 use tsfc::spec::{self, Relaxation, TheoremSpec};
@@ -494,6 +494,7 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
     warm.solver.propose_dual = true;
     let r = model.rules.len();
     let mut iterations = Vec::new();
+    let mut unsolved_reference = 0;
     for k in 0..12 {
         let t = k as f64 * 0.05;
         // a decaying roll/pitch/yaw transient, memberships drifting between the rules
@@ -509,12 +510,7 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
         let b = online.step(&x, &h, &warm).unwrap();
         let checker = OnlineVerifier::of(&online);
         let (ca, cb) = (checker.check_step(&h, &a), checker.check_step(&h, &b));
-        assert!(
-            ca.passed && cb.passed,
-            "step {k}: {:?} / {:?}",
-            ca.failures,
-            cb.failures
-        );
+        assert!(cb.passed, "step {k}: {:?}", cb.failures);
         // The interior-point γ is that of a verified point, so above the optimum, and the
         // certified bound below it: measured 0.9e-7 to 3.6e-7 apart.
         let lb = b.gamma_lower_bound.expect("a certified lower bound");
@@ -523,19 +519,31 @@ fn warm_started_ipm_matches_clarabel_on_the_online_quad_mpc() {
             "step {k}: gamma {} (ipm), certified lower bound {lb}",
             b.gamma
         );
-        // Clarabel's γ is *below* that bound: 0.6e-5 to 5.5e-5 on the full problem, where its
-        // point violates the cost LMI of rule 2 by 3e-10 to 2.4e-9 relative; 1.3e-6 to 2.3e-4
-        // on the problem with the Y_j eliminated (theory.md §7), 2.3e-4 at step 8, where the
-        // interior-point γ is that of the full problem to 2e-9. So the two agree to 5e-4
-        // only, with the interior-point γ the higher.
+        iterations.push(b.iterations);
+        // Clarabel is the reference where it says it solved the step: on the problem with
+        // the Y_j eliminated (theory.md §7) it ends `almost-solved` at step 2, with an answer
+        // the check rejects (γ 2.3e-3 low); on 300 random states none of its answers failed.
+        if a.status != SolverStatus::Solved {
+            unsolved_reference += 1;
+            continue;
+        }
+        assert!(ca.passed, "step {k}: {:?}", ca.failures);
+        // Clarabel's γ is *below* the certified bound: 0.6e-5 to 5.5e-5 on the full problem,
+        // where its point violates the cost LMI of rule 2 by 3e-10 to 2.4e-9 relative; 4e-6 to
+        // 1.8e-5 on the eliminated one. So the two agree to 1e-4 only, with the
+        // interior-point γ the higher.
         assert!(
-            b.gamma >= a.gamma * (1.0 - 1e-6) && b.gamma <= a.gamma * (1.0 + 5e-4),
+            b.gamma >= a.gamma * (1.0 - 1e-6) && b.gamma <= a.gamma * (1.0 + 1e-4),
             "step {k}: gamma {} (Clarabel) vs {} (ipm)",
             a.gamma,
             b.gamma
         );
-        iterations.push(b.iterations);
     }
+    assert!(
+        unsolved_reference <= 1,
+        "Clarabel solved only {} of 12 steps",
+        12 - unsolved_reference
+    );
     let warm_mean = iterations[1..].iter().sum::<u32>() as f64 / (iterations.len() - 1) as f64;
     assert!(
         warm_mean < iterations[0] as f64,

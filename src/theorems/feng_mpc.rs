@@ -111,8 +111,9 @@ fn y_eliminable(mpc: &FengMpc, model: &TsModel) -> bool {
 }
 
 /// The cost blocks (b) with Y_j eliminated (theory.md §7): for every rule,
-/// `[X, *, *; A_j X, X + γ B_j R⁻¹ B_j', *; Q½ X, 0, γI] ⪰ 0`, 3n × 3n in X and γ only, which
-/// holds exactly when some Y_j makes (b) hold. `None` when R is not invertible.
+/// `[X, *, *; D A_j X, D (X + γ B_j R⁻¹ B_j') D, *; Q½ X, 0, γI] ⪰ 0` with a positive diagonal
+/// D, 3n × 3n in X and γ only, which holds exactly when some Y_j makes (b) hold. `None` when
+/// R is not invertible.
 fn build_eliminated(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> Option<MpcVars> {
     let n = model.states.len();
     let r_inv = inverse_spd(mpc.r.as_ref())?;
@@ -123,9 +124,13 @@ fn build_eliminated(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> Optio
     let zeros = AffineMat::zeros(n, n);
     for (j, v) in model.rules.iter().enumerate() {
         let brb = &v.b * &r_inv * v.b.transpose();
-        let ax = xe.lmul(&v.a);
+        // The congruence diag(I, D, I) keeps the set and balances the block: at X = I, γ = 1
+        // its middle diagonal is 1 like the others' (B R⁻¹ B' reaches 43 on the quad). Hybrid
+        // run, attitude iterations: 1,642 unscaled, 1,373 with D (the full problem: 1,417).
+        let d = Mat::from_fn(n, n, |i, k| if i == k { 1.0 / (1.0 + brb[(i, i)]).sqrt() } else { 0.0 });
+        let ax = xe.lmul(&(&d * &v.a));
         let qx = xe.lmul(&mpc.q_half);
-        let lower = xe.plus(&ge.times_identity(n).lmul(&brb));
+        let lower = xe.lmul(&d).rmul(&d).plus(&ge.times_identity(n).lmul(&(&d * &brb * &d)));
         p.require_psd(
             format!("(b) rule {}, Y_{} eliminated", j + 1, j + 1),
             AffineMat::block(&[
