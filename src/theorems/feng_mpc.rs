@@ -7,7 +7,9 @@
 //!
 //! Online ([`OnlineMpc`]): the same (b)–(d) with (a) replaced by the one-step cost block in
 //! the current state and memberships, `u(k|k)` a decision variable. Everything that does not
-//! depend on the state is built once; a step only adds the state-dependent constraints.
+//! depend on the state is built once; a step only adds the state-dependent constraints. Where
+//! each Y_j is in its own block (b) only, the online problem leaves the Y_j out and recovers
+//! the gains from X and γ (theory.md §7).
 use super::{BlockRows, BuiltProblem, Certificate, Condition, Definiteness, Lyapunov, RequiredLmi, fro};
 use crate::error::{Result, TsfcError};
 use crate::linalg::{from_rows, inverse_spd, right_solve_spd, sym_sqrt};
@@ -101,9 +103,7 @@ fn one() -> AffineMat {
     AffineMat::constant(Mat::identity(1, 1))
 }
 
-/// (b)/(c), (d) and the output blocks — everything that does not depend on x0 or on the
-/// state scale. Bounds on the diagonals of Uc and Z are added by the caller (they scale).
-/// Whether the online problem can leave out the Y_j (theory.md §7, "Y_j eliminated"): each
+/// Whether the online problem can leave out the Y_j (theory.md §7, "Online, with the Y_j eliminated"): each
 /// Y_j is then in its rule's cost block (b) only, which holds with a common B (no pair blocks)
 /// and without input or output bounds (whose blocks (d) and (e) hold Y_j too).
 fn y_eliminable(mpc: &FengMpc, model: &TsModel) -> bool {
@@ -168,6 +168,8 @@ fn eliminated_gains(mpc: &FengMpc, model: &TsModel, x: &Mat<f64>, gamma: f64) ->
         .collect()
 }
 
+/// (b)/(c), (d) and the output blocks — everything that does not depend on x0 or on the
+/// state scale. Bounds on the diagonals of Uc and Z are added by the caller (they scale).
 fn build_common(mpc: &FengMpc, model: &TsModel, p: &mut LmiProblem) -> (MpcVars, usize, usize) {
     let n = model.states.len();
     let m = model.inputs.len();
@@ -483,7 +485,7 @@ pub struct OnlineMpc {
 impl OnlineMpc {
     /// Builds the state-independent part once; the weights must be valid (Q ⪰ 0, R ≻ 0) and
     /// match the model's dimensions. Where each Y_j would be in its rule's cost block only,
-    /// the problem leaves the Y_j out (theory.md §7, "Y_j eliminated"): the quad's attitude
+    /// the problem leaves the Y_j out (theory.md §7, "Online, with the Y_j eliminated"): the quad's attitude
     /// step then has 25 scalars instead of 97 and cost blocks of 18 rows instead of 21, and
     /// the gains come from X and γ (docs/benchmarks.md "2026-12-24 (4)").
     pub fn new(model: &TsModel, spec: &MpcSpec) -> Result<Self> {
@@ -662,7 +664,8 @@ mod tests {
         let TheoremSpec::FengMpc(m) = &d.theorem else {
             unreachable!()
         };
-        (crate::synth::models(&spec).unwrap()[d.subsystem].clone(), (**m).clone())
+        let sub = &spec.subsystems[d.subsystem];
+        (crate::model::sector::build(sub, &spec.file).unwrap(), (**m).clone())
     }
 
     /// The (b) block of rule j with `Y_j = −K_j X`, as the offline condition writes it.
