@@ -668,24 +668,11 @@ mod tests {
         (crate::model::sector::build(sub, &spec.file).unwrap(), (**m).clone())
     }
 
-    /// The (b) block of rule j with `Y_j = −K_j X`, as the offline condition writes it.
-    fn cost_block(mpc: &FengMpc, model: &TsModel, j: usize, k: &Mat<f64>, x: &Mat<f64>, gamma: f64) -> Mat<f64> {
-        let (n, m) = (model.states.len(), model.inputs.len());
-        let (v, y) = (&model.rules[j], k * x * faer::Scale(-1.0));
-        let mut b = BlockRows::new(&[n, n, n, m]);
-        b.set(0, 0, x);
-        b.set(1, 0, &(&v.a * x + &v.b * &y));
-        b.set(1, 1, x);
-        b.set(2, 0, &(&mpc.q_half * x));
-        b.set(2, 2, &(Mat::<f64>::identity(n, n) * faer::Scale(gamma)));
-        b.set(3, 0, &(&mpc.r_half * &y));
-        b.set(3, 3, &(Mat::<f64>::identity(m, m) * faer::Scale(gamma)));
-        b.finish()
-    }
-
     /// Leaving the Y_j out changes the problem's size, not its optimum: at three states the
     /// eliminated and the full online problem have the same optimal γ to their certified
-    /// bounds, and the gains computed from X and γ make every rule's full cost block (b) hold.
+    /// bounds, and the gains computed from X and γ make every rule's full cost block (b) hold
+    /// and are its minimizer. (The blocks alone hold with gains 10 % off too: not every rule
+    /// block is tight at the online optimum.)
     #[test]
     fn eliminating_y_keeps_the_online_optimum_and_gives_gains_that_hold() {
         let (model, m) = attitude_mpc();
@@ -720,10 +707,32 @@ mod tests {
             );
             assert!(a.gamma - la <= 1e-5 * a.gamma && b.gamma - lb <= 1e-5 * b.gamma);
             assert_eq!(b.gains.len(), model.rules.len());
-            for (j, k) in b.gains.iter().enumerate() {
-                let blk = cost_block(&reduced.mpc, &model, j, k, &b.lyapunov, b.gamma_normalized);
-                let low = crate::linalg::sym_eigenvalues(blk.as_ref()).unwrap()[0];
-                assert!(low >= -1e-7 * fro(&blk), "rule {}: smallest eigenvalue {low:e}", j + 1);
+            // the full blocks (b) as the theorem's own rebuild forms them from the gains
+            let full_blocks = cost_and_decrease(&reduced.mpc, &model, &b.gains, &b.lyapunov, b.gamma_normalized);
+            let rules: Vec<&RequiredLmi> = full_blocks.iter().filter(|r| r.label.starts_with("(b)")).collect();
+            assert_eq!(rules.len(), model.rules.len());
+            for r in rules {
+                let low = crate::linalg::sym_eigenvalues(r.matrix.as_ref()).unwrap()[0];
+                assert!(
+                    low >= -1e-7 * fro(&r.matrix),
+                    "{}: smallest eigenvalue {low:e}",
+                    r.label
+                );
+            }
+            // and the gain is the minimizer: (b)'s Schur complement term at it is the reduced
+            // block's, (AX)'(X + γ B R⁻¹ B')⁻¹(AX) (Woodbury), which a gain 10 % off is not
+            let (x, g) = (&b.lyapunov, b.gamma_normalized);
+            let x_inv = inverse_spd(x.as_ref()).unwrap();
+            let r_inv = inverse_spd(reduced.mpc.r.as_ref()).unwrap();
+            for (v, k) in model.rules.iter().zip(&b.gains) {
+                let y = k * x * faer::Scale(-1.0);
+                let next = &v.a * x + &v.b * &y;
+                let full =
+                    next.transpose() * &x_inv * &next + y.transpose() * &reduced.mpc.r * &y * faer::Scale(1.0 / g);
+                let ax = &v.a * x;
+                let lower = inverse_spd((x + &v.b * &r_inv * v.b.transpose() * faer::Scale(g)).as_ref()).unwrap();
+                let eliminated = ax.transpose() * lower * &ax;
+                assert!(fro(&(&full - &eliminated)) <= 1e-9 * fro(&eliminated));
             }
         }
     }
