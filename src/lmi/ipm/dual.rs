@@ -47,7 +47,12 @@ pub fn keep(candidates: &mut Vec<Candidate>, z: &[Vec<f64>], rp: &[f64], dobj: f
 /// which changes the small dual blocks of inactive constraints only as much as they are
 /// small (`specs/quad.toml`'s `altitude_tw` needs it). It is tried second because its system
 /// is as ill-conditioned as Z and its bounds are often weaker (the quad's `attitude_mpc35`:
-/// 5.5e-2 below the objective, against 1.2e-7 with the first).
+/// 5.5e-2 below the objective, against 1.2e-7 with the first). When both leave the cone
+/// for every candidate, the highest candidate's least-squares correction is proposed as it
+/// is: the checker moves its blocks onto the cone and counts the move against the bound
+/// ([`crate::lmi::dual`]), so a block indefinite by round-off costs as little (`altitude_tw`
+/// of `specs/quad.toml` on one build: by 3e-11 in a block of norm 1e-2, where the bound
+/// would otherwise be missing).
 pub fn proposed(blocks: &[&Block], nvar: usize, candidates: &[Candidate]) -> Option<Vec<Mat<f64>>> {
     if candidates.is_empty() {
         return None;
@@ -57,13 +62,14 @@ pub fn proposed(blocks: &[&Block], nvar: usize, candidates: &[Candidate]) -> Opt
     order.sort_by(|a, b| b.dobj.total_cmp(&a.dobj));
     let z = order
         .iter()
-        .find_map(|cand| corrected(blocks, cand, plain.as_ref()?, None))
+        .find_map(|cand| corrected(blocks, cand, plain.as_ref()?, None, true))
         .or_else(|| {
             order.iter().find_map(|cand| {
                 let g = gram_factor(blocks, nvar, Some(&cand.z))?;
-                corrected(blocks, cand, &g, Some(&cand.z))
+                corrected(blocks, cand, &g, Some(&cand.z), true)
             })
-        })?;
+        })
+        .or_else(|| corrected(blocks, order[0], plain.as_ref()?, None, false))?;
     Some(in_problem_scaling(blocks, &z))
 }
 
@@ -79,12 +85,13 @@ pub fn in_problem_scaling(blocks: &[&Block], z: &[Vec<f64>]) -> Vec<Mat<f64>> {
 }
 
 /// `Z + W A(w) W` per block with `G w = r` (`W = I`, or `W = Z` when `weight` is given);
-/// `None` when a block leaves the cone.
+/// `None` when a block leaves the cone and `in_cone` asks that none does.
 fn corrected(
     blocks: &[&Block],
     cand: &Candidate,
     g: &SchurFactor,
     weight: Option<&[Vec<f64>]>,
+    in_cone: bool,
 ) -> Option<Vec<Vec<f64>>> {
     let w = g.solve_refined(&cand.rp, None);
     let margin = 1e-12
@@ -101,7 +108,7 @@ fn corrected(
             z = matmul(&matmul(&wt[i], &z, b.n), &wt[i], b.n);
         }
         axpy(&mut z, 1.0, zb);
-        if !nearly_psd(&z, b.n, margin) {
+        if in_cone && !nearly_psd(&z, b.n, margin) {
             return None;
         }
         out.push(z);
