@@ -40,10 +40,12 @@ fn synth_quad_writes_results_and_exits_0() {
             "assumes: holds while premise Omega_r = Omega_r stays in [-4, 4]",
         ))
         // a decay search's failing end is proved infeasible only by a checked certificate
-        // (attitude_fastest's), and is otherwise only where no certificate was verified
-        .stdout(predicate::str::contains(
-            "verified, proved infeasible at lambda 0.0029: no solution of its SDP with |x| < ",
-        ))
+        // (attitude_fastest's), and is otherwise only where no certificate was verified.
+        // Where attitude_fastest's bracket lands depends on round-off (its SDP near the
+        // boundary has solutions of norm 1e11 only; docs/benchmarks.md), so no number here.
+        .stdout(predicate::str::is_match(
+            r"lambda 0\.00\d\d verified, proved infeasible at lambda 0\.00\d\d: no solution of its SDP with \|x\| < [0-9.]+e\d+ \(Farkas certificate checked\)",
+        ).unwrap())
         .stdout(predicate::str::contains(
             "largest verified decay rate 2.4253 (13 solves; no verified certificate at alpha 2.4268 (not a proof of infeasibility))",
         ))

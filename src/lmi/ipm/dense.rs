@@ -338,35 +338,30 @@ pub fn identity(n: usize, s: f64) -> Vec<f64> {
 /// Inverse of the lower Cholesky factor of `a` (`a = L L'`, returns `L⁻¹`, lower
 /// triangular), or `None` if `a` is not numerically positive definite.
 pub fn cholesky_inverse_factor(a: &[f64], n: usize) -> Option<Vec<f64>> {
+    // L by rows, then L⁻¹ by rows: every loop below runs along contiguous entries.
     let mut l = vec![0.0; n * n];
-    for j in 0..n {
-        let mut d = a[j + j * n];
-        for k in 0..j {
-            d -= l[j + k * n] * l[j + k * n];
-        }
-        if d.is_nan() || d <= 0.0 {
-            return None;
-        }
-        let djj = d.sqrt();
-        l[j + j * n] = djj;
-        for i in j + 1..n {
-            let mut s = a[i + j * n];
-            for k in 0..j {
-                s -= l[i + k * n] * l[j + k * n];
-            }
-            l[i + j * n] = s / djj;
-        }
+    if !cholesky_by_rows(|k| a[k], n, &mut l) {
+        return None;
     }
-    // Forward substitution column by column: L X = I.
+    // L X = I by rows of X: row k is (e_k − Σ_{j<k} L_kj X_j) / L_kk, a sum of rows. Solved
+    // by columns, a chain of dependent divisions down strided rows, the whole factor took
+    // 2.3 µs at n = 18 against 1.9 µs now (this machine).
+    let mut xr = vec![0.0; n * n];
+    for k in 0..n {
+        let (above, row) = xr.split_at_mut(k * n);
+        let row = &mut row[..k + 1];
+        row[k] = 1.0;
+        for (j, &lkj) in l[k * n..k * n + k].iter().enumerate() {
+            axpy(&mut row[..j + 1], -lkj, &above[j * n..j * n + j + 1]);
+        }
+        let r = 1.0 / l[k * n + k];
+        row.iter_mut().for_each(|v| *v *= r);
+    }
+    // X by rows is X' by columns: transpose into the column-major factor.
     let mut x = vec![0.0; n * n];
-    for c in 0..n {
-        x[c + c * n] = 1.0 / l[c + c * n];
-        for i in c + 1..n {
-            let mut s = 0.0;
-            for k in c..i {
-                s -= l[i + k * n] * x[k + c * n];
-            }
-            x[i + c * n] = s / l[i + i * n];
+    for k in 0..n {
+        for j in 0..=k {
+            x[k + j * n] = xr[k * n + j];
         }
     }
     Some(x)
@@ -378,10 +373,7 @@ pub fn inverse_from_factor(linv: &[f64], n: usize) -> Vec<f64> {
     for j in 0..n {
         for i in j..n {
             // (L⁻ᵀ L⁻¹)_ij = Σ_k L⁻¹_ki L⁻¹_kj, k ≥ max(i, j) = i
-            let mut s = 0.0;
-            for k in i..n {
-                s += linv[k + i * n] * linv[k + j * n];
-            }
+            let s = dot(&linv[i + i * n..(i + 1) * n], &linv[i + j * n..(j + 1) * n]);
             out[i + j * n] = s;
             out[j + i * n] = s;
         }
@@ -431,55 +423,57 @@ pub fn max_step(a: &[f64], linv: &[f64], d: &[f64], n: usize, work: &mut Vec<f64
 }
 
 /// Whether `A + t D` is numerically positive definite (its Cholesky factorization
-/// succeeds); the factor is kept by rows in `l` (n², every entry read is written first) so
-/// that every inner product is contiguous.
+/// succeeds); `l` is n² scratch.
 fn positive_definite_along(a: &[f64], d: &[f64], t: f64, n: usize, l: &mut [f64]) -> bool {
+    cholesky_by_rows(|k| a[k] + t * d[k], n, l)
+}
+
+/// The Cholesky factor of the n × n matrix with column-major entries `entry(k)`, by rows in
+/// `l` (n², every entry read is written first) so that every inner product is contiguous;
+/// false when a pivot is not positive (or NaN).
+#[inline(always)]
+fn cholesky_by_rows(entry: impl Fn(usize) -> f64, n: usize, l: &mut [f64]) -> bool {
     for j in 0..n {
         let (done, rest) = l.split_at_mut(j * n + n);
-        let lj = &done[j * n..j * n + j];
-        let pivot = a[j + j * n] + t * d[j + j * n] - dot(lj, lj);
+        let (lj, diag) = done[j * n..].split_at_mut(j);
+        let pivot = entry(j + j * n) - dot(lj, lj);
         if pivot.is_nan() || pivot <= 0.0 {
             return false;
         }
-        // (the diagonal is never read again: later rows use only their entries below it)
         let ljj = pivot.sqrt();
+        diag[0] = ljj;
         for i in j + 1..n {
             let li = &mut rest[(i - j - 1) * n..(i - j) * n];
-            li[j] = (a[i + j * n] + t * d[i + j * n] - dot(&li[..j], lj)) / ljj;
+            li[j] = (entry(i + j * n) - dot(&li[..j], lj)) / ljj;
         }
     }
     true
 }
 
-/// `L D L'` for lower-triangular `L` and symmetric `D`, both triangles (what
-/// [`smallest_eigenvalue_below`] reads): faer's triangular products, then the lower half
-/// mirrored (2.6 µs at n = 21 against 3.8 µs for a loop of column updates, this machine).
+/// `L D L'` for lower-triangular `L` (zeros above its diagonal) and symmetric `D`: two
+/// plain products. Why not faer's triangular products: at n = 18 they took 3.0 µs against
+/// 1.7 µs for the plain ones, which do twice the multiply-adds (this machine).
 /// `h` and `g` are n² buffers; `g` receives the result.
 fn congruence(l: &[f64], d: &[f64], n: usize, h: &mut [f64], g: &mut [f64]) {
-    use faer::linalg::matmul::triangular::{BlockStructure, matmul};
+    use faer::linalg::matmul::matmul;
     let lm = faer::MatRef::from_column_major_slice(l, n, n);
     matmul(
         faer::MatMut::from_column_major_slice_mut(h, n, n),
-        BlockStructure::Rectangular,
         faer::Accum::Replace,
         lm,
-        BlockStructure::TriangularLower,
         faer::MatRef::from_column_major_slice(d, n, n),
-        BlockStructure::Rectangular,
         1.0,
         faer::Par::Seq,
     );
     matmul(
         faer::MatMut::from_column_major_slice_mut(g, n, n),
-        BlockStructure::TriangularLower,
         faer::Accum::Replace,
         faer::MatRef::from_column_major_slice(h, n, n),
-        BlockStructure::Rectangular,
         lm.transpose(),
-        BlockStructure::TriangularUpper,
         1.0,
         faer::Par::Seq,
     );
+    // exactly symmetric, as the tridiagonalization assumes
     for j in 0..n {
         for i in j + 1..n {
             g[j + i * n] = g[i + j * n];
@@ -534,22 +528,17 @@ fn smallest_eigenvalue_below(a: &mut [f64], n: usize, cap: f64, rtol: f64, vecto
         vk.copy_from_slice(x);
         vk[0] -= alpha;
         let vn = dot(vk, vk).sqrt();
-        vk.iter_mut().for_each(|vi| *vi /= vn);
+        let r = 1.0 / vn;
+        vk.iter_mut().for_each(|vi| *vi *= r);
         // A ← H A H with H = I − 2 v v':  A − 2 v w' − 2 w v', w = p − (v'p) v, p = A v,
-        // on both triangles: every loop runs down a contiguous column.
+        // on both triangles, several columns to a loop: at n = 18 most loops are a few
+        // entries long and their start-up costs more than their multiply-adds (this and the
+        // bisection took 4.5 µs one column to a loop, 3.9 µs now).
         let pk = &mut p[k + 1..];
-        pk.iter_mut().for_each(|pi| *pi = 0.0);
-        for (j, &vj) in (k + 1..n).zip(vk.iter()) {
-            axpy(pk, vj, &a[j * n + k + 1..(j + 1) * n]);
-        }
+        trailing_product(a, n, k + 1, vk, pk);
         let vp = dot(vk, pk);
         axpy(pk, -vp, vk);
-        for (j, (&vj, &pj)) in (k + 1..n).zip(vk.iter().zip(pk.iter())) {
-            let col = &mut a[j * n + k + 1..(j + 1) * n];
-            for ((c, &vi), &pi) in col.iter_mut().zip(vk.iter()).zip(pk.iter()) {
-                *c -= 2.0 * (vi * pj + pi * vj);
-            }
-        }
+        trailing_update(a, n, k + 1, vk, pk);
     }
     d[n - 2] = a[n - 2 + (n - 2) * n];
     d[n - 1] = a[n - 1 + (n - 1) * n];
@@ -588,6 +577,50 @@ fn smallest_eigenvalue_below(a: &mut [f64], n: usize, cap: f64, rtol: f64, vecto
         }
     }
     Some(lo)
+}
+
+/// `p = A[s.., s..] v` for the trailing block of the column-major n × n matrix `a` from
+/// row and column `s`, four columns to a pass.
+fn trailing_product(a: &[f64], n: usize, s: usize, v: &[f64], p: &mut [f64]) {
+    let col = |j: usize| &a[(s + j) * n + s..(s + j + 1) * n];
+    p.iter_mut().for_each(|x| *x = 0.0);
+    let m = n - s;
+    let mut j = 0;
+    while j + 4 <= m {
+        let (c0, c1, c2, c3) = (col(j), col(j + 1), col(j + 2), col(j + 3));
+        let (v0, v1, v2, v3) = (v[j], v[j + 1], v[j + 2], v[j + 3]);
+        for (i, x) in p.iter_mut().enumerate() {
+            *x += c0[i] * v0 + c1[i] * v1 + c2[i] * v2 + c3[i] * v3;
+        }
+        j += 4;
+    }
+    for (j, &vj) in v.iter().enumerate().take(m).skip(j) {
+        axpy(p, vj, col(j));
+    }
+}
+
+/// `A[s.., s..] −= 2 (v w' + w v')` on the trailing block of the column-major n × n matrix
+/// `a` from row and column `s`, two columns to a pass.
+fn trailing_update(a: &mut [f64], n: usize, s: usize, v: &[f64], w: &[f64]) {
+    let m = n - s;
+    let mut j = 0;
+    while j + 2 <= m {
+        let (lo, hi) = a[(s + j) * n..(s + j + 2) * n].split_at_mut(n);
+        let (c0, c1) = (&mut lo[s..], &mut hi[s..]);
+        let (v0, w0, v1, w1) = (2.0 * v[j], 2.0 * w[j], 2.0 * v[j + 1], 2.0 * w[j + 1]);
+        for (i, (x0, x1)) in c0.iter_mut().zip(c1.iter_mut()).enumerate() {
+            *x0 -= v[i] * w0 + w[i] * v0;
+            *x1 -= v[i] * w1 + w[i] * v1;
+        }
+        j += 2;
+    }
+    if j < m {
+        let (vj, wj) = (2.0 * v[j], 2.0 * w[j]);
+        let c = &mut a[(s + j) * n + s..(s + j + 1) * n];
+        for (i, x) in c.iter_mut().enumerate() {
+            *x -= v[i] * wj + w[i] * vj;
+        }
+    }
 }
 
 /// Shifts tried at once in the search for the smallest eigenvalue. Why: one Sturm count is a

@@ -552,6 +552,14 @@ const ENOUGH_REL: f64 = 0.1;
 /// A search direction `(Δy, ΔS, ΔZ)`.
 type Direction = (Vec<f64>, Vec<Vec<f64>>, Vec<Vec<f64>>);
 
+/// A direction's ΔS and ΔZ per block, and the `S⁻¹ ΔS` they were formed with.
+#[derive(Default)]
+struct Slacks {
+    ds: Vec<Vec<f64>>,
+    dz: Vec<Vec<f64>>,
+    s_inv_ds: Vec<Vec<f64>>,
+}
+
 /// The Newton system of one iteration: each block's factors, the Schur complement
 /// `M_kj = Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` and its Cholesky factor.
 struct Newton<'a> {
@@ -611,13 +619,9 @@ impl<'a> Newton<'a> {
         })
     }
 
-    /// The HKM direction for the centring target `σμ` and an optional second-order
-    /// correction; the right-hand side is `Σ⟨F_k, −S⁻¹ Rd Z + σμ S⁻¹ − corr⟩ − c_k`.
-    /// Only the corrected direction (the step taken) is made consistent; the predictor sets
-    /// σ and the second-order term, which need less. On the hybrid run (online MPC, 201
-    /// attitude steps of 8 iterations at the median) doing both took the attitude step's
-    /// median from 4.8 to 5.1 ms; the corrected direction alone, to 4.9 ms.
-    fn direction(&self, sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Direction {
+    /// The right-hand side `Σ⟨F_k, −S⁻¹ Rd Z + σμ S⁻¹ − corr⟩ − c_k` of the HKM direction for
+    /// the centring target `σμ` and an optional second-order correction.
+    fn rhs(&self, sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Vec<f64> {
         let (blocks, fac) = (self.blocks, &self.fac);
         let mut rhs: Vec<f64> = self.c.iter().map(|v| -v).collect();
         let g = self.plan.map(blocks.len(), |i| {
@@ -629,14 +633,23 @@ impl<'a> Newton<'a> {
             g
         });
         self.plan.adjoint_into(blocks, &g, 1.0, &mut rhs);
-        match corr {
-            None => {
-                let dy = self.m.solve_refined(&rhs, None);
-                let (ds, dz) = self.slacks(&dy, sigma_mu, None);
-                (dy, ds, dz)
-            }
-            Some(_) => self.consistent(&rhs, sigma_mu, corr),
-        }
+        rhs
+    }
+
+    /// The affine-scaling (predictor) direction's ΔS and ΔZ, with `S⁻¹ ΔS` per block (the
+    /// corrector's second-order term starts from it). Only the corrected direction (the step
+    /// taken) is made consistent ([`Newton::consistent`]); the predictor sets σ and the
+    /// second-order term, which need less. On the hybrid run (online MPC, 201 attitude steps
+    /// of 8 iterations at the median) doing both took the attitude step's median from 4.8 to
+    /// 5.1 ms; the corrected direction alone, to 4.9 ms.
+    fn affine(&self) -> Slacks {
+        let dy = self.m.solve_refined(&self.rhs(0.0, None), None);
+        self.slacks(&dy, 0.0, None)
+    }
+
+    /// The corrected HKM direction for the centring target `σμ` and the second-order term.
+    fn corrected(&self, sigma_mu: f64, corr: &[Vec<f64>]) -> Direction {
+        self.consistent(&self.rhs(sigma_mu, Some(corr)), sigma_mu, corr)
     }
 
     /// The step's direction from `rhs`, with `A* ΔZ` brought close to the dual residual
@@ -649,9 +662,9 @@ impl<'a> Newton<'a> {
     /// kept only if it shrinks the mismatch (a solve can do worse: on one step of the hybrid
     /// run conjugate gradients left a mismatch of 1e-4 where refinement had left 1e-7, and
     /// the warm start failed). Checking costs one adjoint per block.
-    fn consistent(&self, rhs: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Direction {
+    fn consistent(&self, rhs: &[f64], sigma_mu: f64, corr: &[Vec<f64>]) -> Direction {
         let candidate = |dy: Vec<f64>| {
-            let (ds, dz) = self.slacks(&dy, sigma_mu, corr);
+            let Slacks { ds, dz, .. } = self.slacks(&dy, sigma_mu, Some(corr));
             let mut e: Vec<f64> = self.rp.iter().map(|v| -v).collect();
             self.plan.adjoint_into(self.blocks, &dz, 1.0, &mut e);
             let size = norm2(&e).sqrt();
@@ -686,13 +699,14 @@ impl<'a> Newton<'a> {
     }
 
     /// `ΔS = Σ F_k Δy_k + Rd` and the HKM `ΔZ = σμ S⁻¹ − Z − sym(S⁻¹ ΔS Z + corr)` per block.
-    fn slacks(&self, dy: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> (Vec<Vec<f64>>, Vec<Vec<f64>>) {
+    fn slacks(&self, dy: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Slacks {
         let (blocks, fac) = (self.blocks, &self.fac);
-        let both = self.plan.map(blocks.len(), |i| {
+        let each = self.plan.map(blocks.len(), |i| {
             let n = blocks[i].n;
             let mut dsb = blocks[i].linear(dy);
             axpy(&mut dsb, 1.0, &self.rd[i]);
-            let mut dzb = matmul(&matmul(&fac[i].s_inv, &dsb, n), &self.z[i], n);
+            let s_inv_ds = matmul(&fac[i].s_inv, &dsb, n);
+            let mut dzb = matmul(&s_inv_ds, &self.z[i], n);
             if let Some(cr) = corr {
                 axpy(&mut dzb, 1.0, &cr[i]);
             }
@@ -702,9 +716,15 @@ impl<'a> Newton<'a> {
             }
             axpy(&mut dzb, sigma_mu, &fac[i].s_inv);
             axpy(&mut dzb, -1.0, &self.z[i]);
-            (dsb, dzb)
+            (dsb, dzb, s_inv_ds)
         });
-        both.into_iter().unzip()
+        let mut out = Slacks::default();
+        for (ds, dz, s_inv_ds) in each {
+            out.ds.push(ds);
+            out.dz.push(dz);
+            out.s_inv_ds.push(s_inv_ds);
+        }
+        out
     }
 
     /// The longest primal and dual steps that keep S and Z positive definite, and the blocks
@@ -749,7 +769,11 @@ impl<'a> Newton<'a> {
         (gap, mu): (f64, f64),
         limiting: &mut [usize; 2],
     ) -> (Direction, f64, f64) {
-        let (_, ds_a, dz_a) = self.direction(0.0, None);
+        let Slacks {
+            ds: ds_a,
+            dz: dz_a,
+            s_inv_ds,
+        } = self.affine();
         // the predictor's steps only set σ, and are capped at 1
         let ((ap, ad), lim) = self.steps(s, &ds_a, &dz_a, *limiting, 1.0);
         let mut gap_aff = 0.0;
@@ -761,11 +785,10 @@ impl<'a> Newton<'a> {
             gap_aff += dot(&sa, &za);
         }
         let sigma = (gap_aff / gap).clamp(0.0, 1.0).powi(3);
-        let corr = self.plan.map(self.blocks.len(), |i| {
-            let n = self.blocks[i].n;
-            matmul(&matmul(&self.fac[i].s_inv, &ds_a[i], n), &dz_a[i], n)
-        });
-        let (dy, ds, dz) = self.direction(sigma * mu, Some(&corr));
+        let corr = self
+            .plan
+            .map(self.blocks.len(), |i| matmul(&s_inv_ds[i], &dz_a[i], self.blocks[i].n));
+        let (dy, ds, dz) = self.corrected(sigma * mu, &corr);
         let ((ap, ad), lim) = self.steps(s, &ds, &dz, lim, f64::INFINITY);
         *limiting = lim;
         // Step-length factor after SDPT3: closer to the boundary when the steps are long.
