@@ -541,7 +541,7 @@ fn pinned_factor(mut m: Vec<f64>, nvar: usize) -> Option<SchurFactor> {
     (m.factor(0.0) || m.factor(1e-13 * m.top())).then_some(m)
 }
 
-/// Corrections of a direction's Δy against its ΔZ at most (see `Newton::consistent`).
+/// Corrections of a direction's Δy against its ΔZ at most (see `Newton::corrected`).
 const CONSISTENCY_STEPS: usize = 2;
 /// A mismatch `A* ΔZ − (c − A* Z)` that is small enough: [`ENOUGH`] times the larger of the
 /// dual residual's stopping tolerance and [`ENOUGH_REL`] times the residual itself (a step
@@ -638,7 +638,7 @@ impl<'a> Newton<'a> {
 
     /// The affine-scaling (predictor) direction's ΔS and ΔZ, with `S⁻¹ ΔS` per block (the
     /// corrector's second-order term starts from it). Only the corrected direction (the step
-    /// taken) is made consistent ([`Newton::consistent`]); the predictor sets σ and the
+    /// taken) is made consistent ([`Newton::corrected`]); the predictor sets σ and the
     /// second-order term, which need less. On the hybrid run (online MPC, 201 attitude steps
     /// of 8 iterations at the median) doing both took the attitude step's median from 4.8 to
     /// 5.1 ms; the corrected direction alone, to 4.9 ms.
@@ -647,12 +647,8 @@ impl<'a> Newton<'a> {
         self.slacks(&dy, 0.0, None)
     }
 
-    /// The corrected HKM direction for the centring target `σμ` and the second-order term.
-    fn corrected(&self, sigma_mu: f64, corr: &[Vec<f64>]) -> Direction {
-        self.consistent(&self.rhs(sigma_mu, Some(corr)), sigma_mu, corr)
-    }
-
-    /// The step's direction from `rhs`, with `A* ΔZ` brought close to the dual residual
+    /// The corrected HKM direction (the step taken) for the centring target `σμ` and the
+    /// second-order term `corr`, with `A* ΔZ` brought close to the dual residual
     /// `c − A* Z` as measured (the next iteration's dual residual is `(1 − α)` times this one
     /// plus that mismatch). Why: `M Δy = rhs` holds to the accuracy of M's factor, but ΔZ is
     /// formed from the blocks, and once M is ill-conditioned the two part by up to 1e-6
@@ -662,7 +658,8 @@ impl<'a> Newton<'a> {
     /// kept only if it shrinks the mismatch (a solve can do worse: on one step of the hybrid
     /// run conjugate gradients left a mismatch of 1e-4 where refinement had left 1e-7, and
     /// the warm start failed). Checking costs one adjoint per block.
-    fn consistent(&self, rhs: &[f64], sigma_mu: f64, corr: &[Vec<f64>]) -> Direction {
+    fn corrected(&self, sigma_mu: f64, corr: &[Vec<f64>]) -> Direction {
+        let rhs = self.rhs(sigma_mu, Some(corr));
         let candidate = |dy: Vec<f64>| {
             let Slacks { ds, dz, .. } = self.slacks(&dy, sigma_mu, Some(corr));
             let mut e: Vec<f64> = self.rp.iter().map(|v| -v).collect();
@@ -670,9 +667,9 @@ impl<'a> Newton<'a> {
             let size = norm2(&e).sqrt();
             ((dy, ds, dz), e, size)
         };
-        let mut best = candidate(self.m.solve_refined(rhs, None));
+        let mut best = candidate(self.m.solve_refined(&rhs, None));
         if best.2 > self.enough && self.m.shifted() {
-            let cg = candidate(self.m.solve_refined(rhs, Some(self.enough)));
+            let cg = candidate(self.m.solve_refined(&rhs, Some(self.enough)));
             if cg.2 < best.2 {
                 best = cg;
             }
