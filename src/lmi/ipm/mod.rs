@@ -497,14 +497,15 @@ impl Measures {
         (c_norm, f0_norm): (f64, f64),
     ) -> Self {
         let total: usize = blocks.iter().map(|b| b.n).sum();
-        let rd: Vec<Vec<f64>> = plan.map(blocks.len(), |i| {
+        let mut az = vec![0.0; y.len()];
+        let residual = |i: usize| {
             let mut r = blocks[i].linear(y);
             axpy(&mut r, 1.0, &blocks[i].f0);
             axpy(&mut r, -1.0, &s[i]);
-            r
-        });
-        let mut az = vec![0.0; y.len()];
-        plan.adjoint_into(blocks, z, 1.0, &mut az);
+            (r, z[i].as_slice())
+        };
+        let each = plan.map_with_adjoint(blocks, residual, |t| t.1, &mut az);
+        let rd: Vec<Vec<f64>> = each.into_iter().map(|(r, _)| r).collect();
         let rp: Vec<f64> = c.iter().zip(&az).map(|(ck, a)| ck - a).collect();
         let gap: f64 = s.iter().zip(z).map(|(a, b)| dot(a, b)).sum();
         let pobj = dot(c, y);
@@ -661,9 +662,10 @@ impl<'a> Newton<'a> {
     fn corrected(&self, sigma_mu: f64, corr: &[Vec<f64>]) -> Direction {
         let rhs = self.rhs(sigma_mu, Some(corr));
         let candidate = |dy: Vec<f64>| {
-            let Slacks { ds, dz, .. } = self.slacks(&dy, sigma_mu, Some(corr));
             let mut e: Vec<f64> = self.rp.iter().map(|v| -v).collect();
-            self.plan.adjoint_into(self.blocks, &dz, 1.0, &mut e);
+            let slack = |i: usize| self.slack(i, &dy, sigma_mu, Some(corr));
+            let each = self.plan.map_with_adjoint(self.blocks, slack, |t| &t.1, &mut e);
+            let (ds, dz) = each.into_iter().map(|(ds, dz, _)| (ds, dz)).unzip();
             let size = norm2(&e).sqrt();
             ((dy, ds, dz), e, size)
         };
@@ -697,24 +699,7 @@ impl<'a> Newton<'a> {
 
     /// `ΔS = Σ F_k Δy_k + Rd` and the HKM `ΔZ = σμ S⁻¹ − Z − sym(S⁻¹ ΔS Z + corr)` per block.
     fn slacks(&self, dy: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> Slacks {
-        let (blocks, fac) = (self.blocks, &self.fac);
-        let each = self.plan.map(blocks.len(), |i| {
-            let n = blocks[i].n;
-            let mut dsb = blocks[i].linear(dy);
-            axpy(&mut dsb, 1.0, &self.rd[i]);
-            let s_inv_ds = matmul(&fac[i].s_inv, &dsb, n);
-            let mut dzb = matmul(&s_inv_ds, &self.z[i], n);
-            if let Some(cr) = corr {
-                axpy(&mut dzb, 1.0, &cr[i]);
-            }
-            symmetrize(&mut dzb, n);
-            for v in dzb.iter_mut() {
-                *v = -*v;
-            }
-            axpy(&mut dzb, sigma_mu, &fac[i].s_inv);
-            axpy(&mut dzb, -1.0, &self.z[i]);
-            (dsb, dzb, s_inv_ds)
-        });
+        let each = self.plan.map(self.blocks.len(), |i| self.slack(i, dy, sigma_mu, corr));
         let mut out = Slacks::default();
         for (ds, dz, s_inv_ds) in each {
             out.ds.push(ds);
@@ -722,6 +707,26 @@ impl<'a> Newton<'a> {
             out.s_inv_ds.push(s_inv_ds);
         }
         out
+    }
+
+    /// Block i's `(ΔS, ΔZ, S⁻¹ ΔS)` of [`Newton::slacks`].
+    fn slack(&self, i: usize, dy: &[f64], sigma_mu: f64, corr: Option<&[Vec<f64>]>) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (b, fac) = (self.blocks[i], &self.fac[i]);
+        let n = b.n;
+        let mut dsb = b.linear(dy);
+        axpy(&mut dsb, 1.0, &self.rd[i]);
+        let s_inv_ds = matmul(&fac.s_inv, &dsb, n);
+        let mut dzb = matmul(&s_inv_ds, &self.z[i], n);
+        if let Some(cr) = corr {
+            axpy(&mut dzb, 1.0, &cr[i]);
+        }
+        symmetrize(&mut dzb, n);
+        for v in dzb.iter_mut() {
+            *v = -*v;
+        }
+        axpy(&mut dzb, sigma_mu, &fac.s_inv);
+        axpy(&mut dzb, -1.0, &self.z[i]);
+        (dsb, dzb, s_inv_ds)
     }
 
     /// The longest primal and dual steps that keep S and Z positive definite, and the blocks
@@ -1235,6 +1240,36 @@ mod tests {
         let (d1, d2) = (dual_entries(&one.dual), dual_entries(&two.dual));
         assert_eq!(d1.len(), d2.len());
         assert_eq!(differ(&d1, &d2), 0, "dual entries that differ, of {}", d1.len());
+    }
+
+    /// [`Plan::map_with_adjoint`] gives what [`Plan::map`] and [`Plan::adjoint_into`] give
+    /// in two passes, bit for bit, serial and on two threads.
+    #[test]
+    fn the_fused_adjoint_is_the_separate_passes_bit_for_bit() {
+        let problem = random_pairs(16, 3);
+        let blocks = blocks_of(problem.own_constraints());
+        let refs: Vec<&Block> = blocks.iter().collect();
+        let g: Vec<Vec<f64>> = (refs.iter().enumerate())
+            .map(|(i, b)| {
+                (0..b.n * b.n)
+                    .map(|k| ((i * 31 + k * 7) % 13) as f64 / 7.0 - 0.9)
+                    .collect()
+            })
+            .collect();
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let plan = Plan::new(&refs, problem.n_scalars());
+                assert_eq!(plan.is_parallel(), threads > 1);
+                let mut apart = vec![0.25; problem.n_scalars()];
+                plan.adjoint_into(&refs, &g, 1.0, &mut apart);
+                let mut fused = vec![0.25; problem.n_scalars()];
+                let kept = plan.map_with_adjoint(&refs, |i| g[i].clone(), |t| t.as_slice(), &mut fused);
+                assert_eq!(kept, g);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<u64>>();
+                assert_eq!(bits(&apart), bits(&fused), "{threads} threads");
+            });
+        }
     }
 
     /// Problems that share constraints (one `Arc`) and add their own: the warm-started

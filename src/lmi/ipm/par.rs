@@ -101,6 +101,46 @@ impl Plan {
         self.map(count, f).into_iter().collect()
     }
 
+    /// [`Plan::map`] and [`Plan::adjoint_into`] (scale 1) of `g(&f(i))` in one pass over
+    /// the blocks: each block's coefficients are read for its inner products while they are
+    /// still in cache from `f(i)`. Why: the 64-rule model's coefficients (21 MB) do not
+    /// stay in cache from one pass to the next, and an adjoint cost 0.75 µs a block there
+    /// against 0.35 µs on the 16-rule model, whose coefficients do. Fusing the residuals'
+    /// and the corrected direction's passes took the 64-rule solve (two threads, five
+    /// alternating runs) from 1.71 to 1.68 s at the median. The sums are formed in the same
+    /// order as [`Plan::adjoint_into`]'s, so the answers are bit-identical.
+    pub fn map_with_adjoint<T: Send>(
+        &self,
+        blocks: &[&Block],
+        f: impl Fn(usize) -> T + Sync + Send,
+        g: impl for<'t> Fn(&'t T) -> &'t [f64] + Sync + Send,
+        out: &mut [f64],
+    ) -> Vec<T> {
+        if !self.parallel {
+            let mut g_sym = Vec::new();
+            return (0..blocks.len())
+                .map(|i| {
+                    let t = f(i);
+                    blocks[i].adjoint_into(g(&t), 1.0, out, &mut g_sym);
+                    t
+                })
+                .collect();
+        }
+        let each = self.map(blocks.len(), |i| {
+            let t = f(i);
+            let dots = blocks[i].inner_products(g(&t), &mut Vec::new());
+            (t, dots)
+        });
+        let mut ts = Vec::with_capacity(each.len());
+        for (b, (t, d)) in blocks.iter().zip(each) {
+            for (&k, v) in b.vars.iter().zip(&d) {
+                out[k] += v;
+            }
+            ts.push(t);
+        }
+        ts
+    }
+
     /// `out[k] += scale ⟨F_bk, g_b⟩` summed over the blocks, each entry in block order. In
     /// parallel the inner products are formed per block and added on the calling thread
     /// (split by scalar ranges, the blocks' arrays were set up once per range and block, a
