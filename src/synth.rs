@@ -157,6 +157,9 @@ pub struct Attempt {
     /// How close a verified answer's objective is to the optimum, when the solver's dual
     /// point certified it.
     pub optimality: Option<OptimalityBound>,
+    /// `‖x‖₂` of the solver's primal vector (all the SDP's scalars, the `|x|` of an
+    /// infeasibility certificate's radius), when it read as a certificate.
+    pub solution_norm: Option<f64>,
     /// Notes for the user (statuses, retries).
     pub notes: Vec<String>,
 }
@@ -239,6 +242,7 @@ fn attempt_of(
         .status
         .claims_infeasible()
         .then(|| crate::verify::infeasibility::check(&built.problem, &sol));
+    let solution_norm = cert.is_some().then(|| sol.x.iter().map(|v| v * v).sum::<f64>().sqrt());
     let mut att = Attempt {
         solver: solved.by.name().to_string(),
         kkt: solved.by.factorization(),
@@ -253,6 +257,7 @@ fn attempt_of(
         verification,
         infeasibility,
         optimality: None,
+        solution_norm,
         notes,
     };
     if att.verified() {
@@ -610,6 +615,7 @@ fn alpha_search(
         bracket: found.bracket,
         solves: found.solves,
         failing_end: found.failing_end,
+        verified_norm: found.best.solution_norm.filter(|_| found.best.verified()),
     };
     Ok((with_alpha(t, found.rate), Some((found.best, search))))
 }
@@ -715,6 +721,7 @@ struct DecayFound {
     bracket: Option<[f64; 2]>,
     solves: Option<usize>,
     failing_end: Option<InfeasibilityCheck>,
+    verified_norm: Option<f64>,
 }
 
 impl DecayFound {
@@ -727,6 +734,7 @@ impl DecayFound {
             search_bracket: self.bracket,
             search_solves: self.solves,
             search_failing_end: self.failing_end,
+            search_verified_norm: self.verified_norm,
         }
     }
 }
@@ -748,6 +756,7 @@ fn solve(
             bracket: Some(found.bracket),
             solves: Some(found.solves),
             failing_end: found.failing_end,
+            verified_norm: found.best.solution_norm.filter(|_| found.best.verified()),
         };
         return Ok((found.best, Some(decay)));
     }
@@ -765,6 +774,7 @@ fn solve(
         bracket: None,
         solves: None,
         failing_end: None,
+        verified_norm: None,
     };
     Ok((att, Some(decay)))
 }

@@ -39,12 +39,13 @@ fn synth_quad_writes_results_and_exits_0() {
         .stdout(predicate::str::contains(
             "assumes: holds while premise Omega_r = Omega_r stays in [-4, 4]",
         ))
-        // a decay search's failing end is proved infeasible only by a checked certificate
-        // (attitude_fastest's), and is otherwise only where no certificate was verified.
-        // Where attitude_fastest's bracket lands depends on round-off (its SDP near the
-        // boundary has solutions of norm 1e11 only; docs/benchmarks.md), so no number here.
+        // a decay search's failing end excludes solutions only as far as a checked
+        // certificate does (attitude_fastest's, bounded, next to the verified end's |x|),
+        // and is otherwise only where no certificate was verified. Where
+        // attitude_fastest's bracket lands depends on round-off (its SDP near the boundary
+        // has solutions of norm 1e8-1e11 only; docs/benchmarks.md), so no number here.
         .stdout(predicate::str::is_match(
-            r"lambda 0\.00\d\d verified, proved infeasible at lambda 0\.00\d\d: no solution of its SDP with \|x\| < [0-9.]+e\d+ \(Farkas certificate checked\)",
+            r"lambda 0\.00\d\d verified, no solution of its SDP at lambda 0\.00\d\d with \|x\| < [0-9.]+e\d+ \(Farkas certificate checked\)(, but the verified solution at 0\.00\d\d has \|x\| = [0-9.]+e\d+: not a bound on the rate|; the verified solution at 0\.00\d\d has \|x\| = [0-9.]+e\d+)",
         ).unwrap())
         .stdout(predicate::str::contains(
             "largest verified decay rate 2.4253 (13 solves; no verified certificate at alpha 2.4268 (not a proof of infeasibility))",
@@ -167,6 +168,7 @@ fn synth_quad_writes_results_and_exits_0() {
     let bracket = fastest["decay"]["search_bracket"].as_array().unwrap();
     assert!(bracket[0].as_f64().unwrap() < bracket[1].as_f64().unwrap());
     assert_eq!(fastest["decay"]["search_failing_end"]["outcome"], "certified");
+    assert!(fastest["decay"]["search_verified_norm"].as_f64().unwrap() > 1.0);
     let mpc = designs.iter().find(|d| d["name"] == "altitude_mpc").unwrap();
     assert!((mpc["mpc"]["input_bound_imposed"][0].as_f64().unwrap() - 0.486 * 9.81).abs() < 1e-12);
     // (a) x0' X^-1 x0 <= 1 is active and holds to the solver's accuracy: cost bound <= gamma

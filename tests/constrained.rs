@@ -75,6 +75,12 @@ fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
         .as_ref()
         .expect("the failing end's solve claims infeasibility");
     assert!(end.certified(), "{end:?}");
+    // and it excludes far more than the verified end needed: its solution is shorter than
+    // the certificate's radius, so the bracket bounds α*, not only short solutions
+    let x = search.verified_norm.expect("the verified end's |x| is recorded");
+    if let tsfc::verify::infeasibility::InfeasibilityCheck::Certified { radius: Some(r), .. } = end {
+        assert!(x < *r, "|x| = {x} against the radius {r}");
+    }
     let k = gain(d, 0)[0];
     assert!((k - 4.0).abs() < 0.02, "K = {k}, expected 4 = u_max / s");
     // The verifier recomputed the peak input on the ellipsoid: at the bound.

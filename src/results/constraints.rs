@@ -51,6 +51,10 @@ pub struct AlphaSearch {
     /// numbers make a proof (the certificate is not stored).
     #[serde(default)]
     pub failing_end: Option<crate::verify::infeasibility::InfeasibilityCheck>,
+    /// `‖x‖₂` of the SDP solution at the verified end, as the design run found it (see
+    /// `DecayInfo::search_verified_norm`).
+    #[serde(default)]
+    pub verified_norm: Option<f64>,
 }
 
 /// The constraints and objective of a constrained Theorem 1/3/4 design.

@@ -318,6 +318,11 @@ pub struct DecayInfo {
     /// stored, so `tsfc verify` checks only that a certified one's numbers make a proof.
     #[serde(default)]
     pub search_failing_end: Option<crate::verify::infeasibility::InfeasibilityCheck>,
+    /// `‖x‖₂` of the SDP solution at the bracket's verified end (decay_search only), as the
+    /// design run found it: a failing end's certificate with a radius below it excludes
+    /// only solutions smaller than the verified one, so it does not bound the rate.
+    #[serde(default)]
+    pub search_verified_norm: Option<f64>,
 }
 
 /// Theorem 5 (theory.md §7) quantities.

@@ -616,6 +616,7 @@ mod tests {
             alpha,
             search_bracket: None,
             search_failing_end: None,
+            search_verified_norm: None,
             search_solves: None,
         };
         assert!(decay_mismatches(&decay(lambda.sqrt(), 1.0), Some(0.05)).is_empty());

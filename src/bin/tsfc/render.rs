@@ -171,7 +171,12 @@ fn decay_and_mpc(d: &DesignResult) -> String {
                 (Some(b), Some(n)) => format!(
                     "; bisection ({n} solves): lambda {:.4} verified, {}",
                     b[1],
-                    failing_end(dc.search_failing_end.as_ref(), "lambda", b[0])
+                    failing_end(
+                        dc.search_failing_end.as_ref(),
+                        "lambda",
+                        b[0],
+                        dc.search_verified_norm.map(|x| (b[1], x))
+                    )
                 ),
                 _ => String::new(),
             }
@@ -252,19 +257,37 @@ fn constraints(c: &tsfc::results::ConstraintsInfo, optimality: Option<&Optimalit
             "largest verified decay rate {:.4} ({} solves; {})",
             a.alpha,
             a.solves,
-            failing_end(a.failing_end.as_ref(), "alpha", a.bracket[1])
+            failing_end(
+                a.failing_end.as_ref(),
+                "alpha",
+                a.bracket[1],
+                a.verified_norm.map(|x| (a.bracket[0], x))
+            )
         ));
     }
     parts.join("; ")
 }
 
-/// What a decay bisection's failing end shows: a checked Farkas certificate proves the
-/// conditions infeasible there; anything else is only the absence of a certificate.
-fn failing_end(check: Option<&InfeasibilityCheck>, rate: &str, at: f64) -> String {
+/// What a decay bisection's failing end shows: an exact Farkas certificate proves the
+/// conditions infeasible there; a bounded one proves only that no solution is shorter than
+/// its radius. Next to the verified end's solution (`verified`: its rate and `|x|`) that
+/// is evidence for the bracket only if that solution is shorter than the radius: where it
+/// is longer, the certificate excludes nothing the verified end needed, and a faster rate
+/// may be feasible with a larger certificate (attitude_fastest, docs/benchmarks.md).
+/// Anything else is only the absence of a certificate.
+fn failing_end(check: Option<&InfeasibilityCheck>, rate: &str, at: f64, verified: Option<(f64, f64)>) -> String {
     match check {
-        Some(InfeasibilityCheck::Certified { radius: Some(r), .. }) => format!(
-            "proved infeasible at {rate} {at:.4}: no solution of its SDP with |x| < {r:.1e} (Farkas certificate checked)"
-        ),
+        Some(InfeasibilityCheck::Certified { radius: Some(r), .. }) => {
+            let bounded =
+                format!("no solution of its SDP at {rate} {at:.4} with |x| < {r:.1e} (Farkas certificate checked)");
+            match verified {
+                Some((ok, x)) if x >= *r => format!(
+                    "{bounded}, but the verified solution at {ok:.4} has |x| = {x:.1e}: not a bound on the rate (a faster one may need a larger certificate)"
+                ),
+                Some((ok, x)) => format!("{bounded}; the verified solution at {ok:.4} has |x| = {x:.1e}"),
+                None => bounded,
+            }
+        }
         Some(InfeasibilityCheck::Certified { radius: None, .. }) => {
             format!("proved infeasible at {rate} {at:.4} (exact Farkas certificate checked)")
         }
@@ -712,4 +735,44 @@ pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> 
         "{passed}/{claimed} claimed designs verify from the file's own matrices"
     );
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bounded(radius: f64) -> InfeasibilityCheck {
+        InfeasibilityCheck::Certified {
+            radius: Some(radius),
+            value: -radius,
+            residual: 1.0,
+            shift: 0.0,
+        }
+    }
+
+    /// A bounded certificate is a bound on the rate only next to a shorter verified
+    /// solution; an exact one always is; no certificate never is.
+    #[test]
+    fn a_failing_end_says_what_its_certificate_excludes() {
+        let longer = failing_end(Some(&bounded(6.1e6)), "lambda", 0.0049, Some((0.0059, 5.6e8)));
+        assert!(longer.contains("with |x| < 6.1e6"), "{longer}");
+        assert!(longer.contains("has |x| = 5.6e8: not a bound on the rate"), "{longer}");
+        assert!(!longer.contains("proved infeasible"), "{longer}");
+        let shorter = failing_end(Some(&bounded(1.6e8)), "alpha", 0.3083, Some((0.3081, 2.3e3)));
+        assert!(
+            shorter.ends_with("the verified solution at 0.3081 has |x| = 2.3e3"),
+            "{shorter}"
+        );
+        assert!(!shorter.contains("not a bound"), "{shorter}");
+        let exact = InfeasibilityCheck::Certified {
+            radius: None,
+            value: -1.0,
+            residual: 0.0,
+            shift: 0.0,
+        };
+        let exact = failing_end(Some(&exact), "alpha", 3.0, Some((2.99, 1e9)));
+        assert!(exact.starts_with("proved infeasible at alpha 3.0000"), "{exact}");
+        let none = failing_end(None, "alpha", 3.0, None);
+        assert!(none.contains("not a proof of infeasibility"), "{none}");
+    }
 }
