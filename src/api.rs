@@ -313,6 +313,21 @@ pub fn verify_results(results: &ResultsFile) -> Result<Vec<crate::results::Desig
         .collect()
 }
 
+/// [`verify_results`], with each design's plant compared with the TS model `spec` builds
+/// ([`crate::provenance`]) in its `spec_match`. A design is proved for the spec's plant
+/// only when both its re-check (`passed`) and `spec_match.passed` hold: where the plants
+/// differ, the certificate is about the file's plant.
+pub fn verify_results_against(
+    results: &ResultsFile,
+    spec: &crate::spec::Spec,
+) -> Result<Vec<crate::results::DesignCheck>> {
+    let mut checks = verify_results(results)?;
+    for (c, m) in checks.iter_mut().zip(crate::provenance::compare(results, spec)?) {
+        c.spec_match = Some(m);
+    }
+    Ok(checks)
+}
+
 /// A partial result of `sweep-ts --shard` or `map --shard`.
 #[derive(Debug, Clone)]
 pub enum GridPart {

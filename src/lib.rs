@@ -8,7 +8,8 @@
 //! # The facade
 //!
 //! The functions at the crate root ([`load_spec`], [`synthesize`], [`simulate`], [`sweep()`],
-//! [`map()`], [`generate_code`], [`read_results`] and the reports [`model_reports`],
+//! [`map()`], [`generate_code`], [`read_results`], [`verify_results`],
+//! [`verify_results_against`] and the reports [`model_reports`],
 //! [`rules_reports`], [`controllability_reports`]) are what the `tsfc` binary calls; they
 //! take and return plain data.
 //!
@@ -39,7 +40,7 @@
 //! # Layers
 //!
 //! [`limits`] (constants only) → [`expr`] → [`spec`] → [`model`] → [`lmi`] → [`certificate`] → [`theorems`] → [`verify`] →
-//! [`results`] → [`synth`] → [`sim`], [`codegen`], [`mod@sweep`], [`mod@map`] → [`api`]; no module
+//! [`results`] → [`synth`] → [`sim`], [`codegen`], [`mod@sweep`], [`mod@map`], [`provenance`] → [`api`]; no module
 //! reaches upwards (`tests/architecture.rs` checks it).
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
@@ -61,6 +62,7 @@ pub mod linalg;
 pub mod lmi;
 pub mod map;
 pub mod model;
+pub mod provenance;
 pub mod region;
 pub mod report;
 pub mod results;

@@ -965,6 +965,70 @@ fn verify_rechecks_a_results_file_from_its_own_matrices() {
         .stderr(predicate::str::contains("results file: at designs[0].rules[0].K[0][0]"));
 }
 
+/// A results file is self-consistent but may be about another plant: a run of a spec whose
+/// parameter changed since. `verify --spec` rebuilds the TS model from the spec and names
+/// what differs; without it the file verifies from its own matrices.
+#[test]
+fn verify_with_a_spec_tells_whether_the_file_is_about_its_plant() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = "examples/minimal_continuous.toml";
+    let good = dir.path().join("good.json");
+    synth_ok(spec, &good);
+    tsfc()
+        .args(["verify", "--spec", spec])
+        .arg(&good)
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains(
+            "plant: the one examples/minimal_continuous.toml builds (",
+        ))
+        .stdout(predicate::str::contains(
+            "1/1 claimed designs verify from the file's own matrices; 1/1 designs' plants are examples/minimal_continuous.toml's",
+        ));
+    let text = std::fs::read_to_string(spec).unwrap().replace("mu = 1.0", "mu = 1.2");
+    let changed = write(dir.path(), "changed.toml", &text);
+    let stale = dir.path().join("stale.json");
+    tsfc().arg("synth").arg(&changed).arg("-o").arg(&stale).assert().code(0);
+    tsfc().arg("verify").arg(&stale).assert().code(0);
+    tsfc()
+        .args(["verify", "--spec", spec])
+        .arg(&stale)
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("tw: verified"))
+        .stdout(predicate::str::contains("plant: DIFFERS"))
+        .stdout(predicate::str::contains(
+            "parameter mu is 1.2e0 in the file, 1e0 from the spec",
+        ))
+        // x2' = ... + mu (1 - x1sq) x2: rule 1 is the corner x1sq = 4, -3 mu
+        .stdout(predicate::str::contains("rule 1: A[2][2] is -3.59999"))
+        .stdout(predicate::str::contains("0/1 designs' plants are"));
+    let json = tsfc()
+        .args(["verify", "--json", "--spec", spec])
+        .arg(&stale)
+        .output()
+        .unwrap();
+    let checks: serde_json::Value = serde_json::from_slice(&json.stdout).unwrap();
+    assert_eq!(checks[0]["passed"], true, "the certificate holds for the file's plant");
+    assert_eq!(checks[0]["spec_match"]["passed"], false);
+    assert!(checks[0]["spec_match"]["differences"].as_array().unwrap().len() >= 3);
+    // another spec's designs are named; a missing spec is bad input
+    tsfc()
+        .args(["verify", "--spec", "examples/minimal_discrete.toml"])
+        .arg(&good)
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains(
+            "design tw is not in the spec (its designs: pdlf)",
+        ));
+    tsfc()
+        .args(["verify", "--spec", "no-such-spec.toml"])
+        .arg(&good)
+        .assert()
+        .code(2)
+        .stderr(predicate::str::contains("no-such-spec.toml: cannot read the spec"));
+}
+
 #[test]
 fn merge_refuses_parts_whose_grid_disagrees_with_their_configuration() {
     let dir = tempfile::tempdir().unwrap();

@@ -147,6 +147,26 @@ pub struct DesignCheck {
     /// theorem's own rebuild, the optimality bound's dual): its scope, said so that a passed
     /// check is not read as re-proving them.
     pub stated_only: Vec<String>,
+    /// The file's plant compared with the model a spec builds (`verify --spec`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub spec_match: Option<SpecMatch>,
+}
+
+/// Whether a design's plant in a results file is the one a spec builds: parameters, design,
+/// subsystem, theorem, time, signals, premises, every rule's corner and vertex matrices.
+#[derive(Debug, Clone, Serialize)]
+pub struct SpecMatch {
+    /// The spec file.
+    pub spec: String,
+    /// No differences.
+    pub passed: bool,
+    /// Numbers compared.
+    pub compared: usize,
+    /// The largest difference of a compared number, relative to its matrix's largest entry
+    /// (or to the value).
+    pub largest_relative_difference: f64,
+    /// What differs, naming the item (the first few, then a count).
+    pub differences: Vec<String>,
 }
 
 /// Re-verifies every design a results file claims verified, from the file's own matrices;
@@ -173,6 +193,7 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
         region: None,
         notes: Vec::new(),
         stated_only: Vec::new(),
+        spec_match: None,
     };
     if !claims_verified {
         return Ok(check);

@@ -7,7 +7,7 @@ mod objective;
 mod region;
 mod stated;
 pub use check::check;
-pub use claim::{DesignCheck, claim_of, reverify};
+pub use claim::{DesignCheck, SpecMatch, claim_of, reverify};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
 pub use objective::objective_mismatches;
 pub use region::{add_regions, region_mismatches, region_of};

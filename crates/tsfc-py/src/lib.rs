@@ -364,12 +364,18 @@ fn check_results(py: Python<'_>, text: String, name: PathBuf) -> PyResult<()> {
 }
 
 /// Re-verifies every design of a results file (its JSON text) from its own matrices, its
-/// certified region included.
+/// certified region included; with a spec, also compares each design's plant with the TS
+/// model the spec builds (`spec_match`, as `tsfc verify --spec`).
 #[pyfunction]
-fn verify(py: Python<'_>, text: String, name: PathBuf) -> PyResult<String> {
+#[pyo3(signature = (text, name, spec=None))]
+fn verify(py: Python<'_>, text: String, name: PathBuf, spec: Option<PyRef<'_, NativeSpec>>) -> PyResult<String> {
+    let spec = spec.as_ref().map(|s| &s.spec);
     let checks = py.detach(|| {
         let results = tsfc::parse_results(&name, &text)?;
-        tsfc::verify_results(&results)
+        match spec {
+            Some(spec) => tsfc::verify_results_against(&results, spec),
+            None => tsfc::verify_results(&results),
+        }
     });
     json(&checks.map_err(to_py)?)
 }

@@ -70,6 +70,19 @@ def test_save_read_verify_and_codegen(root, tmp_path):
     assert any(name.endswith(".c") for name in files) and any(name.endswith(".h") for name in files)
 
 
+def test_verify_against_a_spec_names_a_plant_that_differs(root):
+    spec = tsfc.load(root / "examples/minimal_continuous.toml")
+    res = tsfc.synth(spec)
+    [check] = res.verify(spec)
+    assert check["passed"] and check["spec_match"]["passed"]
+    assert "spec_match" not in res.verify()[0]
+    data = json.loads(res.to_json())
+    data["spec"]["parameters"]["mu"] = 1.5
+    [check] = tsfc.Results(json.dumps(data)).verify(spec)
+    assert not check["spec_match"]["passed"]
+    assert check["spec_match"]["differences"] == ["parameter mu is 1.5e0 in the file, 1e0 from the spec"]
+
+
 def test_a_corrupted_results_file_is_refused(root, tmp_path):
     res = tsfc.synth(tsfc.load(root / "examples/minimal_discrete.toml"))
     data = json.loads(res.to_json())

@@ -244,14 +244,18 @@ fn validate(a: ValidateArgs) -> Result<u8> {
 
 fn verify(a: VerifyArgs) -> Result<u8> {
     let results = tsfc::read_results(&a.results)?;
-    let checks = tsfc::verify_results(&results)?;
+    let checks = match &a.spec {
+        Some(spec) => tsfc::verify_results_against(&results, &tsfc::load_spec(spec)?)?,
+        None => tsfc::verify_results(&results)?,
+    };
     print_result(&checks, a.json, |c| render::verify(&a.results, c))?;
     let claimed = checks.iter().filter(|c| c.claims_verified).count();
     if claimed == 0 {
         eprintln!("error: no design of the results file claims to be verified: nothing was checked");
     }
+    let plants_match = checks.iter().all(|c| c.spec_match.as_ref().is_none_or(|m| m.passed));
     Ok(exit_if_all(
-        claimed > 0 && checks.iter().all(|c| !c.claims_verified || c.passed),
+        claimed > 0 && plants_match && checks.iter().all(|c| !c.claims_verified || c.passed),
     ))
 }
 

@@ -698,6 +698,7 @@ pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> 
                 c.design,
                 c.stated_verdict.as_str()
             );
+            s.push_str(&spec_match(c.spec_match.as_ref()));
             continue;
         }
         let v = c.verification.as_ref();
@@ -720,6 +721,7 @@ pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> 
         for n in &c.notes {
             let _ = writeln!(s, "    note: {n}");
         }
+        s.push_str(&spec_match(c.spec_match.as_ref()));
         if !c.stated_only.is_empty() {
             let _ = writeln!(
                 s,
@@ -730,10 +732,32 @@ pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> 
     }
     let claimed = checks.iter().filter(|c| c.claims_verified).count();
     let passed = checks.iter().filter(|c| c.claims_verified && c.passed).count();
-    let _ = writeln!(
+    let _ = write!(
         s,
         "{passed}/{claimed} claimed designs verify from the file's own matrices"
     );
+    let matches: Vec<&tsfc::results::SpecMatch> = checks.iter().filter_map(|c| c.spec_match.as_ref()).collect();
+    if let Some(m) = matches.first() {
+        let same = matches.iter().filter(|m| m.passed).count();
+        let _ = write!(s, "; {same}/{} designs' plants are {}'s", matches.len(), m.spec);
+    }
+    s.push('\n');
+    s
+}
+
+/// A design's plant against the spec's model (`verify --spec`), or nothing.
+fn spec_match(m: Option<&tsfc::results::SpecMatch>) -> String {
+    let Some(m) = m else { return String::new() };
+    if m.passed {
+        return format!(
+            "    plant: the one {} builds ({} numbers compared; largest relative difference {:.1e})\n",
+            m.spec, m.compared, m.largest_relative_difference
+        );
+    }
+    let mut s = format!("    plant: DIFFERS from the one {} builds:\n", m.spec);
+    for d in &m.differences {
+        let _ = writeln!(s, "      {d}");
+    }
     s
 }
 

@@ -6,12 +6,15 @@ import enum
 import json
 import os
 import tempfile
-from typing import Any, Dict, Iterator, List, Optional, Sequence, Tuple
+from typing import TYPE_CHECKING, Any, Dict, Iterator, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from . import _tsfc
 from ._errors import UsageError, native
+
+if TYPE_CHECKING:
+    from ._spec import Spec
 
 
 class Verdict(str, enum.Enum):
@@ -138,10 +141,13 @@ class Results:
                 os.unlink(tmp)
             raise
 
-    def verify(self) -> List[Dict[str, Any]]:
+    def verify(self, spec: Optional[Spec] = None) -> List[Dict[str, Any]]:
         """Re-verifies every design that claims to be verified from its own matrices,
-        independently of how it was produced (``tsfc verify``); each entry's ``passed`` says."""
-        return json.loads(native(_tsfc.verify, self._text, self._name))
+        independently of how it was produced (``tsfc verify``); each entry's ``passed`` says.
+        With ``spec``, each entry's ``spec_match`` also says whether the file's plant is the
+        one the spec builds (``tsfc verify --spec``): its ``passed`` and ``differences``."""
+        native_spec = spec._native if spec is not None else None
+        return json.loads(native(_tsfc.verify, self._text, self._name, native_spec))
 
     def codegen(
         self, designs: Sequence[str] = (), *, lang: str = "c", period: Optional[float] = None
