@@ -313,6 +313,12 @@ pub fn verify_results(results: &ResultsFile) -> Result<Vec<crate::results::Desig
         .collect()
 }
 
+/// Each design's plant in `results` compared with the TS model `spec` builds, in the file's
+/// design order ([`crate::provenance`]).
+pub fn compare_plants(results: &ResultsFile, spec: &crate::spec::Spec) -> Result<Vec<crate::results::SpecMatch>> {
+    crate::provenance::compare(results, spec)
+}
+
 /// [`verify_results`], with each design's plant compared with the TS model `spec` builds
 /// ([`crate::provenance`]) in its `spec_match`. A design is proved for the spec's plant
 /// only when both its re-check (`passed`) and `spec_match.passed` hold: where the plants
@@ -322,7 +328,7 @@ pub fn verify_results_against(
     spec: &crate::spec::Spec,
 ) -> Result<Vec<crate::results::DesignCheck>> {
     let mut checks = verify_results(results)?;
-    for (c, m) in checks.iter_mut().zip(crate::provenance::compare(results, spec)?) {
+    for (c, m) in checks.iter_mut().zip(compare_plants(results, spec)?) {
         c.spec_match = Some(m);
     }
     Ok(checks)

@@ -1003,6 +1003,24 @@ fn verify_with_a_spec_tells_whether_the_file_is_about_its_plant() {
         // x2' = ... + mu (1 - x1sq) x2: rule 1 is the corner x1sq = 4, -3 mu
         .stdout(predicate::str::contains("rule 1: A[2][2] is -3.59999"))
         .stdout(predicate::str::contains("0/1 designs' plants are"));
+    // codegen --spec refuses the stale file's design and writes nothing; the good one passes
+    let out = dir.path().join("gen");
+    tsfc()
+        .args(["codegen", "--lang", "c", "--spec", spec, "-o"])
+        .arg(&out)
+        .arg(&stale)
+        .assert()
+        .code(1)
+        .stderr(predicate::str::contains(
+            "design tw: the results file's plant is not the one examples/minimal_continuous.toml builds, refusing to generate code: parameter mu is 1.2e0",
+        ));
+    assert!(!out.exists(), "no code for another plant");
+    tsfc()
+        .args(["codegen", "--lang", "c", "--spec", spec, "-o"])
+        .arg(&out)
+        .arg(&good)
+        .assert()
+        .code(0);
     let json = tsfc()
         .args(["verify", "--json", "--spec", spec])
         .arg(&stale)

@@ -102,6 +102,9 @@ pub struct CodegenArgs {
     /// Host step (s) for the integral state of a continuous design with integral action.
     #[arg(long)]
     pub period: Option<f64>,
+    /// Refuse a design whose plant is not the TS model this spec builds (`verify --spec`).
+    #[arg(long, value_name = "SPEC")]
+    pub spec: Option<PathBuf>,
     /// Print what was generated (files, flops, constant bytes) as JSON on stdout.
     #[arg(long)]
     pub json: bool,
