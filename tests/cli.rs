@@ -199,10 +199,11 @@ fn infeasible_design_exits_1() {
         .args(["synth", "examples/input_flip_infeasible.toml"])
         .assert()
         .code(1)
-        // the verdict says what it is about: the design's conditions, not the plant
-        .stdout(predicate::str::contains(
-            "verdict: INFEASIBLE (this design's LMI conditions, with their margins, have no solution: not a proof that no controller exists)",
-        ))
+        // the verdict says what it is about: the design's conditions, not the plant, and
+        // (the certificate being bounded) their solutions shorter than its radius
+        .stdout(predicate::str::is_match(
+            r"verdict: INFEASIBLE \(this design's LMI conditions, with their margins, have no solution with \|x\| < [0-9.]+e\d+: not a proof that no controller exists\)",
+        ).unwrap())
         .stdout(predicate::str::contains("primal-infeasible"))
         .stdout(predicate::str::contains(
             "infeasibility claim: certified: no solution of the SDP with |x| < ",

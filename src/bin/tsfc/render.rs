@@ -76,20 +76,27 @@ fn design(d: &DesignResult) -> String {
         s,
         "  verdict: {}{}",
         d.verdict.as_str().to_uppercase(),
-        verdict_scope(d.verdict)
+        verdict_scope(d.verdict, d.infeasibility.as_ref())
     );
     s
 }
 
-/// What a negative verdict is about: this theorem's SDP, not the plant.
-fn verdict_scope(v: tsfc::results::Verdict) -> &'static str {
+/// What a negative verdict is about: this theorem's SDP, not the plant, and for a bounded
+/// Farkas certificate only its solutions shorter than the radius (theory.md §13).
+fn verdict_scope(v: tsfc::results::Verdict, check: Option<&InfeasibilityCheck>) -> String {
     use tsfc::results::Verdict;
     match v {
         Verdict::Infeasible => {
-            " (this design's LMI conditions, with their margins, have no solution: not a proof that no controller exists)"
+            let within = match check {
+                Some(InfeasibilityCheck::Certified { radius: Some(r), .. }) => format!(" with |x| < {r:.1e}"),
+                _ => String::new(),
+            };
+            format!(
+                " (this design's LMI conditions, with their margins, have no solution{within}: not a proof that no controller exists)"
+            )
         }
-        Verdict::NotVerified | Verdict::Inconclusive => " (nothing proved either way)",
-        Verdict::Feasible => "",
+        Verdict::NotVerified | Verdict::Inconclusive => " (nothing proved either way)".into(),
+        Verdict::Feasible => String::new(),
     }
 }
 
