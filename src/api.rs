@@ -319,6 +319,23 @@ pub fn compare_plants(results: &ResultsFile, spec: &crate::spec::Spec) -> Result
     crate::provenance::compare(results, spec)
 }
 
+/// `codegen --spec`: the designs named (all when none is) must have the plant `spec` builds,
+/// or [`TsfcError::Refused`] names the first that does not and what differs.
+pub fn require_spec_plants(results: &ResultsFile, names: &[String], spec: &crate::spec::Spec) -> Result<()> {
+    let matches = compare_plants(results, spec)?;
+    let selected = results.designs.iter().zip(&matches);
+    let mut selected = selected.filter(|(d, _)| names.is_empty() || names.contains(&d.name));
+    match selected.find(|(_, m)| !m.passed) {
+        Some((d, m)) => Err(TsfcError::Refused(format!(
+            "design {}: the results file's plant is not the one {} builds, refusing to generate code: {}",
+            d.name,
+            m.spec,
+            m.differences.join("; ")
+        ))),
+        None => Ok(()),
+    }
+}
+
 /// [`verify_results`], with each design's plant compared with the TS model `spec` builds
 /// ([`crate::provenance`]) in its `spec_match`. A design is proved for the spec's plant
 /// only when both its re-check (`passed`) and `spec_match.passed` hold: where the plants

@@ -382,7 +382,7 @@ fn verify(py: Python<'_>, text: String, name: PathBuf, spec: Option<PyRef<'_, Na
 
 /// Generated controller files for the verified designs of a results file (its JSON text).
 #[pyfunction]
-#[pyo3(signature = (text, name, designs, lang="c", period=None))]
+#[pyo3(signature = (text, name, designs, lang="c", period=None, spec=None))]
 fn codegen(
     py: Python<'_>,
     text: String,
@@ -390,6 +390,7 @@ fn codegen(
     designs: Vec<String>,
     lang: &str,
     period: Option<f64>,
+    spec: Option<PyRef<'_, NativeSpec>>,
 ) -> PyResult<Vec<(String, String)>> {
     let lang = match lang {
         "c" => tsfc::Lang::C,
@@ -406,8 +407,12 @@ fn codegen(
         feedforward: Vec::new(),
         period,
     };
+    let spec = spec.as_ref().map(|s| &s.spec);
     let generated = py.detach(|| {
         let results = tsfc::parse_results(&name, &text)?;
+        if let Some(spec) = spec {
+            tsfc::require_spec_plants(&results, &designs, spec)?;
+        }
         tsfc::generate_code(&results, &designs, &options)
     });
     let (designs, shared) = generated.map_err(to_py)?;

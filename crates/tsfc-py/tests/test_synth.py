@@ -81,6 +81,9 @@ def test_verify_against_a_spec_names_a_plant_that_differs(root):
     [check] = tsfc.Results(json.dumps(data)).verify(spec)
     assert not check["spec_match"]["passed"]
     assert check["spec_match"]["differences"] == ["parameter mu is 1.5e0 in the file, 1e0 from the spec"]
+    assert res.codegen(lang="c", spec=spec)
+    with pytest.raises(tsfc.RefusedError, match="parameter mu is 1.5e0"):
+        tsfc.Results(json.dumps(data)).codegen(lang="c", spec=spec)
 
 
 def test_a_corrupted_results_file_is_refused(root, tmp_path):

@@ -293,7 +293,7 @@ fn codegen(a: CodegenArgs) -> Result<u8> {
         period: a.period,
     };
     if let Some(spec) = &a.spec {
-        plants_are_the_specs(&results, &a.designs, &tsfc::load_spec(spec)?)?;
+        tsfc::require_spec_plants(&results, &a.designs, &tsfc::load_spec(spec)?)?;
     }
     let (designs, rotors) = tsfc::generate_code(&results, &a.designs, &opts)?;
     let files: Vec<&tsfc::GeneratedFile> = designs.iter().flat_map(|g| &g.files).chain(&rotors).collect();
@@ -313,23 +313,6 @@ fn codegen(a: CodegenArgs) -> Result<u8> {
         print!("{}", render::codegen(&designs, &rotors, &a.output));
     }
     Ok(exit::OK)
-}
-
-/// `codegen --spec`: the selected designs' plants (all when none is named) must be the
-/// spec's, or nothing is generated (exit 1, as for a design that does not verify).
-fn plants_are_the_specs(results: &tsfc::results::ResultsFile, names: &[String], spec: &tsfc::spec::Spec) -> Result<()> {
-    let matches = tsfc::compare_plants(results, spec)?;
-    let selected = results.designs.iter().zip(&matches);
-    let selected = selected.filter(|(d, _)| names.is_empty() || names.contains(&d.name));
-    match selected.into_iter().find(|(_, m)| !m.passed) {
-        Some((d, m)) => Err(TsfcError::Refused(format!(
-            "design {}: the results file's plant is not the one {} builds, refusing to generate code: {}",
-            d.name,
-            m.spec,
-            m.differences.join("; ")
-        ))),
-        None => Ok(()),
-    }
 }
 
 fn thread_pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {

@@ -150,11 +150,21 @@ class Results:
         return json.loads(native(_tsfc.verify, self._text, self._name, native_spec))
 
     def codegen(
-        self, designs: Sequence[str] = (), *, lang: str = "c", period: Optional[float] = None
+        self,
+        designs: Sequence[str] = (),
+        *,
+        lang: str = "c",
+        period: Optional[float] = None,
+        spec: Optional[Spec] = None,
     ) -> Dict[str, str]:
         """Embeddable controllers (``tsfc codegen``) for the named verified designs (all
-        when empty): file name to file text. The file is re-verified first."""
-        files = native(_tsfc.codegen, self._text, self._name, list(designs), lang, period)
+        when empty): file name to file text. The file is re-verified first; with ``spec``, a
+        design whose plant is not the one the spec builds is refused too
+        (``tsfc codegen --spec``, :class:`RefusedError`)."""
+        native_spec = spec._native if spec is not None else None
+        files = native(
+            _tsfc.codegen, self._text, self._name, list(designs), lang, period, native_spec
+        )
         return dict(files)
 
     def __getitem__(self, name: str) -> DesignResult:
