@@ -115,8 +115,8 @@ pub struct VerifyArgs {
     /// Results JSON written by `tsfc synth -o` (on this machine or another, or edited by hand).
     pub results: PathBuf,
     /// Also compare each design's plant (parameters, premises, every rule's corner and
-    /// vertex matrices) with the TS model this spec builds; a design whose plant differs
-    /// fails. Without it the certificates are checked against the file's own plant only.
+    /// vertex matrices) with the TS model this spec builds; exit 1 when one differs.
+    /// Without it the certificates are checked against the file's own plant only.
     #[arg(long, value_name = "SPEC")]
     pub spec: Option<PathBuf>,
     /// Print every design's re-check as JSON on stdout.
