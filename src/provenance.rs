@@ -155,13 +155,10 @@ fn plant(d: &DesignResult, model: &TsModel, acc: &mut Acc) {
     acc.names("states", &d.states, &model.states);
     acc.names("inputs", &d.inputs, &model.inputs);
     acc.names("integral outputs", &d.model.integral_outputs, &model.integral_outputs);
-    let premise_names = |n: Vec<&String>| n.into_iter().cloned().collect::<Vec<String>>();
     let (fp, sp) = (&d.premises, &model.premises);
-    acc.names(
-        "premises",
-        &premise_names(fp.iter().map(|p| &p.name).collect()),
-        &premise_names(sp.iter().map(|p| &p.name).collect()),
-    );
+    let file_names: Vec<String> = fp.iter().map(|p| p.name.clone()).collect();
+    let spec_names: Vec<String> = sp.iter().map(|p| p.name.clone()).collect();
+    acc.names("premises", &file_names, &spec_names);
     for (f, s) in fp.iter().zip(sp).filter(|(f, s)| f.name == s.name) {
         if f.expr != s.expr {
             acc.differs(format!(
