@@ -162,10 +162,10 @@ impl Block {
         out
     }
 
-    /// `scale ⟨F_k, G⟩` for every scalar of the block, added into `out` (the sums over
-    /// blocks are [`Plan::adjoint_into`]'s); `g_sym` is scratch space.
-    fn adjoint_into(&self, g: &[f64], scale: f64, out: &mut [f64], g_sym: &mut Vec<f64>) {
-        self.each_inner_product(g, g_sym, |k, v| out[k] += scale * v);
+    /// `⟨F_k, G⟩` for every scalar of the block, added into `out` (the sums over blocks are
+    /// [`Plan::map_with_adjoint`]'s); `g_sym` is scratch space.
+    fn adjoint_into(&self, g: &[f64], out: &mut [f64], g_sym: &mut Vec<f64>) {
+        self.each_inner_product(g, g_sym, |k, v| out[k] += v);
     }
 
     /// `⟨F_k, G⟩` for every scalar of the block, in order (`g_sym` is scratch space).
@@ -633,7 +633,7 @@ impl<'a> Newton<'a> {
             }
             g
         });
-        self.plan.adjoint_into(blocks, &g, 1.0, &mut rhs);
+        self.plan.adjoint_into(blocks, &g, &mut rhs);
         rhs
     }
 
@@ -1242,8 +1242,8 @@ mod tests {
         assert_eq!(differ(&d1, &d2), 0, "dual entries that differ, of {}", d1.len());
     }
 
-    /// [`Plan::map_with_adjoint`] gives what [`Plan::map`] and [`Plan::adjoint_into`] give
-    /// in two passes, bit for bit, serial and on two threads.
+    /// [`Plan::map_with_adjoint`] gives, bit for bit, serial and on two threads, what the
+    /// blocks' inner products added one block after the other give.
     #[test]
     fn the_fused_adjoint_is_the_separate_passes_bit_for_bit() {
         let problem = random_pairs(16, 3);
@@ -1262,7 +1262,11 @@ mod tests {
                 let plan = Plan::new(&refs, problem.n_scalars());
                 assert_eq!(plan.is_parallel(), threads > 1);
                 let mut apart = vec![0.25; problem.n_scalars()];
-                plan.adjoint_into(&refs, &g, 1.0, &mut apart);
+                for (b, gb) in refs.iter().zip(&g) {
+                    for (&k, v) in b.vars.iter().zip(b.inner_products(gb, &mut Vec::new())) {
+                        apart[k] += v;
+                    }
+                }
                 let mut fused = vec![0.25; problem.n_scalars()];
                 let kept = plan.map_with_adjoint(&refs, |i| g[i].clone(), |t| t.as_slice(), &mut fused);
                 assert_eq!(kept, g);

@@ -101,14 +101,17 @@ impl Plan {
         self.map(count, f).into_iter().collect()
     }
 
-    /// [`Plan::map`] and [`Plan::adjoint_into`] (scale 1) of `g(&f(i))` in one pass over
-    /// the blocks: each block's coefficients are read for its inner products while they are
+    /// [`Plan::map`], and `out[k] += ⟨F_bk, g(&f(b))⟩` summed over the blocks, each entry in
+    /// block order, in one pass: each block's coefficients are read for its inner products while they are
     /// still in cache from `f(i)`. Why: the 64-rule model's coefficients (21 MB) do not
     /// stay in cache from one pass to the next, and an adjoint cost 0.75 µs a block there
     /// against 0.35 µs on the 16-rule model, whose coefficients do. Fusing the residuals'
     /// and the corrected direction's passes took the 64-rule solve (two threads, five
-    /// alternating runs) from 1.71 to 1.68 s at the median. The sums are formed in the same
-    /// order as [`Plan::adjoint_into`]'s, so the answers are bit-identical.
+    /// alternating runs) from 1.71 to 1.68 s at the median; the sums are added in the order
+    /// of the separate passes, so the answers were bit-identical. In parallel the inner
+    /// products are formed per block and added on the calling thread (split by scalar
+    /// ranges, the blocks' arrays were set up once per range and block, a cost that doubled
+    /// the adjoint's time on the 64-rule model).
     pub fn map_with_adjoint<T: Send>(
         &self,
         blocks: &[&Block],
@@ -121,7 +124,7 @@ impl Plan {
             return (0..blocks.len())
                 .map(|i| {
                     let t = f(i);
-                    blocks[i].adjoint_into(g(&t), 1.0, out, &mut g_sym);
+                    blocks[i].adjoint_into(g(&t), out, &mut g_sym);
                     t
                 })
                 .collect();
@@ -141,25 +144,10 @@ impl Plan {
         ts
     }
 
-    /// `out[k] += scale ⟨F_bk, g_b⟩` summed over the blocks, each entry in block order. In
-    /// parallel the inner products are formed per block and added on the calling thread
-    /// (split by scalar ranges, the blocks' arrays were set up once per range and block, a
-    /// cost that doubled the adjoint's time on the 64-rule model).
-    pub fn adjoint_into(&self, blocks: &[&Block], g: &[Vec<f64>], scale: f64, out: &mut [f64]) {
-        if !self.parallel {
-            let mut g_sym = Vec::new();
-            blocks
-                .iter()
-                .zip(g)
-                .for_each(|(b, gb)| b.adjoint_into(gb, scale, out, &mut g_sym));
-            return;
-        }
-        let dots = self.map(blocks.len(), |i| blocks[i].inner_products(&g[i], &mut Vec::new()));
-        for (b, d) in blocks.iter().zip(&dots) {
-            for (&k, v) in b.vars.iter().zip(d) {
-                out[k] += scale * v;
-            }
-        }
+    /// `out[k] += ⟨F_bk, g_b⟩` summed over the blocks, each entry in block order
+    /// ([`Plan::map_with_adjoint`] of the given `g_b`).
+    pub fn adjoint_into(&self, blocks: &[&Block], g: &[Vec<f64>], out: &mut [f64]) {
+        self.map_with_adjoint(blocks, |i| &g[i], |t| t.as_slice(), out);
     }
 
     /// `M_kj += Σ_b ⟨F_bk, S_b⁻¹ F_bj Z_b⟩` into the upper triangle of the column-major
