@@ -313,21 +313,22 @@ pub fn verify_results(results: &ResultsFile) -> Result<Vec<crate::results::Desig
         .collect()
 }
 
-/// Each design's plant in `results` compared with the TS model `spec` builds, in the file's
-/// design order ([`crate::provenance`]).
-pub fn compare_plants(results: &ResultsFile, spec: &crate::spec::Spec) -> Result<Vec<crate::results::SpecMatch>> {
+/// Each design of `results` compared with what `spec` states: its plant with the TS model
+/// the spec builds, and the settings its certificate is re-checked with (`alpha`, limits,
+/// weights) with the spec's design, in the file's design order ([`crate::provenance`]).
+pub fn compare_with_spec(results: &ResultsFile, spec: &crate::spec::Spec) -> Result<Vec<crate::results::SpecMatch>> {
     crate::provenance::compare(results, spec)
 }
 
-/// `codegen --spec`: the designs named (all when none is) must have the plant `spec` builds,
-/// or [`TsfcError::Refused`] names the first that does not and what differs.
-pub fn require_spec_plants(results: &ResultsFile, names: &[String], spec: &crate::spec::Spec) -> Result<()> {
-    let matches = compare_plants(results, spec)?;
+/// `codegen --spec`: the designs named (all when none is) must have the plant and settings
+/// `spec` states, or [`TsfcError::Refused`] names the first that does not and what differs.
+pub fn require_spec_match(results: &ResultsFile, names: &[String], spec: &crate::spec::Spec) -> Result<()> {
+    let matches = compare_with_spec(results, spec)?;
     let selected = results.designs.iter().zip(&matches);
     let mut selected = selected.filter(|(d, _)| names.is_empty() || names.contains(&d.name));
     match selected.find(|(_, m)| !m.passed) {
         Some((d, m)) => Err(TsfcError::Refused(format!(
-            "design {}: the results file's plant is not the one {} builds, refusing to generate code: {}",
+            "design {}: the results file's plant or settings are not those {} states, refusing to generate code: {}",
             d.name,
             m.spec,
             m.differences.join("; ")
@@ -336,16 +337,16 @@ pub fn require_spec_plants(results: &ResultsFile, names: &[String], spec: &crate
     }
 }
 
-/// [`verify_results`], with each design's plant compared with the TS model `spec` builds
-/// ([`crate::provenance`]) in its `spec_match`. A design is proved for the spec's plant
-/// only when both its re-check (`passed`) and `spec_match.passed` hold: where the plants
-/// differ, the certificate is about the file's plant.
+/// [`verify_results`], with each design's plant and settings compared with what `spec`
+/// states ([`compare_with_spec`]) in its `spec_match`. A design is proved for the spec's
+/// plant and requirements only when both its re-check (`passed`) and `spec_match.passed`
+/// hold: where they differ, the certificate is about the file's plant and settings.
 pub fn verify_results_against(
     results: &ResultsFile,
     spec: &crate::spec::Spec,
 ) -> Result<Vec<crate::results::DesignCheck>> {
     let mut checks = verify_results(results)?;
-    for (c, m) in checks.iter_mut().zip(compare_plants(results, spec)?) {
+    for (c, m) in checks.iter_mut().zip(compare_with_spec(results, spec)?) {
         c.spec_match = Some(m);
     }
     Ok(checks)

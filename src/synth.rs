@@ -668,14 +668,26 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
     )
 }
 
-/// What a constrained Theorem 1/3 design recorded: its limits by name (faces of redundant
-/// premises left out, as the design leaves them out) and the objective's value.
+/// What a constrained Theorem 1/3 design recorded: its limits by name and the objective's
+/// value.
 fn constraints_info(
     t: &TheoremSpec,
     model: &TsModel,
     att: &Attempt,
     search: Option<&AlphaSearch>,
 ) -> Option<ConstraintsInfo> {
+    let limits = constraint_limits(t, model)?;
+    Some(ConstraintsInfo {
+        tau: att.verified().then_some(att.objective),
+        decay_search: search.cloned(),
+        ..limits
+    })
+}
+
+/// A constrained design's limits by name as its spec states them (faces of redundant
+/// premises left out, as the design leaves them out), without the run's answers (`tau`,
+/// `decay_search`); `None` for an unconstrained design. `tsfc verify --spec` compares them.
+pub(crate) fn constraint_limits(t: &TheoremSpec, model: &TsModel) -> Option<ConstraintsInfo> {
     let c = t.constraints()?;
     if c.is_empty() {
         return None;
@@ -709,8 +721,8 @@ fn constraints_info(
             })
             .collect(),
         maximize_step: c.maximize_step.as_ref().map(|(_, n)| n.clone()),
-        tau: att.verified().then_some(att.objective),
-        decay_search: search.cloned(),
+        tau: None,
+        decay_search: None,
     })
 }
 
@@ -870,7 +882,7 @@ fn lyapunov_matrices(c: &Certificate) -> IndexMap<String, Rows> {
 }
 
 /// The measured-input compensation Γ_i (theory.md §2), when the model has G.
-fn compensation_info(model: &TsModel) -> Option<CompensationInfo> {
+pub(crate) fn compensation_info(model: &TsModel) -> Option<CompensationInfo> {
     let c = model.compensation.as_ref()?;
     let gs = c.gammas.as_ref()?;
     Some(CompensationInfo {
@@ -891,7 +903,7 @@ fn compensation_info(model: &TsModel) -> Option<CompensationInfo> {
 }
 
 /// The theorem's settings, relaxation and (for MPC) its quantities.
-fn theorem_info(
+pub(crate) fn theorem_info(
     theorem: &TheoremSpec,
     cert: Option<&Certificate>,
 ) -> (IndexMap<String, f64>, Option<Relaxation>, Option<MpcInfo>) {
@@ -956,7 +968,8 @@ fn mpc_info(m: &crate::spec::MpcSpec, cert: Option<&Certificate>) -> MpcInfo {
     }
 }
 
-fn lambda_of(t: &TheoremSpec, period: Option<f64>) -> f64 {
+/// Theorem 4's λ as the spec fixes it (1 for the other theorems and for `decay_search`).
+pub(crate) fn lambda_of(t: &TheoremSpec, period: Option<f64>) -> f64 {
     match t {
         TheoremSpec::KlugPdlf {
             decay: Decay::Lambda(l),

@@ -966,9 +966,10 @@ fn verify_rechecks_a_results_file_from_its_own_matrices() {
         .stderr(predicate::str::contains("results file: at designs[0].rules[0].K[0][0]"));
 }
 
-/// A results file is self-consistent but may be about another plant: a run of a spec whose
-/// parameter changed since. `verify --spec` rebuilds the TS model from the spec and names
-/// what differs; without it the file verifies from its own matrices.
+/// A results file is self-consistent but may be about another plant or weaker settings: a
+/// run of a spec whose parameter (or `alpha`) changed since. `verify --spec` rebuilds the TS
+/// model and the design's settings from the spec and names what differs; without it the
+/// file verifies from its own matrices.
 #[test]
 fn verify_with_a_spec_tells_whether_the_file_is_about_its_plant() {
     let dir = tempfile::tempdir().unwrap();
@@ -981,10 +982,10 @@ fn verify_with_a_spec_tells_whether_the_file_is_about_its_plant() {
         .assert()
         .code(0)
         .stdout(predicate::str::contains(
-            "plant: the one examples/minimal_continuous.toml builds (",
+            "plant and settings: those examples/minimal_continuous.toml states (",
         ))
         .stdout(predicate::str::contains(
-            "1/1 claimed designs verify from the file's own matrices; 1/1 designs' plants are examples/minimal_continuous.toml's",
+            "1/1 claimed designs verify from the file's own matrices; 1/1 designs' plants and settings are examples/minimal_continuous.toml's",
         ));
     let text = std::fs::read_to_string(spec).unwrap().replace("mu = 1.0", "mu = 1.2");
     let changed = write(dir.path(), "changed.toml", &text);
@@ -997,13 +998,26 @@ fn verify_with_a_spec_tells_whether_the_file_is_about_its_plant() {
         .assert()
         .code(1)
         .stdout(predicate::str::contains("tw: verified"))
-        .stdout(predicate::str::contains("plant: DIFFERS"))
+        .stdout(predicate::str::contains("plant and settings: DIFFER"))
         .stdout(predicate::str::contains(
             "parameter mu is 1.2e0 in the file, 1e0 from the spec",
         ))
         // x2' = ... + mu (1 - x1sq) x2: rule 1 is the corner x1sq = 4, -3 mu
         .stdout(predicate::str::contains("rule 1: A[2][2] is -3.59999"))
-        .stdout(predicate::str::contains("0/1 designs' plants are"));
+        .stdout(predicate::str::contains("0/1 designs' plants and settings are"));
+    // a spec asking for more (a decay rate) than the file's certificate proves
+    let text = std::fs::read_to_string(spec)
+        .unwrap()
+        .replace("theorem = \"tanaka-wang\"", "theorem = \"tanaka-wang\"\nalpha = 0.1");
+    let faster = write(dir.path(), "faster.toml", &text);
+    tsfc()
+        .args(["verify", "--spec"])
+        .arg(&faster)
+        .arg(&good)
+        .assert()
+        .code(1)
+        .stdout(predicate::str::contains("tw: verified"))
+        .stdout(predicate::str::contains("settings.alpha is not in the file"));
     // codegen --spec refuses the stale file's design and writes nothing; the good one passes
     let out = dir.path().join("gen");
     tsfc()
@@ -1013,7 +1027,7 @@ fn verify_with_a_spec_tells_whether_the_file_is_about_its_plant() {
         .assert()
         .code(1)
         .stderr(predicate::str::contains(
-            "design tw: the results file's plant is not the one examples/minimal_continuous.toml builds, refusing to generate code: parameter mu is 1.2e0",
+            "design tw: the results file's plant or settings are not those examples/minimal_continuous.toml states, refusing to generate code: parameter mu is 1.2e0",
         ));
     assert!(!out.exists(), "no code for another plant");
     tsfc()

@@ -147,13 +147,15 @@ pub struct DesignCheck {
     /// theorem's own rebuild, the optimality bound's dual): its scope, said so that a passed
     /// check is not read as re-proving them.
     pub stated_only: Vec<String>,
-    /// The file's plant compared with the model a spec builds (`verify --spec`).
+    /// The file's plant and settings compared with what a spec states (`verify --spec`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub spec_match: Option<SpecMatch>,
 }
 
-/// Whether a design's plant in a results file is the one a spec builds: parameters, design,
-/// subsystem, theorem, time, signals, premises, every rule's corner and vertex matrices.
+/// Whether a design's plant and settings in a results file are the ones a spec states:
+/// parameters, design, subsystem, theorem, time, signals, premises, every rule's corner and
+/// vertex matrices, the compensation, and the settings the certificate is re-checked with
+/// (`settings`, `relaxation`, the constraints' limits, MPC's weights and bounds, λ).
 #[derive(Debug, Clone, Serialize)]
 pub struct SpecMatch {
     /// The spec file.

@@ -364,8 +364,8 @@ fn check_results(py: Python<'_>, text: String, name: PathBuf) -> PyResult<()> {
 }
 
 /// Re-verifies every design of a results file (its JSON text) from its own matrices, its
-/// certified region included; with a spec, also compares each design's plant with the TS
-/// model the spec builds (`spec_match`, as `tsfc verify --spec`).
+/// certified region included; with a spec, also compares each design's plant and settings
+/// with those the spec states (`spec_match`, as `tsfc verify --spec`).
 #[pyfunction]
 #[pyo3(signature = (text, name, spec=None))]
 fn verify(py: Python<'_>, text: String, name: PathBuf, spec: Option<PyRef<'_, NativeSpec>>) -> PyResult<String> {
@@ -411,7 +411,7 @@ fn codegen(
     let generated = py.detach(|| {
         let results = tsfc::parse_results(&name, &text)?;
         if let Some(spec) = spec {
-            tsfc::require_spec_plants(&results, &designs, spec)?;
+            tsfc::require_spec_match(&results, &designs, spec)?;
         }
         tsfc::generate_code(&results, &designs, &options)
     });

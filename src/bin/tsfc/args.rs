@@ -102,7 +102,7 @@ pub struct CodegenArgs {
     /// Host step (s) for the integral state of a continuous design with integral action.
     #[arg(long)]
     pub period: Option<f64>,
-    /// Refuse a design whose plant is not the TS model this spec builds (`verify --spec`).
+    /// Refuse a design whose plant or settings are not those this spec states (`verify --spec`).
     #[arg(long, value_name = "SPEC")]
     pub spec: Option<PathBuf>,
     /// Print what was generated (files, flops, constant bytes) as JSON on stdout.
@@ -115,8 +115,10 @@ pub struct VerifyArgs {
     /// Results JSON written by `tsfc synth -o` (on this machine or another, or edited by hand).
     pub results: PathBuf,
     /// Also compare each design's plant (parameters, premises, every rule's corner and
-    /// vertex matrices) with the TS model this spec builds; exit 1 when one differs.
-    /// Without it the certificates are checked against the file's own plant only.
+    /// vertex matrices) with the TS model this spec builds, and the settings its certificate
+    /// is re-checked with (alpha, input bounds, box, steps, MPC weights, lambda) with the
+    /// spec's design; exit 1 when one differs. Without it the certificates are checked
+    /// against the file's own plant and settings only.
     #[arg(long, value_name = "SPEC")]
     pub spec: Option<PathBuf>,
     /// Print every design's re-check as JSON on stdout.

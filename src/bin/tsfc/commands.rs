@@ -253,9 +253,9 @@ fn verify(a: VerifyArgs) -> Result<u8> {
     if claimed == 0 {
         eprintln!("error: no design of the results file claims to be verified: nothing was checked");
     }
-    let plants_match = checks.iter().all(|c| c.spec_match.as_ref().is_none_or(|m| m.passed));
+    let specs_match = checks.iter().all(|c| c.spec_match.as_ref().is_none_or(|m| m.passed));
     Ok(exit_if_all(
-        claimed > 0 && plants_match && checks.iter().all(|c| !c.claims_verified || c.passed),
+        claimed > 0 && specs_match && checks.iter().all(|c| !c.claims_verified || c.passed),
     ))
 }
 
@@ -293,7 +293,7 @@ fn codegen(a: CodegenArgs) -> Result<u8> {
         period: a.period,
     };
     if let Some(spec) = &a.spec {
-        tsfc::require_spec_plants(&results, &a.designs, &tsfc::load_spec(spec)?)?;
+        tsfc::require_spec_match(&results, &a.designs, &tsfc::load_spec(spec)?)?;
     }
     let (designs, rotors) = tsfc::generate_code(&results, &a.designs, &opts)?;
     let files: Vec<&tsfc::GeneratedFile> = designs.iter().flat_map(|g| &g.files).chain(&rotors).collect();

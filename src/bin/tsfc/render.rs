@@ -746,22 +746,27 @@ pub fn verify(file: &std::path::Path, checks: &[tsfc::results::DesignCheck]) -> 
     let matches: Vec<&tsfc::results::SpecMatch> = checks.iter().filter_map(|c| c.spec_match.as_ref()).collect();
     if let Some(m) = matches.first() {
         let same = matches.iter().filter(|m| m.passed).count();
-        let _ = write!(s, "; {same}/{} designs' plants are {}'s", matches.len(), m.spec);
+        let _ = write!(
+            s,
+            "; {same}/{} designs' plants and settings are {}'s",
+            matches.len(),
+            m.spec
+        );
     }
     s.push('\n');
     s
 }
 
-/// A design's plant against the spec's model (`verify --spec`), or nothing.
+/// A design's plant and settings against the spec's (`verify --spec`), or nothing.
 fn spec_match(m: Option<&tsfc::results::SpecMatch>) -> String {
     let Some(m) = m else { return String::new() };
     if m.passed {
         return format!(
-            "    plant: the one {} builds ({} numbers compared; largest relative difference {:.1e})\n",
+            "    plant and settings: those {} states ({} numbers compared; largest relative difference {:.1e})\n",
             m.spec, m.compared, m.largest_relative_difference
         );
     }
-    let mut s = format!("    plant: DIFFERS from the one {} builds:\n", m.spec);
+    let mut s = format!("    plant and settings: DIFFER from those {} states:\n", m.spec);
     for d in &m.differences {
         let _ = writeln!(s, "      {d}");
     }

@@ -144,8 +144,9 @@ class Results:
     def verify(self, spec: Optional[Spec] = None) -> List[Dict[str, Any]]:
         """Re-verifies every design that claims to be verified from its own matrices,
         independently of how it was produced (``tsfc verify``); each entry's ``passed`` says.
-        With ``spec``, each entry's ``spec_match`` also says whether the file's plant is the
-        one the spec builds (``tsfc verify --spec``): its ``passed`` and ``differences``."""
+        With ``spec``, each entry's ``spec_match`` also says whether the file's plant and
+        settings are those the spec states (``tsfc verify --spec``): its ``passed`` and
+        ``differences``."""
         native_spec = spec._native if spec is not None else None
         return json.loads(native(_tsfc.verify, self._text, self._name, native_spec))
 
@@ -159,7 +160,7 @@ class Results:
     ) -> Dict[str, str]:
         """Embeddable controllers (``tsfc codegen``) for the named verified designs (all
         when empty): file name to file text. The file is re-verified first; with ``spec``, a
-        design whose plant is not the one the spec builds is refused too
+        design whose plant or settings are not those the spec states is refused too
         (``tsfc codegen --spec``, :class:`RefusedError`)."""
         native_spec = spec._native if spec is not None else None
         files = native(
