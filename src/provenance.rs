@@ -28,8 +28,15 @@ pub fn compare(results: &ResultsFile, spec: &Spec) -> Result<Vec<SpecMatch>> {
     let mut shared = Acc::default();
     parameters(results, spec, &mut shared);
     let each = results.designs.iter().map(|d| {
+        let Some(ds) = spec.designs.iter().find(|s| s.name == d.name) else {
+            // the reason the rest differs, so it is listed first
+            let mut acc = Acc::default();
+            acc.differs(missing_design(d, spec));
+            acc.merge(&shared);
+            return acc.into_match(spec);
+        };
         let mut acc = shared.clone();
-        design(d, spec, &models, &mut acc);
+        design(d, ds, spec, &models, &mut acc);
         acc.into_match(spec)
     });
     Ok(each.collect())
@@ -46,6 +53,13 @@ struct Acc {
 impl Acc {
     fn differs(&mut self, what: String) {
         self.found.push(what);
+    }
+
+    /// Adds what `other` compared and found after this one's findings.
+    fn merge(&mut self, other: &Acc) {
+        self.compared += other.compared;
+        self.largest = self.largest.max(other.largest);
+        self.found.extend(other.found.iter().cloned());
     }
 
     /// Compares one number; `scale` is what the difference is relative to.
@@ -154,16 +168,18 @@ fn parameters(results: &ResultsFile, spec: &Spec, acc: &mut Acc) {
     }
 }
 
-/// One design: the spec's design of the same name, its subsystem's model, and the plant.
-fn design(d: &DesignResult, spec: &Spec, models: &[TsModel], acc: &mut Acc) {
-    let Some(ds) = spec.designs.iter().find(|s| s.name == d.name) else {
-        let names: Vec<&str> = spec.designs.iter().map(|s| s.name.as_str()).collect();
-        return acc.differs(format!(
-            "design {} is not in the spec (its designs: {})",
-            d.name,
-            names.join(", ")
-        ));
-    };
+fn missing_design(d: &DesignResult, spec: &Spec) -> String {
+    let names: Vec<&str> = spec.designs.iter().map(|s| s.name.as_str()).collect();
+    format!(
+        "design {} is not in the spec (its designs: {})",
+        d.name,
+        names.join(", ")
+    )
+}
+
+/// One design against the spec's design of the same name: its subsystem, its model (the
+/// plant) and its settings.
+fn design(d: &DesignResult, ds: &DesignSpec, spec: &Spec, models: &[TsModel], acc: &mut Acc) {
     let sub = &spec.subsystems[ds.subsystem].name;
     if *sub != d.subsystem {
         return acc.differs(format!("subsystem is {} in the file, {sub} in the spec", d.subsystem));
@@ -462,6 +478,23 @@ steps = { x = 0.5 }
             d.constraints.as_mut().unwrap().decay_search = None
         });
         names(&unsearched, "decay_search is true in the spec, false in the file");
+    }
+
+    /// Another spec's file: the missing design is the first difference named, before the
+    /// parameters that follow from it, and nothing of its plant is compared.
+    #[test]
+    fn a_design_not_in_the_spec_is_named_first() {
+        let (_, results) = discrete();
+        let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/kothare_mpc.toml");
+        let other = crate::spec::load(&file).unwrap();
+        let m = compare(&results, &other).unwrap().remove(0);
+        assert!(!m.passed);
+        assert_eq!(m.differences[0], "design pdlf is not in the spec (its designs: mpc)");
+        assert!(
+            m.differences[1..].iter().all(|d| d.starts_with("parameter ")),
+            "{:?}",
+            m.differences
+        );
     }
 
     /// Theorem 4's λ and MPC's weights and bounds are the spec's; γ is the run's.
