@@ -15,7 +15,6 @@ import subprocess
 import sys
 
 PROBE = """
-import time
 import numpy as np
 m = np.random.default_rng(0).random((1500, 1500))
 best = min(_time(lambda: m @ m) for _ in range(5))
