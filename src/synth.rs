@@ -173,22 +173,27 @@ impl Attempt {
 
 /// One solve of a condition and the independent verification of its answer.
 pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) -> Result<Attempt> {
-    attempt_taking_claims(model, cond, solver, false).map(|(a, _)| a)
+    attempt_taking_claims(model, cond, solver, false, false).map(|(a, _)| a)
 }
 
 /// [`attempt`]; with `take_claims`, an infeasibility claim of a solver that has a fallback
-/// is kept instead of re-solved by it. Returns whether such a claim decided the attempt.
+/// is kept instead of re-solved by it; with `relax`, a design whose required steps must fit
+/// is solved without its `τ ≤ 1` ([`solve_design`]). Returns whether such a claim decided
+/// the attempt.
 fn attempt_taking_claims(
     model: &TsModel,
     cond: &dyn Condition,
     solver: &dyn SdpSolver,
     take_claims: bool,
+    relax: bool,
 ) -> Result<(Attempt, bool)> {
     crate::linalg::sequential_kernels();
     let built = cond.build(model);
     let take_claims = take_claims && solver.fallback().is_some();
-    let solved = crate::lmi::auto::solve_taking_claims(solver, &built.problem, take_claims)?;
-    let reference_ran = solved.by_fallback();
+    let solved = solve_design(&built, relax, |p| {
+        crate::lmi::auto::solve_taking_claims(solver, p, take_claims)
+    })?;
+    let reference_ran = solved.0.by_fallback();
     let first = attempt_of(model, cond, &built, solved)?;
     // A certified infeasibility claim is a proof: it needs no confirmation or re-solve.
     let certified = first.infeasibility.as_ref().is_some_and(InfeasibilityCheck::certified);
@@ -202,11 +207,13 @@ fn attempt_taking_claims(
                 first.status.as_str(),
                 reference.name()
             );
-            let solved = crate::lmi::auto::Solved {
-                solution: reference.solve(&built.problem)?,
-                by: reference,
-                note: Some(why),
-            };
+            let solved = solve_design(&built, relax, |p| {
+                Ok(crate::lmi::auto::Solved {
+                    solution: reference.solve(p)?,
+                    by: reference,
+                    note: Some(why),
+                })
+            })?;
             attempt_of(model, cond, &built, solved)?
         }
         _ => first,
@@ -214,15 +221,43 @@ fn attempt_taking_claims(
     Ok((attempt, claimed))
 }
 
-/// The certificate of one solve and its independent verification.
+/// Solves a design SDP with `solve`: as built, or, with `relax` and a design whose required
+/// steps must fit, without its `τ ≤ 1` and the answer lifted back onto the SDP as built
+/// ([`ScaleBound`](crate::theorems::ellipsoid::ScaleBound)). Also returns whether the
+/// answer's τ exceeds 1 (the steps do not fit). Only a decay search's probes relax: they
+/// converge on the rate where the SDP with `τ ≤ 1` is feasible or infeasible by a hair.
+/// A design at a given rate keeps its own SDP: there the relaxed SDP gained nothing and
+/// Clarabel's answer of it lost accuracy (`altitude_lag_pdlf_fly`: almost-solved, a vertex
+/// condition violated by 1.8e-10 relative, against solved and verified with `τ ≤ 1`).
+fn solve_design<'a>(
+    built: &crate::theorems::BuiltProblem,
+    relax: bool,
+    solve: impl FnOnce(&crate::lmi::LmiProblem) -> Result<crate::lmi::auto::Solved<'a>>,
+) -> Result<(crate::lmi::auto::Solved<'a>, bool)> {
+    let Some(bound) = built.scale_bound.as_ref().filter(|_| relax) else {
+        return Ok((solve(&built.problem)?, false));
+    };
+    let mut solved = solve(&bound.relaxed(&built.problem))?;
+    let exceeded = bound.lift(&built.problem, &mut solved.solution);
+    Ok((solved, exceeded))
+}
+
+/// The certificate of one solve and its independent verification; `exceeded`: the answer's
+/// τ is above 1, and its lifted dual point is checked as a Farkas certificate.
 fn attempt_of(
     model: &TsModel,
     cond: &dyn Condition,
     built: &crate::theorems::BuiltProblem,
-    solved: crate::lmi::auto::Solved<'_>,
+    (solved, exceeded): (crate::lmi::auto::Solved<'_>, bool),
 ) -> Result<Attempt> {
     let sol = solved.solution;
     let mut notes: Vec<String> = solved.note.into_iter().collect();
+    if exceeded {
+        notes.push(format!(
+            "the required steps do not fit: tau = {:.6e} > 1 (theory.md §10); the dual point, with the multiplier of tau <= 1, is checked as a Farkas certificate",
+            sol.objective
+        ));
+    }
     // A candidate exists unless the solver certified infeasibility; verify it whatever the
     // status said (a verified candidate is a proof; "solved" alone is not).
     let mut cert = None;
@@ -238,10 +273,8 @@ fn attempt_of(
         .as_ref()
         .map(|c| verify(&crate::theorems::claim(model, cond, c), Some(&cond.required(model, c))))
         .transpose()?;
-    let infeasibility = sol
-        .status
-        .claims_infeasible()
-        .then(|| crate::verify::infeasibility::check(&built.problem, &sol));
+    let infeasibility =
+        (sol.status.claims_infeasible() || exceeded).then(|| crate::verify::infeasibility::check(&built.problem, &sol));
     let solution_norm = cert.is_some().then(|| sol.x.iter().map(|v| v * v).sum::<f64>().sqrt());
     let mut att = Attempt {
         solver: solved.by.name().to_string(),
@@ -282,12 +315,12 @@ struct Probe<'a> {
 impl Probe<'_> {
     /// The attempt, and whether a fast infeasibility claim (unconfirmed) decided it.
     fn run(&self, model: &TsModel, t: &TheoremSpec) -> Result<(Attempt, bool)> {
-        attempt_taking_claims(model, condition(t, model).as_ref(), self.solver, self.fast)
+        attempt_taking_claims(model, condition(t, model).as_ref(), self.solver, self.fast, true)
     }
 
     /// The full solver's attempt at `t`, to confirm a fast claim.
     fn confirm(&self, model: &TsModel, t: &TheoremSpec) -> Result<Attempt> {
-        attempt(model, condition(t, model).as_ref(), self.solver)
+        attempt_taking_claims(model, condition(t, model).as_ref(), self.solver, false, true).map(|(a, _)| a)
     }
 }
 

@@ -93,6 +93,29 @@ fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
     assert_eq!(d.settings["alpha"], search.alpha);
 }
 
+/// A decay search's probes are solved without τ ≤ 1 (theory.md §10). Past α* = 3 the required
+/// step does not fit: the input bound gives k ≤ ū/X^½ and the decay k > 1 + α, so
+/// τ = (s(1 + α)/ū)² > 1, and the probe's dual point with the multiplier of τ ≤ 1 is the
+/// Farkas certificate of the failing end, checked on the design's SDP, on both solvers.
+#[test]
+fn the_failing_end_of_a_decay_search_is_proved_by_the_relaxed_answer_on_both_solvers() {
+    let src = format!(
+        "{SCALAR}\n[designs.fast]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = {{ x = 0.5 }}\n"
+    );
+    let s = spec::parse(Path::new("inline.toml"), &src).unwrap();
+    for solver in [&ClarabelSolver::default() as &dyn SdpSolver, &AutoSolver::default()] {
+        let r = synth::run(&s, &[], solver).unwrap();
+        let d = design(&r, "fast");
+        let search = d.constraints.as_ref().unwrap().decay_search.as_ref().unwrap();
+        let end = search.failing_end.as_ref().expect("a checked failing end");
+        assert!(end.certified(), "{}: {end:?}", solver.name());
+        assert!(search.bracket[1] >= 3.0 - 1e-9, "{:?}", search.bracket);
+        // τ at the verified end: the step fits, just
+        let tau = d.constraints.as_ref().unwrap().tau.unwrap();
+        assert!((0.99..=1.0).contains(&tau), "{}: tau = {tau}", solver.name());
+    }
+}
+
 /// The decay search on the default solver (probes take tsfc-ipm's infeasibility claims)
 /// finds the rate the reference solver finds, and a fast path whose claims are all wrong
 /// cannot move it: the confirmation of the bracket's failing end catches the first wrong

@@ -190,6 +190,20 @@ impl LmiProblem {
         self.shared.len() + self.constraints.len()
     }
 
+    /// The problem with constraint `index` (in [`LmiProblem::constraints`] order) left out;
+    /// the variables, the objective and the order of the other constraints are unchanged.
+    pub fn without_constraint(&self, index: usize) -> LmiProblem {
+        let mut out = self.clone();
+        if index < self.shared.len() {
+            let mut shared = self.shared.to_vec();
+            shared.remove(index);
+            out.shared = shared.into();
+        } else {
+            out.constraints.remove(index - self.shared.len());
+        }
+        out
+    }
+
     /// Moves every constraint added so far into the shared part (see [`LmiProblem`]).
     pub fn share_constraints(&mut self) {
         let mut all: Vec<LmiConstraint> = self.shared.to_vec();

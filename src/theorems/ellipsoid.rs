@@ -13,7 +13,7 @@
 //! nothing else bounds the ellipsoid.
 use crate::certificate::Lyapunov;
 use crate::certificate::{Certificate, Definiteness, EllipsoidLimits, RequiredLmi};
-use crate::lmi::{AffineMat, LmiProblem, VarId};
+use crate::lmi::{AffineMat, LmiProblem, SdpSolution, SolverStatus, VarId};
 use crate::model::TsModel;
 use crate::spec::Constraints;
 use faer::Mat;
@@ -102,14 +102,61 @@ pub(crate) struct InputBlock {
     pub gain: AffineMat,
 }
 
+/// The weight of `τ` in the objective (`min τ`).
+const TAU_WEIGHT: f64 = 1.0;
+
+/// The `τ ≤ 1` of a design whose required steps must fit ([`StepObjective::ScaleRequired`]).
+/// A decay search's probes solve the design's SDP without it ([`ScaleBound::relaxed`]): near
+/// the fastest decay the SDP with it is feasible or infeasible by a hair, where
+/// interior-point solvers stall (`attitude_fly`'s decay search: tsfc-ipm and then Clarabel,
+/// 191 iterations, both without an answer), while the SDP without it stays strictly
+/// feasible. The answer then says whether the steps fit, and a dual point of the relaxed SDP
+/// whose bound on τ exceeds 1 is, with the multiplier of `τ ≤ 1` added, a Farkas certificate
+/// of the design's SDP ([`ScaleBound::lift`], theory.md §10).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ScaleBound {
+    /// Its place in the design SDP's constraints.
+    pub index: usize,
+    /// τ.
+    pub tau: VarId,
+}
+
+impl ScaleBound {
+    /// The design SDP without `τ ≤ 1`.
+    pub fn relaxed(&self, full: &LmiProblem) -> LmiProblem {
+        full.without_constraint(self.index)
+    }
+
+    /// Makes a solution of [`ScaleBound::relaxed`] one of `full`: its dual point gets the
+    /// multiplier of `τ ≤ 1`, 0 (a dual point of the relaxed SDP is one of the full SDP), or,
+    /// when the answer has `τ > 1`, τ's objective weight. Then `Σ_k ⟨F_k, Z⟩` loses τ's
+    /// objective coefficient and the constant gains it: `A* Z ≈ 0` and `Σ ⟨F_0, Z⟩ = 1 − d`
+    /// for the relaxed dual objective `d`, a Farkas certificate when `d > 1`, for the checker
+    /// to judge. Returns whether the answer has `τ > 1` (the steps do not fit).
+    pub fn lift(&self, full: &LmiProblem, sol: &mut SdpSolution) -> bool {
+        let converged = matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        let finite = sol.x.len() == full.n_scalars() && sol.x.iter().all(|v| v.is_finite());
+        let exceeded = converged && finite && full.value(self.tau, &sol.x)[(0, 0)] > 1.0;
+        let multiplier = if exceeded { TAU_WEIGHT } else { 0.0 };
+        match &mut sol.dual {
+            Some(z) if z.len() + 1 == full.n_constraints() => {
+                z.insert(self.index, Mat::from_fn(1, 1, |_, _| multiplier));
+            }
+            _ => sol.dual = None,
+        }
+        exceeded
+    }
+}
+
 /// Adds the ellipsoid's constraints and objective for the ellipsoids `{e' S⁻¹ e ≤ 1}`, one
-/// per shape S (X; or every Q_i), and the input blocks; returns the LMIs added and `τ`.
+/// per shape S (X; or every Q_i), and the input blocks; returns the LMIs added, `τ` and, when
+/// the required steps must fit, their `τ ≤ 1`.
 pub(crate) fn add(
     p: &mut LmiProblem,
     shapes: &[AffineMat],
     blocks: &[InputBlock],
     e: &EllipsoidDesign,
-) -> (usize, VarId) {
+) -> (usize, VarId, Option<ScaleBound>) {
     let n = shapes[0].rows();
     let mut lmis = 0;
     for (si, se) in shapes.iter().enumerate() {
@@ -157,12 +204,17 @@ pub(crate) fn add(
         );
         lmis += 1;
     }
+    let mut bound = None;
     if e.objective == StepObjective::ScaleRequired {
+        bound = Some(ScaleBound {
+            index: p.n_constraints(),
+            tau,
+        });
         p.require_psd("tau <= 1", scalar(1.0).minus(&te));
         lmis += 1;
     }
-    p.minimize_scalar(tau, 1.0);
-    (lmis, tau)
+    p.minimize_scalar(tau, TAU_WEIGHT);
+    (lmis, tau, bound)
 }
 
 /// The ellipsoid's conditions rebuilt from a certificate (the theorem's own cross-check):
@@ -215,4 +267,73 @@ pub(crate) fn required(limits: &EllipsoidLimits, cert: &Certificate) -> Vec<Requ
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lmi::SdpSolver;
+    use crate::lmi::clarabel::ClarabelSolver;
+    use crate::lmi::dual;
+
+    /// `min τ` with `[τ, 1; 1, x] ⪰ 0` (τ ≥ 1/x), `x ≤ x_max` and `τ ≤ 1`: the relaxed
+    /// optimum is τ = 1/x_max. Returns the full problem and its scale bound.
+    fn steps_within(x_max: f64) -> (LmiProblem, ScaleBound) {
+        let mut p = LmiProblem::new();
+        let x = p.scalar("x");
+        let tau = p.scalar("tau");
+        let (xe, te) = (p.var(x), p.var(tau));
+        let one = scalar(1.0);
+        p.require_psd(
+            "step",
+            AffineMat::block(&[vec![te.clone(), one.clone()], vec![one, xe.clone()]]),
+        );
+        p.require_psd("x <= x_max", scalar(x_max).minus(&xe));
+        let bound = ScaleBound {
+            index: p.n_constraints(),
+            tau,
+        };
+        p.require_psd("tau <= 1", scalar(1.0).minus(&te));
+        p.minimize_scalar(tau, TAU_WEIGHT);
+        (p, bound)
+    }
+
+    #[test]
+    fn an_answer_with_tau_above_one_lifts_to_a_farkas_certificate_and_a_corrupted_one_does_not() {
+        let (full, bound) = steps_within(0.5);
+        let relaxed = bound.relaxed(&full);
+        assert_eq!(relaxed.n_constraints() + 1, full.n_constraints());
+        let mut sol = ClarabelSolver::default().solve(&relaxed).unwrap();
+        assert_eq!(sol.status, SolverStatus::Solved);
+        assert!((sol.objective - 2.0).abs() < 1e-6, "tau* = {}", sol.objective);
+        let relaxed_dual = sol.dual.clone().unwrap();
+        assert!(bound.lift(&full, &mut sol), "tau = 2 > 1: the steps do not fit");
+        let z = sol.dual.clone().unwrap();
+        assert_eq!(z[bound.index][(0, 0)], TAU_WEIGHT);
+        // Σ ⟨F_0, Z'⟩ = 1 − d = −1 with A* Z' ≈ 0: infeasible far beyond MIN_RADIUS
+        let proof = dual::infeasibility(&full, &z).unwrap();
+        assert!((proof.value + 1.0).abs() < 1e-6, "value {}", proof.value);
+        assert!(proof.proves(), "radius {}", proof.radius());
+        // Corrupted: no multiplier on τ ≤ 1 (A* Z' = c ≠ 0), or the dual point scaled so that
+        // its bound on τ is below 1 (Σ ⟨F_0, Z'⟩ > 0): neither proves anything.
+        let mut no_multiplier = z.clone();
+        no_multiplier[bound.index][(0, 0)] = 0.0;
+        assert!(!dual::infeasibility(&full, &no_multiplier).unwrap().proves());
+        let mut weak: Vec<Mat<f64>> = relaxed_dual.iter().map(|m| m * faer::Scale(0.4)).collect();
+        weak.insert(bound.index, Mat::from_fn(1, 1, |_, _| TAU_WEIGHT));
+        assert!(!dual::infeasibility(&full, &weak).unwrap().proves());
+    }
+
+    #[test]
+    fn an_answer_with_tau_at_most_one_is_one_of_the_full_sdp() {
+        let (full, bound) = steps_within(2.0);
+        let mut sol = ClarabelSolver::default().solve(&bound.relaxed(&full)).unwrap();
+        assert!((sol.objective - 0.5).abs() < 1e-6, "tau* = {}", sol.objective);
+        assert!(!bound.lift(&full, &mut sol), "tau = 1/2: the steps fit");
+        let z = sol.dual.unwrap();
+        assert_eq!((z.len(), z[bound.index][(0, 0)]), (full.n_constraints(), 0.0));
+        // the relaxed dual point, with a zero multiplier, bounds τ on the full SDP
+        let lb = dual::lower_bound(&full, &z).unwrap().within(10.0);
+        assert!((lb - 0.5).abs() < 1e-6, "bound {lb}");
+    }
 }

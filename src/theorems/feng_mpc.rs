@@ -320,6 +320,7 @@ impl Condition for FengMpc {
             vars,
             lmis,
             pairs_dropped,
+            scale_bound: None,
         }
     }
 

@@ -70,6 +70,7 @@ impl Condition for KlugPdlf {
         let ys: Vec<_> = (0..r).map(|j| p.full(&format!("Y{}", j + 1), m, n)).collect();
         let margin = ellipsoid::margin(model, self.ellipsoid.as_ref());
         let eye2 = Mat::<f64>::identity(2 * n, 2 * n) * faer::Scale(margin);
+        let mut scale_bound = None;
         let (mut lmis, objective) = match &self.ellipsoid {
             None => {
                 let t = p.scalar("t");
@@ -100,7 +101,8 @@ impl Condition for KlugPdlf {
                         });
                     }
                 }
-                let (added, tau) = ellipsoid::add(&mut p, &shapes, &blocks, e);
+                let (added, tau, bound) = ellipsoid::add(&mut p, &shapes, &blocks, e);
+                scale_bound = bound;
                 (added, ("tau", tau))
             }
         };
@@ -138,6 +140,7 @@ impl Condition for KlugPdlf {
             vars,
             lmis,
             pairs_dropped: pairs_dropped_per_q * q_count,
+            scale_bound,
         }
     }
 

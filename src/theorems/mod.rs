@@ -35,6 +35,8 @@ pub struct BuiltProblem {
     pub lmis: usize,
     /// Pair conditions left out because every rule has the same B (theory.md §4).
     pub pairs_dropped: usize,
+    /// The `τ ≤ 1` the problem is solved without, for a design whose required steps must fit.
+    pub scale_bound: Option<ellipsoid::ScaleBound>,
 }
 
 impl BuiltProblem {

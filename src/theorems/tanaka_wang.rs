@@ -45,6 +45,7 @@ pub(crate) fn build_base(
     let xe = p.var(x);
     let margin = ellipsoid::margin(model, ellipsoid);
     let eye = Mat::<f64>::identity(n, n) * faer::Scale(margin);
+    let mut scale_bound = None;
     let (mut lmis, objective) = match ellipsoid {
         None => {
             let t = p.scalar("t");
@@ -63,7 +64,8 @@ pub(crate) fn build_base(
                     gain: p.var(*v),
                 })
                 .collect();
-            let (added, tau) = ellipsoid::add(&mut p, std::slice::from_ref(&xe), &blocks, e);
+            let (added, tau, bound) = ellipsoid::add(&mut p, std::slice::from_ref(&xe), &blocks, e);
+            scale_bound = bound;
             (added, ("tau", tau))
         }
     };
@@ -92,6 +94,7 @@ pub(crate) fn build_base(
         vars,
         lmis,
         pairs_dropped,
+        scale_bound,
     }
 }
 
