@@ -176,8 +176,8 @@ pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) ->
     attempt_taking_claims(model, cond, solver, false, false).map(|(a, _)| a)
 }
 
-/// [`attempt`]; with `take_claims`, an infeasibility claim of a solver that has a fallback
-/// is kept instead of re-solved by it; with `relax`, a design whose required steps must fit
+/// [`attempt`]; with `take_claims`, an infeasibility claim of a solver that has a fallback,
+/// or its stop without an answer, is kept instead of re-solved by it; with `relax`, a design whose required steps must fit
 /// is solved without its `τ ≤ 1` ([`solve_design`]). Returns whether such a claim decided
 /// the attempt.
 fn attempt_taking_claims(
@@ -197,7 +197,8 @@ fn attempt_taking_claims(
     let first = attempt_of(model, cond, &built, solved)?;
     // A certified infeasibility claim is a proof: it needs no confirmation or re-solve.
     let certified = first.infeasibility.as_ref().is_some_and(InfeasibilityCheck::certified);
-    let claimed = take_claims && !reference_ran && first.status.claims_infeasible() && !certified;
+    let unconfirmed = first.status.claims_infeasible() || first.status.is_unanswered();
+    let claimed = take_claims && !reference_ran && unconfirmed && !certified;
     // A converged answer that did not verify: the reference solver gets its own try.
     let attempt = match solver.fallback() {
         Some(reference) if !first.verified() && !reference_ran && !claimed && !certified => {
@@ -303,10 +304,14 @@ fn attempt_of(
 /// default solver each failing probe ran tsfc-ipm to its infeasibility claim and then
 /// Clarabel for the verdict (`attitude_fly`: 14 solves, 1.42 s; 0.59 s with tsfc-ipm
 /// alone; a claim whose Farkas certificate checks is now kept without Clarabel, theory.md
-/// §13). With `fast`, a probe takes the fast path's infeasibility claim and everything
-/// else (a verified answer, a failure) is decided as by [`attempt`]; the bracket's failing
-/// end, when a claim decided it, is confirmed by the full solver before it is reported, and
-/// if the confirmation contradicts the claim the search runs again without `fast`.
+/// §13). With `fast`, a probe takes the fast path's infeasibility claim, or its stop
+/// without an answer, as failing, and everything else (a verified answer, an answer that
+/// did not verify) is decided as by [`attempt`]; the bracket's failing end, when such a
+/// claim or stop decided it, is confirmed by the full solver before it is reported, and if
+/// the confirmation contradicts it the search runs again without `fast`. Why the stops:
+/// near λ = 0 `attitude_fastest`'s SDP has solutions only of norm 1e8 and more, tsfc-ipm
+/// breaks down on the infeasible probes, and Clarabel took 0.5–0.9 s on each of two to
+/// claim their infeasibility (7 iterations); only the one at the failing end is needed.
 struct Probe<'a> {
     solver: &'a dyn SdpSolver,
     fast: bool,

@@ -86,8 +86,8 @@ pub fn solve_or_fall_back<'a>(solver: &'a dyn SdpSolver, problem: &LmiProblem) -
 }
 
 /// [`solve_or_fall_back`], except that with `take_claims` any infeasibility claim of
-/// `solver` is kept instead of re-solved (a caller that confirms it later: a decay search's
-/// probes).
+/// `solver`, and any stop without an answer, is kept instead of re-solved (a caller that
+/// confirms it later: a decay search's probes, which count it as failing).
 pub fn solve_taking_claims<'a>(
     solver: &'a dyn SdpSolver,
     problem: &LmiProblem,
@@ -96,6 +96,7 @@ pub fn solve_taking_claims<'a>(
     let first = solver.solve(problem);
     let kept = |s: &SdpSolution| {
         matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+            || (take_claims && s.status.is_unanswered())
             || (s.status.claims_infeasible() && (take_claims || certified_infeasible(problem, s)))
     };
     let converged = matches!(&first, Ok(s) if kept(s));

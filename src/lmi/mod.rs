@@ -303,6 +303,17 @@ impl SolverStatus {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
         )
     }
+    /// The solver stopped without an answer or a claim (out of iterations or time, a
+    /// numerical breakdown, no progress).
+    pub fn is_unanswered(&self) -> bool {
+        matches!(
+            self,
+            SolverStatus::MaxIterations
+                | SolverStatus::MaxTime
+                | SolverStatus::NumericalError
+                | SolverStatus::InsufficientProgress
+        )
+    }
     /// The JSON string.
     pub fn as_str(&self) -> &'static str {
         match self {

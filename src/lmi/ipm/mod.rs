@@ -314,10 +314,14 @@ impl InteriorPointSolver {
         } else {
             dot(&c, &run.y)
         };
-        let converged = matches!(run.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        // A run that stopped without an answer proposes its dual point too: its primal point
+        // may still verify (every answer is checked whatever the status), and the checker
+        // judges the bound the dual point gives.
+        let proposes =
+            matches!(run.status, SolverStatus::Solved | SolverStatus::AlmostSolved) || run.status.is_unanswered();
         let dual = match &run.farkas {
             Some(z) => Some(dual::in_problem_scaling(&blocks, z)),
-            None => (self.propose_dual && converged)
+            None => (self.propose_dual && proposes)
                 .then(|| dual::proposed(&blocks, problem.n_scalars(), &duals))
                 .flatten(),
         };
