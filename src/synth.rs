@@ -177,9 +177,9 @@ pub fn attempt(model: &TsModel, cond: &dyn Condition, solver: &dyn SdpSolver) ->
 }
 
 /// [`attempt`]; with `take_claims`, an infeasibility claim of a solver that has a fallback,
-/// or its stop without an answer, is kept instead of re-solved by it; with `relax`, a design whose required steps must fit
-/// is solved without its `τ ≤ 1` ([`solve_design`]). Returns whether such a claim decided
-/// the attempt.
+/// or its stop without an answer, is kept instead of re-solved by it; with `relax`, a
+/// design whose required steps must fit is solved without its `τ ≤ 1` ([`solve_design`]).
+/// Returns whether such a claim or stop decided the attempt.
 fn attempt_taking_claims(
     model: &TsModel,
     cond: &dyn Condition,
@@ -834,7 +834,7 @@ fn verdict(att: &Attempt) -> Verdict {
         Verdict::Feasible
     } else if att.infeasibility.as_ref().is_some_and(InfeasibilityCheck::certified) {
         Verdict::Infeasible
-    } else if matches!(att.status, SolverStatus::Solved | SolverStatus::AlmostSolved) {
+    } else if att.status.is_converged() {
         Verdict::NotVerified
     } else {
         Verdict::Inconclusive

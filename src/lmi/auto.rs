@@ -7,7 +7,7 @@
 use super::clarabel::ClarabelSolver;
 use super::dual::certified_infeasible;
 use super::ipm::InteriorPointSolver;
-use super::{Factorization, LmiProblem, SdpSolution, SdpSolver, SolverStatus};
+use super::{Factorization, LmiProblem, SdpSolution, SdpSolver};
 
 /// tsfc-ipm, falling back to Clarabel ([`solve_or_fall_back`]).
 #[derive(Debug, Clone)]
@@ -95,7 +95,7 @@ pub fn solve_taking_claims<'a>(
 ) -> crate::Result<Solved<'a>> {
     let first = solver.solve(problem);
     let kept = |s: &SdpSolution| {
-        matches!(s.status, SolverStatus::Solved | SolverStatus::AlmostSolved)
+        s.status.is_converged()
             || (take_claims && s.status.is_unanswered())
             || (s.status.claims_infeasible() && (take_claims || certified_infeasible(problem, s)))
     };
@@ -123,6 +123,7 @@ pub fn solve_taking_claims<'a>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::lmi::SolverStatus;
 
     #[test]
     fn a_fast_path_that_stops_early_falls_back_to_the_reference() {

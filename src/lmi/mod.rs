@@ -303,6 +303,11 @@ impl SolverStatus {
             SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
         )
     }
+    /// The solver converged to an answer (solved, or to reduced accuracy): a candidate to
+    /// verify, not a proof.
+    pub fn is_converged(&self) -> bool {
+        matches!(self, SolverStatus::Solved | SolverStatus::AlmostSolved)
+    }
     /// The solver stopped without an answer or a claim (out of iterations or time, a
     /// numerical breakdown, no progress).
     pub fn is_unanswered(&self) -> bool {

@@ -13,7 +13,7 @@
 //! nothing else bounds the ellipsoid.
 use crate::certificate::Lyapunov;
 use crate::certificate::{Certificate, Definiteness, EllipsoidLimits, RequiredLmi};
-use crate::lmi::{AffineMat, LmiProblem, SdpSolution, SolverStatus, VarId};
+use crate::lmi::{AffineMat, LmiProblem, SdpSolution, VarId};
 use crate::model::TsModel;
 use crate::spec::Constraints;
 use faer::Mat;
@@ -134,7 +134,7 @@ impl ScaleBound {
     /// for the relaxed dual objective `d`, a Farkas certificate when `d > 1`, for the checker
     /// to judge. Returns whether the answer has `τ > 1` (the steps do not fit).
     pub fn lift(&self, full: &LmiProblem, sol: &mut SdpSolution) -> bool {
-        let converged = matches!(sol.status, SolverStatus::Solved | SolverStatus::AlmostSolved);
+        let converged = sol.status.is_converged();
         let finite = sol.x.len() == full.n_scalars() && sol.x.iter().all(|v| v.is_finite());
         let exceeded = converged && finite && full.value(self.tau, &sol.x)[(0, 0)] > 1.0;
         let multiplier = if exceeded { TAU_WEIGHT } else { 0.0 };
@@ -273,6 +273,7 @@ pub(crate) fn required(limits: &EllipsoidLimits, cert: &Certificate) -> Vec<Requ
 mod tests {
     use super::*;
     use crate::lmi::SdpSolver;
+    use crate::lmi::SolverStatus;
     use crate::lmi::clarabel::ClarabelSolver;
     use crate::lmi::dual;
 

@@ -317,8 +317,7 @@ impl InteriorPointSolver {
         // A run that stopped without an answer proposes its dual point too: its primal point
         // may still verify (every answer is checked whatever the status), and the checker
         // judges the bound the dual point gives.
-        let proposes =
-            matches!(run.status, SolverStatus::Solved | SolverStatus::AlmostSolved) || run.status.is_unanswered();
+        let proposes = run.status.is_converged() || run.status.is_unanswered();
         let dual = match &run.farkas {
             Some(z) => Some(dual::in_problem_scaling(&blocks, z)),
             None => (self.propose_dual && proposes)
@@ -884,16 +883,15 @@ impl SdpSolver for WarmStarted {
         let saved = state.saved.take();
         let shared = Some(state.shared_blocks(problem));
         let (mut sol, mut next) = self.solver.solve_with(problem, saved.as_ref(), shared);
-        let converged = |s: SolverStatus| matches!(s, SolverStatus::Solved | SolverStatus::AlmostSolved);
         let mut answered_warm = saved.is_some();
-        if !converged(sol.status) && saved.is_some() {
+        if !sol.status.is_converged() && saved.is_some() {
             let spent = sol.iterations;
             (sol, next) = self.solver.solve_with(problem, None, shared);
             sol.iterations += spent;
             answered_warm = false;
         }
         state.answered_warm = answered_warm;
-        state.saved = if converged(sol.status) { next } else { None };
+        state.saved = if sol.status.is_converged() { next } else { None };
         Ok(sol)
     }
 }
@@ -1054,11 +1052,7 @@ mod tests {
             })
             .into();
         for r in &runs {
-            assert!(
-                matches!(r.status, SolverStatus::Solved | SolverStatus::AlmostSolved),
-                "{:?}",
-                r.status
-            );
+            assert!(r.status.is_converged(), "{:?}", r.status);
             assert!(
                 (r.y[1] - 0.04).abs() < 1e-6 && (r.y[0] - 25.0).abs() < 1e-3,
                 "{:?}",
