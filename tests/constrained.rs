@@ -46,14 +46,20 @@ A = [["z"]]
 B = [[1]]
 "#;
 
+/// The scalar plant's design `fast`: the largest decay rate with |u| ≤ 2 on E and the step
+/// x = 0.5 required in E (α* = 3, below).
+fn fast_search() -> String {
+    format!(
+        "{SCALAR}\n[designs.fast]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = {{ x = 0.5 }}\n"
+    )
+}
+
 /// On the scalar plant, with `|u| ≤ ū = 2` on E and the step s = 0.5 required in E
 /// (X ≥ s²): the decay condition of the rule a = 1 is `2(1 + α)X − 2kX < 0`, so k > 1 + α,
 /// and the input bound is `k² X ≤ ū²`, so k ≤ ū/s = 4 at the smallest X: α* = ū/s − 1 = 3.
 #[test]
 fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
-    let src = format!(
-        "{SCALAR}\n[designs.fast]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = {{ x = 0.5 }}\n"
-    );
+    let src = fast_search();
     let r = run(&src);
     let d = design(&r, "fast");
     assert_eq!(d.verdict, Verdict::Feasible);
@@ -99,9 +105,7 @@ fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
 /// Farkas certificate of the failing end, checked on the design's SDP, on both solvers.
 #[test]
 fn the_failing_end_of_a_decay_search_is_proved_by_the_relaxed_answer_on_both_solvers() {
-    let src = format!(
-        "{SCALAR}\n[designs.fast]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = {{ x = 0.5 }}\n"
-    );
+    let src = fast_search();
     let s = spec::parse(Path::new("inline.toml"), &src).unwrap();
     for solver in [&ClarabelSolver::default() as &dyn SdpSolver, &AutoSolver::default()] {
         let r = synth::run(&s, &[], solver).unwrap();
@@ -122,9 +126,7 @@ fn the_failing_end_of_a_decay_search_is_proved_by_the_relaxed_answer_on_both_sol
 /// claim it reports, and the search runs again on the full solver.
 #[test]
 fn fast_probes_of_the_decay_search_do_not_change_its_answer() {
-    let src = format!(
-        "{SCALAR}\n[designs.fast]\nsubsystem = \"s\"\ntheorem = \"tanaka-wang\"\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = {{ x = 0.5 }}\n"
-    );
+    let src = fast_search();
     let s = spec::parse(Path::new("inline.toml"), &src).unwrap();
     let search = |solver: &dyn SdpSolver| {
         let r = synth::run(&s, &[], solver).unwrap();
