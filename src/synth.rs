@@ -194,7 +194,11 @@ fn attempt_taking_claims(
         crate::lmi::auto::solve_taking_claims(solver, p, take_claims)
     })?;
     let reference_ran = solved.0.by_fallback();
-    let first = attempt_of(model, cond, &built, solved)?;
+    let stop_check = stopped_certificate(&built, &solved.0.solution, take_claims);
+    let mut first = attempt_of(model, cond, &built, solved)?;
+    if !first.verified() && first.infeasibility.is_none() {
+        first.infeasibility = stop_check;
+    }
     // A certified infeasibility claim is a proof: it needs no confirmation or re-solve.
     let certified = first.infeasibility.as_ref().is_some_and(InfeasibilityCheck::certified);
     let unconfirmed = first.status.claims_infeasible() || first.status.is_unanswered();
@@ -220,6 +224,23 @@ fn attempt_taking_claims(
         _ => first,
     };
     Ok((attempt, claimed))
+}
+
+/// The check of a probe's stop without an answer as an infeasibility certificate, when it
+/// certifies: the dual point it proposes, `Z ⪰ 0`, gives `‖x‖ ≥ ⟨−F_0, Z⟩ / ‖A* Z‖` for every
+/// solution (theory.md §13), whatever the solver claimed. Used when the stop's primal point
+/// does not verify: the probe's failing end is then proved and needs no confirmation. Why:
+/// `attitude_fastest`'s failing end (λ = 0.0029) broke tsfc-ipm down after 15 iterations,
+/// and its confirmation ran tsfc-ipm again and then Clarabel (0.45 s, a certificate of
+/// radius 8.2e6); the stop's own dual point gives 4.7e7.
+fn stopped_certificate(
+    built: &crate::theorems::BuiltProblem,
+    sol: &crate::lmi::SdpSolution,
+    take_claims: bool,
+) -> Option<InfeasibilityCheck> {
+    let stopped = take_claims && sol.status.is_unanswered() && sol.dual.is_some();
+    let check = stopped.then(|| crate::verify::infeasibility::check(&built.problem, sol))?;
+    check.certified().then_some(check)
 }
 
 /// Solves a design SDP with `solve`: as built, or, with `relax` and a design whose required
@@ -307,7 +328,8 @@ fn attempt_of(
 /// §13). With `fast`, a probe takes the fast path's infeasibility claim, or its stop
 /// without an answer, as failing, and everything else (a verified answer, an answer that
 /// did not verify) is decided as by [`attempt`]; the bracket's failing end, when such a
-/// claim or stop decided it, is confirmed by the full solver before it is reported, and if
+/// claim or stop decided it and its dual point does not check as a certificate
+/// ([`stopped_certificate`]), is confirmed by the full solver before it is reported, and if
 /// the confirmation contradicts it the search runs again without `fast`. Why the stops:
 /// near λ = 0 `attitude_fastest`'s SDP has solutions only of norm 1e8 and more, tsfc-ipm
 /// breaks down on the infeasible probes, and Clarabel took 0.5–0.9 s on each of two to

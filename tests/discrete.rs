@@ -144,6 +144,65 @@ fn lambda_bisection_brackets_rho_squared_and_is_monotone() {
     );
 }
 
+/// What [`StopsWithItsDual`] does with the reference solver's Farkas certificate.
+#[derive(Clone, Copy, Debug)]
+enum StopDual {
+    Kept,
+    Negated,
+    Dropped,
+}
+
+/// A fast path that turns each infeasibility claim of Clarabel into a breakdown
+/// (`numerical-error`), proposing Clarabel's certificate as its dual point (kept, negated or
+/// dropped); Clarabel is its fallback.
+struct StopsWithItsDual(StopDual, ClarabelSolver);
+
+impl SdpSolver for StopsWithItsDual {
+    fn name(&self) -> &str {
+        "stops-with-its-dual"
+    }
+    fn factorization(&self) -> tsfc::lmi::Factorization {
+        tsfc::lmi::Factorization::DenseSchur
+    }
+    fn solve(&self, p: &tsfc::lmi::LmiProblem) -> tsfc::Result<tsfc::lmi::SdpSolution> {
+        let mut sol = self.1.solve(p)?;
+        if sol.status.claims_infeasible() {
+            sol.status = SolverStatus::NumericalError;
+            sol.dual = match self.0 {
+                StopDual::Kept => sol.dual,
+                StopDual::Negated => sol.dual.map(|z| z.into_iter().map(|m| -m).collect()),
+                StopDual::Dropped => None,
+            };
+        }
+        Ok(sol)
+    }
+    fn fallback(&self) -> Option<&dyn SdpSolver> {
+        Some(&self.1)
+    }
+}
+
+/// A probe that stops without an answer but proposes a dual point that checks as a Farkas
+/// certificate has a proved failing end: the search needs no confirmation solve. A dual point
+/// that does not check (negated, or none) leaves the end to the confirmation, one solve more.
+/// Every variant finds the reference solver's bracket, with a certified failing end.
+#[test]
+fn a_stopped_probe_whose_dual_point_checks_needs_no_confirmation() {
+    let s = spec::parse(Path::new("inline.toml"), &rotating_plant(0.7)).unwrap();
+    let search = |solver: &dyn SdpSolver| {
+        let r = synth::run(&s, &[], solver).unwrap();
+        let decay = r.designs[0].decay.clone().unwrap();
+        let end = decay.search_failing_end.clone().expect("a checked failing end");
+        assert!(end.certified(), "{}: {end:?}", solver.name());
+        (decay.search_bracket.unwrap(), decay.search_solves.unwrap())
+    };
+    let (bracket, solves) = search(&ClarabelSolver::default());
+    for (dual, extra) in [(StopDual::Kept, 0), (StopDual::Negated, 1), (StopDual::Dropped, 1)] {
+        let (b, n) = search(&StopsWithItsDual(dual, ClarabelSolver::default()));
+        assert_eq!(b, bracket, "{dual:?}");
+        assert_eq!(n, solves + extra, "{dual:?}: solves");
+    }
+}
+
 /// Discrete LQR by Riccati iteration (reference for the MPC tests).
 fn dlqr(a: &Mat<f64>, b: &Mat<f64>, q: &Mat<f64>, r: &Mat<f64>) -> (Mat<f64>, Mat<f64>) {
     let mut p = q.clone();
