@@ -7,7 +7,8 @@ fingerprint is the host's, not tsfc's. Not part of CI; needs numpy (the peer ven
     /tmp/peer/bin/python benches/peer/fingerprint.py
 
 Prints the best of five runs of a 1500 x 1500 matrix product on one and two BLAS threads
-(GFLOP/s) and of a 200 MB copy (GB/s). The thread count is set before numpy loads, so each
+(GFLOP/s), of 20,000 products of 24 x 24 matrices (microseconds each) and of a 200 MB copy
+(GB/s). The thread count is set before numpy loads, so each
 count runs in its own process.
 """
 import os
@@ -29,6 +30,20 @@ best = min(_time(lambda: np.copyto(b, a)) for _ in range(5))
 print(f"{2 * a.nbytes / best / 1e9:.1f}")
 """
 
+# Small kernels: the "2026-12-24 (7)" slow host matched the quiet one on the large product
+# (18 GFLOP/s) yet ran the online MPC step 2x slower, so the large product alone does not
+# tell the two apart. 24 x 24 is the online step's largest block; the time per product is
+# mostly the core's speed on short loops and numpy's call overhead.
+SMALL = """
+import numpy as np
+m = np.random.default_rng(0).random((24, 24))
+def loop():
+    for _ in range(20000):
+        m @ m
+best = min(_time(loop) for _ in range(5))
+print(f"{best / 20000 * 1e6:.2f}")
+"""
+
 TIMER = """
 import time
 def _time(f):
@@ -47,9 +62,10 @@ def run(code, threads):
 
 def main():
     one, two, copy = run(PROBE, 1), run(PROBE, 2), run(COPY, 1)
+    small = run(SMALL, 1)
     load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     print(f"matrix product 1500^2: {one} GFLOP/s on 1 thread, {two} on 2; "
-          f"copy 200 MB: {copy} GB/s; load average: {load}")
+          f"24^2 product: {small} us; copy 200 MB: {copy} GB/s; load average: {load}")
 
 
 if __name__ == "__main__":
