@@ -3,7 +3,7 @@
 //! decay searches also on the default solver); the constrained designs next to unconstrained
 //! ones; the online MPC step; and the raw Clarabel solve of random Tanaka–Wang SDPs with 4 and
 //! 8 vertices (6 states, 3 inputs, distinct B so all pair LMIs are present), with both KKT
-//! factorizations. Run: `cargo bench --bench synth`.
+//! factorizations; building a design's SDP alone. Run: `cargo bench --bench synth`.
 use criterion::{Criterion, criterion_group, criterion_main};
 use faer::Mat;
 use rand::rngs::StdRng;
@@ -272,8 +272,23 @@ fn offline_solvers(c: &mut Criterion) {
     g.finish();
 }
 
+/// Building the SDP of a design (no solve): every probe of a decay search builds its own.
+fn sdp_builds(c: &mut Criterion) {
+    let spec = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let models = synth::models(&spec).unwrap();
+    let mut g = c.benchmark_group("synth/build");
+    for name in ["attitude_pdlf", "attitude_fly", "attitude_pdlf_fly", "attitude_mpc"] {
+        let d = spec.designs.iter().find(|d| d.name == name).unwrap();
+        let m = &models[d.subsystem];
+        let cond = tsfc::theorems::condition(&d.theorem, m);
+        g.bench_function(name, |b| b.iter(|| black_box(cond.build(m))));
+    }
+    g.finish();
+}
+
 criterion_group!(
     benches,
+    sdp_builds,
     whole_spec,
     quad_designs,
     decay_searches,

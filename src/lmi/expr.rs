@@ -1,7 +1,6 @@
 //! Affine matrix expressions `F(x) = F0 + Σ_k x_k F_k` over the scalars of an LMI problem.
 use crate::linalg::{asymmetry, max_abs};
 use faer::{Mat, MatRef};
-use std::collections::BTreeMap;
 
 /// A matrix affine in the problem's scalars: `F0 + Σ_k x_k F_k`, with the nonzero `F_k` only.
 ///
@@ -203,9 +202,17 @@ impl AffineMat {
         let heights: Vec<usize> = rows.iter().map(|r| r[0].rows()).collect();
         let widths: Vec<usize> = rows[0].iter().map(|b| b.cols()).collect();
         let (h, w) = (heights.iter().sum(), widths.iter().sum());
-        let mut constant = Mat::zeros(h, w);
-        // the sub-blocks are disjoint: a scalar's places are copied, never summed
-        let mut placed: BTreeMap<usize, Mat<f64>> = BTreeMap::new();
+        let mut keys: Vec<usize> = rows.iter().flatten().flat_map(|b| b.keys.iter().copied()).collect();
+        keys.sort_unstable();
+        keys.dedup();
+        let mut out = AffineMat {
+            constant: Mat::zeros(h, w),
+            data: vec![0.0; keys.len() * h * w],
+            keys,
+        };
+        // the sub-blocks are disjoint: a scalar's places are copied, never summed, straight
+        // into the shared buffer (a full-size matrix per scalar, then appended, made the
+        // builds of the PDLF probes a tenth of `attitude_fastest`'s run)
         let mut r0 = 0;
         for (bi, row) in rows.iter().enumerate() {
             assert_eq!(row.len(), widths.len(), "block: ragged block rows");
@@ -216,21 +223,38 @@ impl AffineMat {
                     (heights[bi], widths[bj]),
                     "block: size mismatch at ({bi},{bj})"
                 );
-                let (r, c) = (blk.rows(), blk.cols());
-                constant.as_mut().submatrix_mut(r0, c0, r, c).copy_from(&blk.constant);
-                for (k, m) in blk.terms() {
-                    let big = placed.entry(k).or_insert_with(|| Mat::zeros(h, w));
-                    big.as_mut().submatrix_mut(r0, c0, r, c).copy_from(m);
-                }
+                out.place(blk, r0, c0);
                 c0 += widths[bj];
             }
             r0 += heights[bi];
         }
-        let mut out = AffineMat::constant(constant);
-        for (k, m) in placed {
-            out.add_term(k, m.as_ref());
-        }
         out
+    }
+
+    /// Copies `blk`'s constant and coefficients into `self` at row `r0`, column `c0`; every
+    /// scalar of `blk` must be one of `self`'s.
+    fn place(&mut self, blk: &AffineMat, r0: usize, c0: usize) {
+        let (r, c) = (blk.rows(), blk.cols());
+        self.constant
+            .as_mut()
+            .submatrix_mut(r0, c0, r, c)
+            .copy_from(&blk.constant);
+        let (h, size, sub) = (self.rows(), self.size(), r * c);
+        if sub == 0 {
+            return;
+        }
+        for (i, k) in blk.keys.iter().enumerate() {
+            let slot = self
+                .keys
+                .binary_search(k)
+                .expect("block: a sub-block's scalar is listed");
+            let to = &mut self.data[slot * size..(slot + 1) * size];
+            let from = &blk.data[i * sub..(i + 1) * sub];
+            for (j, col) in from.chunks_exact(r).enumerate() {
+                let at = (c0 + j) * h + r0;
+                to[at..at + r].copy_from_slice(col);
+            }
+        }
     }
 
     /// Evaluates at a solution vector (used only by tests: verification rebuilds matrices
@@ -294,6 +318,36 @@ mod tests {
         let blk = AffineMat::block(&[vec![p.var(s), one.clone()], vec![one, p.var(s).scale_by(2.0)]]);
         let v = blk.eval(&[3.0]);
         assert_eq!((v[(0, 0)], v[(0, 1)], v[(1, 0)], v[(1, 1)]), (3.0, 1.0, 1.0, 6.0));
+    }
+
+    /// A block matrix of sub-blocks of unequal sizes, with scalars shared between some of
+    /// them and absent from others, evaluates to the sub-blocks' values in their places.
+    #[test]
+    fn block_of_unequal_blocks_with_shared_scalars_evaluates_in_place() {
+        let mut p = LmiProblem::new();
+        let a = p.symmetric("A", 2);
+        let b = p.full("B", 2, 3);
+        let t = p.scalar("t");
+        let c3 = AffineMat::constant(Mat::from_fn(3, 3, |i, j| (i * 3 + j) as f64));
+        let blocks = vec![
+            vec![p.var(a), p.var(b).plus(&p.var(b).scale_by(0.5))],
+            vec![p.var(b).t(), c3.plus(&p.var(t).times_identity(3))],
+        ];
+        let big = AffineMat::block(&blocks);
+        let vals: Vec<f64> = (0..p.n_scalars()).map(|k| 0.3 + 1.7 * k as f64).collect();
+        let got = big.eval(&vals);
+        let (mut r0, mut want) = (0, Mat::<f64>::zeros(5, 5));
+        for row in &blocks {
+            let mut c0 = 0;
+            for blk in row {
+                want.as_mut()
+                    .submatrix_mut(r0, c0, blk.rows(), blk.cols())
+                    .copy_from(blk.eval(&vals));
+                c0 += blk.cols();
+            }
+            r0 += row[0].rows();
+        }
+        assert!((&got - &want).norm_max() == 0.0, "{got:?} against {want:?}");
     }
 
     /// The shared buffer keeps each coefficient with its scalar: sums of expressions with
