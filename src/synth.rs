@@ -162,6 +162,10 @@ pub struct Attempt {
     pub solution_norm: Option<f64>,
     /// Notes for the user (statuses, retries).
     pub notes: Vec<String>,
+    /// τ of a decay-search probe's relaxed SDP (no `τ ≤ 1`; its required steps fit at the
+    /// scale `1/√τ`), when that solve converged: a decay search interpolates the rate at
+    /// which τ reaches 1 from it ([`Itp`]).
+    pub relaxed_tau: Option<f64>,
 }
 
 impl Attempt {
@@ -255,13 +259,24 @@ fn solve_design<'a>(
     built: &crate::theorems::BuiltProblem,
     relax: bool,
     solve: impl FnOnce(&crate::lmi::LmiProblem) -> Result<crate::lmi::auto::Solved<'a>>,
-) -> Result<(crate::lmi::auto::Solved<'a>, bool)> {
+) -> Result<(crate::lmi::auto::Solved<'a>, Relaxed)> {
     let Some(bound) = built.scale_bound.as_ref().filter(|_| relax) else {
-        return Ok((solve(&built.problem)?, false));
+        return Ok((solve(&built.problem)?, Relaxed::default()));
     };
     let mut solved = solve(&bound.relaxed(&built.problem))?;
+    let sol = &solved.solution;
+    let finite = sol.x.len() == built.problem.n_scalars() && sol.x.iter().all(|v| v.is_finite());
+    let tau = (sol.status.is_converged() && finite).then(|| built.problem.value(bound.tau, &sol.x)[(0, 0)]);
     let exceeded = bound.lift(&built.problem, &mut solved.solution);
-    Ok((solved, exceeded))
+    Ok((solved, Relaxed { exceeded, tau }))
+}
+
+/// What [`solve_design`] learned from a relaxed solve: whether its τ exceeds 1 (the steps do
+/// not fit), and τ itself when the solve converged.
+#[derive(Debug, Clone, Copy, Default)]
+struct Relaxed {
+    exceeded: bool,
+    tau: Option<f64>,
 }
 
 /// The certificate of one solve and its independent verification; `exceeded`: the answer's
@@ -270,7 +285,7 @@ fn attempt_of(
     model: &TsModel,
     cond: &dyn Condition,
     built: &crate::theorems::BuiltProblem,
-    (solved, exceeded): (crate::lmi::auto::Solved<'_>, bool),
+    (solved, Relaxed { exceeded, tau }): (crate::lmi::auto::Solved<'_>, Relaxed),
 ) -> Result<Attempt> {
     let sol = solved.solution;
     let mut notes: Vec<String> = solved.note.into_iter().collect();
@@ -314,6 +329,7 @@ fn attempt_of(
         optimality: None,
         solution_norm,
         notes,
+        relaxed_tau: tau.filter(|t| t.is_finite() && *t > 0.0),
     };
     if att.verified() {
         att.optimality = crate::verify::optimality::bound(&built.problem, &sol);
@@ -419,20 +435,22 @@ fn lambda_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<F
         fail_check: None,
         best,
         solves,
+        fail_tau: None,
     };
     bisect(
         model,
         probe,
         &|l| with_lambda(t, l),
         ends,
-        &|ok, fail| ok - fail <= 1e-3,
+        (&|ok, fail| ok - fail <= 1e-3, 0.5e-3),
         40,
     )
 }
 
 /// A bisection's state: the verified end and its attempt, the failing end (either may be
 /// the larger rate), whether an unconfirmed fast claim decided it and the check of its
-/// infeasibility claim, the solves so far.
+/// infeasibility claim, the solves so far, and the ends' relaxed τ where their probes
+/// gave one ([`Attempt::relaxed_tau`]).
 struct Ends {
     ok: f64,
     fail: f64,
@@ -440,25 +458,94 @@ struct Ends {
     fail_check: Option<InfeasibilityCheck>,
     best: Attempt,
     solves: usize,
+    fail_tau: Option<f64>,
 }
 
-/// Bisects until `close(ok, fail)` or `max_solves`, then confirms a claimed failing end
-/// (see [`Probe`]); `at` is the theorem spec at a rate.
+impl Ends {
+    /// The relaxed τ of a failing probe, when it shows that the steps do not fit (τ > 1).
+    fn failing_tau(a: &Attempt) -> Option<f64> {
+        a.relaxed_tau.filter(|t| *t > 1.0)
+    }
+}
+
+/// The next rate of a bisection, by the ITP method (Oliveira and Takahashi 2021:
+/// interpolate, truncate, project). Why: a constrained design's decay search whose required
+/// steps must fit has, at every probe that converged, τ(rate), monotone in the rate, and the
+/// fastest rate is where τ reaches 1 (theory.md §10). Bisection ignores those values and
+/// took 11 probes from `attitude_fly`'s bracket [1, 4] to 0.1 %. ITP steps toward the root
+/// of ln τ interpolated between the ends (regula falsi), truncated toward the midpoint by
+/// `κ₁ w²` so that both ends move, and projected into a shrinking interval around the
+/// midpoint so that it never needs more than one probe more than bisection to reach the
+/// tolerance `2ε`. Without both ends' τ it takes the midpoint.
+struct Itp {
+    eps: f64,
+    kappa1: f64,
+    n_max: f64,
+    step: f64,
+}
+
+impl Itp {
+    /// ITP from the bracket `(ok, fail)` to a bracket of width `2 eps` (κ₂ = 2, n₀ = 1).
+    fn new(ok: f64, fail: f64, eps: f64) -> Itp {
+        let w0 = (fail - ok).abs();
+        let n_half = (w0 / (2.0 * eps)).log2().ceil().max(0.0);
+        Itp {
+            eps,
+            kappa1: 0.2 / w0,
+            n_max: n_half + 1.0,
+            step: 0.0,
+        }
+    }
+
+    /// The next probe strictly between `ok` and `fail`, with their relaxed τ when known
+    /// (τ ≤ 1 at `ok`, τ > 1 at `fail`).
+    fn next(&mut self, (ok, ok_tau): (f64, Option<f64>), (fail, fail_tau): (f64, Option<f64>)) -> f64 {
+        let w = fail - ok;
+        let half = ok + 0.5 * w;
+        let radius = (self.eps * 2f64.powf(self.n_max - self.step) - 0.5 * w.abs()).max(0.0);
+        self.step += 1.0;
+        let (Some(ya), Some(yb)) = (ok_tau.map(|t| t.ln().min(0.0)), fail_tau.map(f64::ln)) else {
+            return half;
+        };
+        if !(ya.is_finite() && yb.is_finite() && yb > ya) {
+            return half;
+        }
+        let falsi = ok + w * (-ya / (yb - ya));
+        let sigma = (half - falsi).signum();
+        let delta = self.kappa1 * w * w;
+        let truncated = if delta <= (half - falsi).abs() {
+            falsi + sigma * delta
+        } else {
+            half
+        };
+        if (truncated - half).abs() <= radius {
+            truncated
+        } else {
+            half - sigma * radius
+        }
+    }
+}
+
+/// Bisects (by [`Itp`], to half-width `eps`) until `close(ok, fail)` or `max_solves`, then
+/// confirms a claimed failing end (see [`Probe`]); `at` is the theorem spec at a rate.
+/// `close` must hold once `|ok − fail| ≤ 2 eps`.
 fn bisect(
     model: &TsModel,
     probe: &Probe,
     at: &dyn Fn(f64) -> TheoremSpec,
     mut e: Ends,
-    close: &dyn Fn(f64, f64) -> bool,
+    (close, eps): (&dyn Fn(f64, f64) -> bool, f64),
     max_solves: usize,
 ) -> Result<Found> {
+    let mut itp = Itp::new(e.ok, e.fail, eps);
     while !close(e.ok, e.fail) && e.solves < max_solves {
-        let mid = 0.5 * (e.ok + e.fail);
+        let mid = itp.next((e.ok, e.best.relaxed_tau), (e.fail, e.fail_tau));
         let (a, claimed) = probe.run(model, &at(mid))?;
         e.solves += 1;
         if a.verified() {
             (e.ok, e.best) = (mid, a);
         } else {
+            e.fail_tau = Ends::failing_tau(&a);
             (e.fail, e.fail_claimed, e.fail_check) = (mid, claimed, a.infeasibility);
         }
     }
@@ -680,14 +767,15 @@ fn alpha_search(
     Ok((with_alpha(t, found.rate), Some((found.best, search))))
 }
 
-/// Grows the bracket from α = 1, then bisects to 0.1 % of the rate. α = 0 is solved only
+/// Grows the bracket from α = 1, then bisects to 0.1 % of the rate (steered by the probes'
+/// relaxed τ, [`Itp`]). α = 0 is solved only
 /// when α = 1 fails (feasibility is monotone, so a verified α = 1 makes it unnecessary), by
 /// the full solver: it is the design's verdict when it fails too.
 fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Found> {
     let run = |a: f64| probe.run(model, &with_alpha(t, a));
     let (first, first_claimed) = run(1.0)?;
     let mut solves = 1;
-    let (mut lo, mut hi, mut best, hi_claimed, hi_check);
+    let (mut lo, mut hi, mut best, hi_claimed, hi_check, hi_tau);
     if first.verified() {
         (lo, hi, best) = (1.0, 4.0, first);
         loop {
@@ -696,6 +784,7 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
             if !a.verified() || hi >= 1e6 || solves >= 60 {
                 hi_claimed = claimed && !a.verified();
                 let failed = !a.verified();
+                hi_tau = Ends::failing_tau(&a).filter(|_| failed);
                 hi_check = a.infeasibility.filter(|_| failed);
                 break;
             }
@@ -708,6 +797,7 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
         if !best.verified() {
             return Ok(Found::verdict(best, 0.0, solves));
         }
+        hi_tau = Ends::failing_tau(&first);
         (lo, hi, hi_claimed, hi_check) = (0.0, 1.0, first_claimed, first.infeasibility);
     }
     let ends = Ends {
@@ -717,13 +807,16 @@ fn alpha_bisection(model: &TsModel, t: &TheoremSpec, probe: &Probe) -> Result<Fo
         fail_check: hi_check,
         best,
         solves,
+        fail_tau: hi_tau,
     };
+    // 2 eps = 0.1 % of the verified end, a lower bound of the failing one: `close` then holds
+    let eps = 0.5e-3 * lo.max(1e-3);
     bisect(
         model,
         probe,
         &|a| with_alpha(t, a),
         ends,
-        &|ok, fail| fail - ok <= 1e-3 * fail,
+        (&|ok, fail| fail - ok <= 1e-3 * fail, eps),
         60,
     )
 }
@@ -1039,5 +1132,79 @@ pub(crate) fn lambda_of(t: &TheoremSpec, period: Option<f64>) -> f64 {
             decay: Decay::Alpha(a), ..
         } => (-2.0 * a * period.unwrap_or(0.0)).exp(),
         _ => 1.0,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Itp;
+
+    /// Probes of [`Itp`] from the bracket `(ok, fail)` until it is `2 eps` wide, on the
+    /// monotone `ln_tau` (≤ 0: the rate verifies), with τ given to it or not; returns the
+    /// probes and the final bracket.
+    fn search(ok: f64, fail: f64, eps: f64, ln_tau: impl Fn(f64) -> f64, values: bool) -> (usize, f64, f64) {
+        let (mut ok, mut fail) = (ok, fail);
+        let tau = |r: f64| values.then(|| ln_tau(r).exp());
+        let (mut ok_tau, mut fail_tau) = (tau(ok), tau(fail));
+        let mut itp = Itp::new(ok, fail, eps);
+        let mut probes = 0;
+        // (with room for the round-off of a width of exactly 2 eps)
+        while (fail - ok).abs() > 2.0 * eps * (1.0 + 1e-12) {
+            let r = itp.next((ok, ok_tau), (fail, fail_tau));
+            assert!((r - ok) * (fail - r) > 0.0, "probe {r} outside ({ok}, {fail})");
+            probes += 1;
+            if ln_tau(r) <= 0.0 {
+                (ok, ok_tau) = (r, tau(r));
+            } else {
+                (fail, fail_tau) = (r, tau(r));
+            }
+            assert!(probes <= 100, "no convergence");
+        }
+        (probes, ok, fail)
+    }
+
+    /// Bisection's probe count for the same bracket and width.
+    fn bisection(ok: f64, fail: f64, eps: f64) -> usize {
+        ((fail - ok).abs() / (2.0 * eps)).log2().ceil() as usize
+    }
+
+    #[test]
+    fn without_values_it_is_bisection() {
+        let ln_tau = |a: f64| a - 2.3;
+        let (probes, ok, fail) = search(1.0, 4.0, 1e-3, ln_tau, false);
+        assert_eq!(probes, bisection(1.0, 4.0, 1e-3));
+        assert!(ok <= 2.3 && 2.3 < fail, "[{ok}, {fail}]");
+        assert_eq!(Itp::new(1.0, 4.0, 1e-3).next((1.0, Some(0.5)), (4.0, None)), 2.5);
+    }
+
+    /// τ(α) smooth and monotone (the scalar plant's `τ = (s(1 + α)/ū)²` with its root at 3,
+    /// and a rate that decreases toward its fail end, as λ does): about half the probes.
+    #[test]
+    fn on_smooth_values_it_needs_about_half_the_probes_of_bisection() {
+        let scalar = |a: f64| 2.0 * ((0.5 * (1.0 + a)) / 2.0f64).ln();
+        let (probes, ok, fail) = search(1.0, 4.0, 1e-3, scalar, true);
+        assert!(probes <= 6, "{probes} probes against {}", bisection(1.0, 4.0, 1e-3));
+        assert!(ok <= 3.0 && 3.0 < fail, "[{ok}, {fail}]");
+        let falling = |l: f64| 3.0 * (0.37 - l);
+        let (probes, ok, fail) = search(1.0, 0.0, 5e-4, falling, true);
+        assert!(probes <= 6, "{probes} probes against {}", bisection(1.0, 0.0, 5e-4));
+        assert!(fail < 0.37 && 0.37 <= ok, "[{fail}, {ok}]");
+    }
+
+    /// Values that mislead the interpolation (a jump next to an end, a flat stretch): never
+    /// more than one probe beyond bisection (the projection of ITP), and the root bracketed.
+    #[test]
+    fn on_misleading_values_it_needs_at_most_one_probe_more_than_bisection() {
+        let jump_late = |a: f64| if a < 3.999 { -1e-9 } else { 30.0 };
+        let jump_early = |a: f64| if a < 1.001 { -30.0 } else { 1e-9 };
+        let flat = |a: f64| (a - 2.0f64).powi(3);
+        let steep = |a: f64| 1e6 * (a - 3.5) * (a - 3.5f64).abs();
+        let cases: [(f64, &dyn Fn(f64) -> f64); 4] =
+            [(3.999, &jump_late), (1.001, &jump_early), (2.0, &flat), (3.5, &steep)];
+        for (root, ln_tau) in cases {
+            let (probes, ok, fail) = search(1.0, 4.0, 1e-3, ln_tau, true);
+            assert!(probes <= bisection(1.0, 4.0, 1e-3) + 1, "root {root}: {probes} probes");
+            assert!(ok <= root && root <= fail, "root {root}: [{ok}, {fail}]");
+        }
     }
 }

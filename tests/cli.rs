@@ -48,9 +48,10 @@ fn synth_quad_writes_results_and_exits_0() {
             r"lambda 0\.00\d\d verified, no solution of its SDP at lambda 0\.00\d\d with \|x\| < [0-9.]+e\d+ \(Farkas certificate checked\)(, but the verified solution at 0\.00\d\d has \|x\| = [0-9.]+e\d+: not a bound on the rate|; the verified solution at 0\.00\d\d has \|x\| = [0-9.]+e\d+)",
         ).unwrap())
         // attitude_fly's failing end: solved without tau <= 1, its tau > 1 and dual point prove
-        // it (theory.md §10); with tau <= 1 in the SDP both solvers stalled there
+        // it (theory.md §10); with tau <= 1 in the SDP both solvers stalled there. The probes'
+        // tau steers the search: 6 solves where bisection took 13.
         .stdout(predicate::str::is_match(
-            r"largest verified decay rate 2\.4253 \(13 solves; no solution of its SDP at alpha 2\.4268 with \|x\| < [0-9.]+e\d+ \(Farkas certificate checked\); the verified solution at 2\.4253 has \|x\| = [0-9.]+e\d+\)",
+            r"largest verified decay rate 2\.42\d\d \([5-8] solves; no solution of its SDP at alpha 2\.42\d\d with \|x\| < [0-9.]+e\d+ \(Farkas certificate checked\); the verified solution at 2\.42\d\d has \|x\| = [0-9.]+e\d+\)",
         ).unwrap())
         .stdout(predicate::str::contains("smallest feasible").not())
         // every verified design says how close its objective is to the optimum of its SDP

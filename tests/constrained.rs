@@ -74,6 +74,8 @@ fn the_largest_decay_rate_under_an_input_bound_is_the_hand_computed_one() {
         "the infeasible end {:?}",
         search.bracket
     );
+    // τ(α) steers the search (ITP): bisection from [1, 4] to 0.1 % takes 13 solves
+    assert!(search.solves <= 8, "{} solves", search.solves);
     // The failing end is past α* = 3, where the conditions have no solution: the solver's
     // Farkas certificate proves it, checked by tsfc (theory.md §13).
     let end = search

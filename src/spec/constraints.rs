@@ -60,7 +60,7 @@ pub struct Constraints {
     pub steps: Vec<(usize, String, f64)>,
     /// The state whose certified step is maximized.
     pub maximize_step: Option<(usize, String)>,
-    /// Search the largest verified decay rate by bisection.
+    /// Search the largest verified decay rate (bisection steered by the probes' τ).
     pub decay_search: bool,
 }
 
