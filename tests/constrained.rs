@@ -271,6 +271,11 @@ fn ill_posed_constraints_are_spec_errors() {
         e.contains("designs.d.decay_search") && e.contains("needs input_bounds"),
         "{e}"
     );
+    // without a required step the rate is unbounded but for the strictness margin
+    let e = spec_error(&with(
+        "decay_search = true\nbox = true\ninput_bounds = [[-2, 2]]\nmaximize_step = \"x\"",
+    ));
+    assert!(e.contains("designs.d.decay_search") && e.contains("needs steps"), "{e}");
     let e = spec_error(&with("input_bounds = [[-2, 2]]"));
     assert!(e.contains("needs steps") && e.contains("maximize_step"), "{e}");
     let e = spec_error(&with("feedforward = [1]"));
@@ -284,6 +289,11 @@ fn ill_posed_constraints_are_spec_errors() {
     );
     let e = spec_error(&with("steps = { x = -1 }"));
     assert!(e.contains("designs.d.steps.x"), "{e}");
+    let e = spec_error(&with("input_bounds = [[-2, 2]]\nsteps = { x = 1e-200 }"));
+    assert!(
+        e.contains("designs.d.steps.x") && e.contains("below the magnitude"),
+        "{e}"
+    );
     let e = spec_error(&with(
         "alpha = 1\ndecay_search = true\ninput_bounds = [[-2, 2]]\nsteps = { x = 0.1 }",
     ));

@@ -453,14 +453,24 @@ fn levels(
         let label = format!(
             "input {} in [{}, {}] around {} ({})",
             inp.inputs[l.input],
-            l.lo,
-            l.hi,
+            spec_number(l.lo),
+            spec_number(l.hi),
             six_decimals(l.feedforward),
             l.source
         );
         out.push((label, level, LevelMethod::InputLimit));
     }
     out
+}
+
+/// A number the spec gave (a bound, a step), as written when it reads well that way, and in
+/// exponent form when it is tiny: `{}` of 1e-200 prints 200 digits.
+pub fn spec_number(v: f64) -> String {
+    if v != 0.0 && v.abs() < 1e-4 {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 /// A label's number to six decimals without trailing zeros (a feedforward such as m g is

@@ -179,3 +179,13 @@ fn label_numbers_have_six_decimals_at_most() {
     assert_eq!(six_decimals(0.0), "0");
     assert_eq!(six_decimals(-2.5), "-2.5");
 }
+
+#[test]
+fn spec_numbers_read_as_written_and_tiny_ones_in_exponent_form() {
+    assert_eq!(spec_number(0.35), "0.35");
+    assert_eq!(spec_number(-0.04), "-0.04");
+    assert_eq!(spec_number(10.0), "10");
+    assert_eq!(spec_number(0.0), "0");
+    assert_eq!(spec_number(1e-200), "1e-200");
+    assert_eq!(spec_number(-2.5e-5), "-2.5e-5");
+}

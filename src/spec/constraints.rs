@@ -183,7 +183,16 @@ impl Ctx<'_> {
             for (name, v) in s.get_ref() {
                 let k = format!("{key}.steps.{name}");
                 let idx = self.state_index(&k, v.span(), name, &states)?;
-                steps.push((idx, name.clone(), self.positive(&k, v, params, "a required step")?));
+                let size = self.positive(&k, v, params, "a required step")?;
+                // its square sets the ellipsoid's scale and the strictness margin (theory.md §10)
+                if size < 1.0 / crate::limits::MAX_MAGNITUDE {
+                    return Err(self.err(
+                        &k,
+                        Some(v.span()),
+                        format!("a required step of {size:e} is below the magnitude tsfc can compute with (1e-15: its square, the ellipsoid's size, would lose the data's digits); rescale the units"),
+                    ));
+                }
+                steps.push((idx, name.clone(), size));
             }
         }
         let maximize_step = match &rd.maximize_step {
@@ -221,6 +230,13 @@ impl Ctx<'_> {
                     format!("{key}.decay_search"),
                     span,
                     "decay_search needs input_bounds: without an input bound every decay rate is feasible at growing gains (theory.md §10)",
+                ));
+            }
+            if c.steps.is_empty() {
+                return Err(self.err(
+                    format!("{key}.decay_search"),
+                    span,
+                    "decay_search needs steps = { state = size, ... }: without a required error the ellipsoid shrinks as the rate grows, so the bounds hold at any rate and the search ends where the strictness margin stops it, with a step of almost nothing (theory.md §10)",
                 ));
             }
         }

@@ -228,8 +228,8 @@ fn constraints(c: &tsfc::results::ConstraintsInfo, optimality: Option<&Optimalit
             format!(
                 "{} in [{}, {}] around {}",
                 b.input,
-                b.bounds[0],
-                b.bounds[1],
+                tsfc::region::spec_number(b.bounds[0]),
+                tsfc::region::spec_number(b.bounds[1]),
                 tsfc::region::six_decimals(b.feedforward)
             )
         })
@@ -239,7 +239,11 @@ fn constraints(c: &tsfc::results::ConstraintsInfo, optimality: Option<&Optimalit
         parts.push(format!("ellipsoid inside the premise box on {}", f.join(", ")));
     }
     if !c.steps.is_empty() {
-        let st: Vec<String> = c.steps.iter().map(|s| format!("{} = {}", s.state, s.size)).collect();
+        let st: Vec<String> = c
+            .steps
+            .iter()
+            .map(|s| format!("{} = {}", s.state, tsfc::region::spec_number(s.size)))
+            .collect();
         parts.push(format!("required steps {}", st.join(", ")));
     }
     let scale = c.tau.filter(|t| *t > 0.0).map(|t| 1.0 / t.sqrt());
