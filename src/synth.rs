@@ -501,7 +501,7 @@ impl Itp {
     /// (τ ≤ 1 at `ok`, τ > 1 at `fail`).
     fn next(&mut self, (ok, ok_tau): (f64, Option<f64>), (fail, fail_tau): (f64, Option<f64>)) -> f64 {
         let w = fail - ok;
-        let half = ok + 0.5 * w;
+        let half = 0.5 * (ok + fail); // bisection's midpoint, to the bit
         let radius = (self.eps * 2f64.powf(self.n_max - self.step) - 0.5 * w.abs()).max(0.0);
         self.step += 1.0;
         let (Some(ya), Some(yb)) = (ok_tau.map(|t| t.ln().min(0.0)), fail_tau.map(f64::ln)) else {
@@ -1175,6 +1175,13 @@ mod tests {
         assert_eq!(probes, bisection(1.0, 4.0, 1e-3));
         assert!(ok <= 2.3 && 2.3 < fail, "[{ok}, {fail}]");
         assert_eq!(Itp::new(1.0, 4.0, 1e-3).next((1.0, Some(0.5)), (4.0, None)), 2.5);
+        // the midpoint as bisection computed it, to the bit (here `ok + (fail - ok) / 2`
+        // differs in the last bit)
+        let (ok, fail) = (0.40309273233720366, 3.3897349477489307);
+        assert_eq!(
+            Itp::new(ok, fail, 1e-3).next((ok, None), (fail, None)).to_bits(),
+            (0.5 * (ok + fail)).to_bits()
+        );
     }
 
     /// τ(α) smooth and monotone (the scalar plant's `τ = (s(1 + α)/ū)²` with its root at 3,
