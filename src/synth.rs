@@ -164,7 +164,7 @@ pub struct Attempt {
     pub notes: Vec<String>,
     /// τ of a decay-search probe's relaxed SDP (no `τ ≤ 1`; its required steps fit at the
     /// scale `1/√τ`), when that solve converged: a decay search interpolates the rate at
-    /// which τ reaches 1 from it ([`Itp`]).
+    /// which τ reaches 1 from it.
     pub relaxed_tau: Option<f64>,
 }
 
