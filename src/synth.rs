@@ -249,8 +249,8 @@ fn stopped_certificate(
 
 /// Solves a design SDP with `solve`: as built, or, with `relax` and a design whose required
 /// steps must fit, without its `τ ≤ 1` and the answer lifted back onto the SDP as built
-/// ([`ScaleBound`](crate::theorems::ellipsoid::ScaleBound)). Also returns whether the
-/// answer's τ exceeds 1 (the steps do not fit). Only a decay search's probes relax: they
+/// ([`ScaleBound`](crate::theorems::ellipsoid::ScaleBound)). Also returns the relaxed
+/// answer's τ when it converged (above 1: the steps do not fit). Only a decay search's probes relax: they
 /// converge on the rate where the SDP with `τ ≤ 1` is feasible or infeasible by a hair.
 /// A design at a given rate keeps its own SDP: there the relaxed SDP gained nothing and
 /// Clarabel's answer of it lost accuracy (`altitude_lag_pdlf_fly`: almost-solved, a vertex
@@ -259,34 +259,24 @@ fn solve_design<'a>(
     built: &crate::theorems::BuiltProblem,
     relax: bool,
     solve: impl FnOnce(&crate::lmi::LmiProblem) -> Result<crate::lmi::auto::Solved<'a>>,
-) -> Result<(crate::lmi::auto::Solved<'a>, Relaxed)> {
+) -> Result<(crate::lmi::auto::Solved<'a>, Option<f64>)> {
     let Some(bound) = built.scale_bound.as_ref().filter(|_| relax) else {
-        return Ok((solve(&built.problem)?, Relaxed::default()));
+        return Ok((solve(&built.problem)?, None));
     };
     let mut solved = solve(&bound.relaxed(&built.problem))?;
-    let sol = &solved.solution;
-    let finite = sol.x.len() == built.problem.n_scalars() && sol.x.iter().all(|v| v.is_finite());
-    let tau = (sol.status.is_converged() && finite).then(|| built.problem.value(bound.tau, &sol.x)[(0, 0)]);
-    let exceeded = bound.lift(&built.problem, &mut solved.solution);
-    Ok((solved, Relaxed { exceeded, tau }))
+    let tau = bound.lift(&built.problem, &mut solved.solution);
+    Ok((solved, tau))
 }
 
-/// What [`solve_design`] learned from a relaxed solve: whether its τ exceeds 1 (the steps do
-/// not fit), and τ itself when the solve converged.
-#[derive(Debug, Clone, Copy, Default)]
-struct Relaxed {
-    exceeded: bool,
-    tau: Option<f64>,
-}
-
-/// The certificate of one solve and its independent verification; `exceeded`: the answer's
-/// τ is above 1, and its lifted dual point is checked as a Farkas certificate.
+/// The certificate of one solve and its independent verification; `tau`: the relaxed
+/// answer's τ, and above 1 its lifted dual point is checked as a Farkas certificate.
 fn attempt_of(
     model: &TsModel,
     cond: &dyn Condition,
     built: &crate::theorems::BuiltProblem,
-    (solved, Relaxed { exceeded, tau }): (crate::lmi::auto::Solved<'_>, Relaxed),
+    (solved, tau): (crate::lmi::auto::Solved<'_>, Option<f64>),
 ) -> Result<Attempt> {
+    let exceeded = tau.is_some_and(|t| t > 1.0);
     let sol = solved.solution;
     let mut notes: Vec<String> = solved.note.into_iter().collect();
     if exceeded {

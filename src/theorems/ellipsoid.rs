@@ -132,11 +132,13 @@ impl ScaleBound {
     /// when the answer has `τ > 1`, τ's objective weight. Then `Σ_k ⟨F_k, Z⟩` loses τ's
     /// objective coefficient and the constant gains it: `A* Z ≈ 0` and `Σ ⟨F_0, Z⟩ = 1 − d`
     /// for the relaxed dual objective `d`, a Farkas certificate when `d > 1`, for the checker
-    /// to judge. Returns whether the answer has `τ > 1` (the steps do not fit).
-    pub fn lift(&self, full: &LmiProblem, sol: &mut SdpSolution) -> bool {
+    /// to judge. Returns the answer's τ when it converged to a finite point (`τ > 1`: the
+    /// steps do not fit).
+    pub fn lift(&self, full: &LmiProblem, sol: &mut SdpSolution) -> Option<f64> {
         let converged = sol.status.is_converged();
         let finite = sol.x.len() == full.n_scalars() && sol.x.iter().all(|v| v.is_finite());
-        let exceeded = converged && finite && full.value(self.tau, &sol.x)[(0, 0)] > 1.0;
+        let tau = (converged && finite).then(|| full.value(self.tau, &sol.x)[(0, 0)]);
+        let exceeded = tau.is_some_and(|t| t > 1.0);
         let multiplier = if exceeded { TAU_WEIGHT } else { 0.0 };
         match &mut sol.dual {
             Some(z) if z.len() + 1 == full.n_constraints() => {
@@ -144,7 +146,7 @@ impl ScaleBound {
             }
             _ => sol.dual = None,
         }
-        exceeded
+        tau
     }
 }
 
@@ -308,7 +310,10 @@ mod tests {
         assert_eq!(sol.status, SolverStatus::Solved);
         assert!((sol.objective - 2.0).abs() < 1e-6, "tau* = {}", sol.objective);
         let relaxed_dual = sol.dual.clone().unwrap();
-        assert!(bound.lift(&full, &mut sol), "tau = 2 > 1: the steps do not fit");
+        assert!(
+            bound.lift(&full, &mut sol).is_some_and(|t| t > 1.0),
+            "tau = 2 > 1: the steps do not fit"
+        );
         let z = sol.dual.clone().unwrap();
         assert_eq!(z[bound.index][(0, 0)], TAU_WEIGHT);
         // Σ ⟨F_0, Z'⟩ = 1 − d = −1 with A* Z' ≈ 0: infeasible far beyond MIN_RADIUS
@@ -330,7 +335,10 @@ mod tests {
         let (full, bound) = steps_within(2.0);
         let mut sol = ClarabelSolver::default().solve(&bound.relaxed(&full)).unwrap();
         assert!((sol.objective - 0.5).abs() < 1e-6, "tau* = {}", sol.objective);
-        assert!(!bound.lift(&full, &mut sol), "tau = 1/2: the steps fit");
+        assert!(
+            bound.lift(&full, &mut sol).is_some_and(|t| t <= 1.0),
+            "tau = 1/2: the steps fit"
+        );
         let z = sol.dual.unwrap();
         assert_eq!((z.len(), z[bound.index][(0, 0)]), (full.n_constraints(), 0.0));
         // the relaxed dual point, with a zero multiplier, bounds τ on the full SDP
