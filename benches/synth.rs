@@ -120,9 +120,18 @@ fn constrained_designs(c: &mut Criterion) {
                 g.bench_function(format!("{name}/{kind}/{sname}"), |b| {
                     b.iter(|| black_box(synth::attempt(m, cond.as_ref(), solver).unwrap()))
                 });
-                // the solve alone: the SDP built and solved, not verified
+                // the solve alone: the SDP built (tied when rules have twins, as synth
+                // solves it; theory.md §1) and solved, not verified
                 g.bench_function(format!("{name}/{kind}/{sname}/solve"), |b| {
-                    b.iter(|| black_box(solver.solve(&cond.build(m).problem).unwrap()))
+                    b.iter(|| {
+                        let built = cond.build(m);
+                        let tied = built.problem.tied(&built.twin_ties(&m.first_twin()));
+                        black_box(
+                            solver
+                                .solve(tied.as_ref().map_or(&built.problem, |t| &t.problem))
+                                .unwrap(),
+                        )
+                    })
                 });
             }
         }

@@ -148,6 +148,8 @@ pub struct Attempt {
     pub lmis: usize,
     /// Pair conditions dropped for a common B.
     pub pairs_dropped: usize,
+    /// The smaller SDP the solver ran, when twin rules shared their variables.
+    pub tied: Option<TiedSdp>,
     /// The certificate read from the solution, if it exists.
     pub cert: Option<Certificate>,
     /// The independent re-check of it.
@@ -193,13 +195,16 @@ fn attempt_taking_claims(
 ) -> Result<(Attempt, bool)> {
     crate::linalg::sequential_kernels();
     let built = cond.build(model);
+    let ties = built.twin_ties(&model.first_twin());
     let take_claims = take_claims && solver.fallback().is_some();
     let solved = solve_design(&built, relax, |p| {
-        crate::lmi::auto::solve_taking_claims(solver, p, take_claims)
+        solve_tied(p, &ties, |q| {
+            crate::lmi::auto::solve_taking_claims(solver, q, take_claims)
+        })
     })?;
     let reference_ran = solved.0.by_fallback();
     let stop_check = stopped_certificate(&built, &solved.0.solution, take_claims);
-    let mut first = attempt_of(model, cond, &built, solved)?;
+    let mut first = attempt_of(model, cond, (&built, &ties), solved)?;
     if !first.verified() && first.infeasibility.is_none() {
         first.infeasibility = stop_check;
     }
@@ -217,13 +222,15 @@ fn attempt_taking_claims(
                 reference.name()
             );
             let solved = solve_design(&built, relax, |p| {
-                Ok(crate::lmi::auto::Solved {
-                    solution: reference.solve(p)?,
-                    by: reference,
-                    note: Some(why),
+                solve_tied(p, &ties, |q| {
+                    Ok(crate::lmi::auto::Solved {
+                        solution: reference.solve(q)?,
+                        by: reference,
+                        note: Some(why),
+                    })
                 })
             })?;
-            attempt_of(model, cond, &built, solved)?
+            attempt_of(model, cond, (&built, &ties), solved)?
         }
         _ => first,
     };
@@ -268,12 +275,32 @@ fn solve_design<'a>(
     Ok((solved, tau))
 }
 
+/// Solves `p` with `solve`, tied ([`LmiProblem::tied`](crate::lmi::LmiProblem::tied)) when
+/// `ties` tie anything, and the answer carried back onto `p`: every check after this one
+/// (certificate, verification, optimality bound, Farkas certificate) is of `p` itself.
+fn solve_tied<'a>(
+    p: &crate::lmi::LmiProblem,
+    ties: &[(crate::lmi::VarId, crate::lmi::VarId)],
+    solve: impl FnOnce(&crate::lmi::LmiProblem) -> Result<crate::lmi::auto::Solved<'a>>,
+) -> Result<crate::lmi::auto::Solved<'a>> {
+    let Some(tied) = p.tied(ties) else {
+        return solve(p);
+    };
+    let mut solved = solve(&tied.problem)?;
+    solved.solution = tied.expand(solved.solution);
+    Ok(solved)
+}
+
 /// The certificate of one solve and its independent verification; `tau`: the relaxed
-/// answer's τ, and above 1 its lifted dual point is checked as a Farkas certificate.
+/// answer's τ, and above 1 its lifted dual point is checked as a Farkas certificate;
+/// `ties`: the twin rules' variables the solver's SDP shared (only its size is reported).
 fn attempt_of(
     model: &TsModel,
     cond: &dyn Condition,
-    built: &crate::theorems::BuiltProblem,
+    (built, ties): (
+        &crate::theorems::BuiltProblem,
+        &[(crate::lmi::VarId, crate::lmi::VarId)],
+    ),
     (solved, tau): (crate::lmi::auto::Solved<'_>, Option<f64>),
 ) -> Result<Attempt> {
     let exceeded = tau.is_some_and(|t| t > 1.0);
@@ -313,6 +340,7 @@ fn attempt_of(
         variables: built.problem.n_scalars(),
         lmis: built.lmis,
         pairs_dropped: built.pairs_dropped,
+        tied: tied_sdp(model, built, ties),
         cert,
         verification,
         infeasibility,
@@ -325,6 +353,21 @@ fn attempt_of(
         att.optimality = crate::verify::optimality::bound(&built.problem, &sol);
     }
     Ok(att)
+}
+
+/// The size of the SDP with twin rules' variables shared, when they share any.
+fn tied_sdp(
+    model: &TsModel,
+    built: &crate::theorems::BuiltProblem,
+    ties: &[(crate::lmi::VarId, crate::lmi::VarId)],
+) -> Option<TiedSdp> {
+    let tied = built.problem.tied(ties)?;
+    let twins = model.first_twin();
+    Some(TiedSdp {
+        rules: twins.iter().enumerate().filter(|&(i, &j)| i == j).count(),
+        variables: tied.problem.n_scalars(),
+        lmis: tied.n_constraints(),
+    })
 }
 
 /// How a bisection solves its probes. Why: most probes of a decay search fail, and on the
@@ -656,6 +699,7 @@ fn synthesize_capped(
             variables: att.variables,
             lmis: att.lmis,
             pairs_dropped: att.pairs_dropped,
+            tied: att.tied,
             kkt: att.kkt,
         },
         warnings,

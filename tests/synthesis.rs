@@ -509,3 +509,111 @@ fn strip_times(v: &mut serde_json::Value) {
         _ => {}
     }
 }
+
+/// The discrete oscillator with a premise nothing depends on (`0*x2sq`): 4 rules that are 2
+/// distinct models, a B that varies (so pairs are posed), and one design of each discrete
+/// kind.
+const TWIN_DISCRETE: &str = r#"
+[parameters]
+mu = 1.0
+[signals]
+states = ["x1", "x2"]
+inputs = ["u"]
+[subsystems.osc]
+time = "discrete"
+period = 0.05
+discretization = "euler"
+states = ["x1", "x2"]
+inputs = ["u"]
+premises = [
+  { name = "x1sq", expr = "x1^2", bounds = [0, 4] },
+  { name = "x2sq", expr = "x2^2", bounds = [0, 1] },
+]
+A = [[0, 1], [-1, "mu*(1 - x1sq) + 0*x2sq"]]
+B = [[0], ["1 + 0.2*x1sq"]]
+[designs.pdlf]
+subsystem = "osc"
+theorem = "klug-pdlf"
+alpha = 1.0
+[designs.pdlf_tuan]
+subsystem = "osc"
+theorem = "klug-pdlf"
+alpha = 1.0
+relaxation = "tuan"
+[designs.cqlf]
+subsystem = "osc"
+theorem = "klug-pdlf"
+alpha = 1.0
+common_q = true
+[designs.mpc]
+subsystem = "osc"
+theorem = "feng-mpc"
+x0 = [1, 0]
+Q = [1, 1]
+R = [1]
+"#;
+
+/// Rules with the same `(A_i, B_i)` share their variables in the SDP the solver runs
+/// (theory.md §1, "Duplicate rules"): on every design of a model with twins, that SDP is
+/// smaller, its optimum is the optimum of the SDP as built (solved here without ties), the
+/// answer verifies on every rule, and twins get the same gains.
+#[test]
+fn twin_rules_share_their_variables_and_lose_nothing() {
+    use tsfc::lmi::SdpSolver;
+    let quad = spec::load(Path::new("specs/quad.toml")).unwrap();
+    let twins = spec::parse(Path::new("twins.toml"), TWIN_DISCRETE).unwrap();
+    let solver = tsfc::lmi::ipm::InteriorPointSolver::default();
+    let mut compared = Vec::new();
+    for s in [&quad, &twins] {
+        let models = synth::models(s).unwrap();
+        for d in &s.designs {
+            let model = &models[d.subsystem];
+            let first_twin = model.first_twin();
+            // (A decay search's designs are compared at the spec's own rate.)
+            if first_twin.iter().enumerate().all(|(i, &j)| i == j) {
+                continue;
+            }
+            let cond = tsfc::theorems::condition(&d.theorem, model);
+            let built = cond.build(model);
+            let untied = solver.solve(&built.problem).unwrap();
+            let tied = synth::attempt(model, cond.as_ref(), &solver).unwrap();
+            assert!(tied.verified(), "{}: {:?}", d.name, tied.notes);
+            let size = tied.tied.unwrap_or_else(|| panic!("{}: nothing tied", d.name));
+            assert!(
+                size.lmis < built.lmis && size.variables < built.problem.n_scalars(),
+                "{}: {size:?}",
+                d.name
+            );
+            assert_eq!(
+                size.rules,
+                first_twin.iter().enumerate().filter(|&(i, &j)| i == j).count()
+            );
+            let (a, b) = (untied.objective, tied.objective);
+            assert!(untied.status == SolverStatus::Solved, "{}: {:?}", d.name, untied.status);
+            assert!(
+                (a - b).abs() <= 1e-6 * a.abs().max(1.0),
+                "{}: objective {a} as built, {b} tied",
+                d.name
+            );
+            let gains = &tied.cert.as_ref().unwrap().gains;
+            for (i, &j) in first_twin.iter().enumerate() {
+                assert_eq!(gains[i], gains[j], "{}: rules {} and {}", d.name, i + 1, j + 1);
+            }
+            compared.push(d.name.clone());
+        }
+    }
+    assert_eq!(
+        compared,
+        [
+            "attitude_tw",
+            "attitude_dr",
+            "attitude_wide_tw",
+            "attitude_fly",
+            "attitude_wide_dr",
+            "pdlf",
+            "pdlf_tuan",
+            "cqlf",
+            "mpc"
+        ]
+    );
+}

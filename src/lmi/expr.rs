@@ -257,6 +257,21 @@ impl AffineMat {
         }
     }
 
+    /// The expression over renumbered scalars: scalar `k` becomes `map[k]`, and
+    /// coefficients that land on one scalar are summed (tied variables, [`super::tie`]).
+    pub(super) fn remapped(&self, map: &[usize]) -> Self {
+        let mut out = AffineMat::constant(self.constant.clone());
+        for (k, m) in self.terms() {
+            out.add_term(map[k], m);
+        }
+        out
+    }
+
+    /// The same data exactly (`-0.0` counts as `0.0`).
+    pub(super) fn same_as(&self, other: &AffineMat) -> bool {
+        self.constant == other.constant && self.keys == other.keys && self.data == other.data
+    }
+
     /// Evaluates at a solution vector (used only by tests: verification rebuilds matrices
     /// from the theorem's formulas, not from this representation).
     pub fn eval(&self, x: &[f64]) -> Mat<f64> {

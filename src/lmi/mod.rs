@@ -10,6 +10,7 @@ pub mod ipm;
 pub mod svec;
 #[cfg(test)]
 pub(crate) mod test_problems;
+pub mod tie;
 
 pub use expr::AffineMat;
 

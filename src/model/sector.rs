@@ -777,6 +777,17 @@ impl TsModel {
     pub fn common_b(&self) -> bool {
         self.rules.windows(2).all(|w| same_mat(&w[0].b, &w[1].b))
     }
+
+    /// For every rule, the first rule with exactly the same `A_i` and `B_i` (itself when it
+    /// has no earlier twin). The design conditions depend on a rule only through `(A_i, B_i)`,
+    /// so twins may share their variables (theory.md §1, "Duplicate rules"). Exact: a twin up
+    /// to round-off would make the tied SDP a different one.
+    pub fn first_twin(&self) -> Vec<usize> {
+        let same = |x: &VertexModel, y: &VertexModel| x.a == y.a && x.b == y.b;
+        (0..self.rules.len())
+            .map(|i| (0..=i).find(|&j| same(&self.rules[j], &self.rules[i])).unwrap_or(i))
+            .collect()
+    }
 }
 
 #[cfg(test)]

@@ -379,8 +379,24 @@ pub struct SolverInfo {
     pub lmis: usize,
     /// Pair conditions left out because every rule has the same B (theory.md §4).
     pub pairs_dropped: usize,
+    /// The smaller SDP the solver ran when rules with the same `(A_i, B_i)` shared their
+    /// variables (theory.md §1, "Duplicate rules"); `variables` and `lmis` above are the SDP
+    /// as built, on which the answer was carried back and checked.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tied: Option<TiedSdp>,
     /// How the solver factored its Newton systems.
     pub kkt: crate::lmi::Factorization,
+}
+
+/// The SDP a solver ran with twin rules' variables shared.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+pub struct TiedSdp {
+    /// Distinct vertex models `(A_i, B_i)` among the rules.
+    pub rules: usize,
+    /// Scalar variables of the tied SDP.
+    pub variables: usize,
+    /// Its LMIs (constraints that became identical kept once).
+    pub lmis: usize,
 }
 
 /// The outcome of a design, decided by the independent verification, not by the solver.

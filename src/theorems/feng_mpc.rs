@@ -321,6 +321,7 @@ impl Condition for FengMpc {
             lmis,
             pairs_dropped,
             scale_bound: None,
+            rule_vars: v.ys.iter().map(|y| vec![*y]).collect(),
         }
     }
 

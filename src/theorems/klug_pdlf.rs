@@ -131,6 +131,9 @@ impl Condition for KlugPdlf {
                 lmis += 1;
             }
         }
+        let rule_vars = (0..r)
+            .map(|i| if self.common_q { vec![ys[i]] } else { vec![qs[i], ys[i]] })
+            .collect();
         let mut vars: Vec<(String, _)> = self.q_names(r).into_iter().zip(qs).collect();
         vars.push(("U".into(), u));
         vars.push((objective.0.into(), objective.1));
@@ -141,6 +144,7 @@ impl Condition for KlugPdlf {
             lmis,
             pairs_dropped: pairs_dropped_per_q * q_count,
             scale_bound,
+            rule_vars,
         }
     }
 

@@ -37,6 +37,9 @@ pub struct BuiltProblem {
     pub pairs_dropped: usize,
     /// The `τ ≤ 1` the problem is solved without, for a design whose required steps must fit.
     pub scale_bound: Option<ellipsoid::ScaleBound>,
+    /// The variables of each rule (`M_i`; `Q_i`, `Y_i`; `Y_i`), in the same order for
+    /// every rule: what twin rules may share ([`BuiltProblem::twin_ties`]).
+    pub rule_vars: Vec<Vec<VarId>>,
 }
 
 impl BuiltProblem {
@@ -51,6 +54,22 @@ impl BuiltProblem {
     /// A variable's value in a solution vector.
     pub fn value(&self, name: &str, x: &[f64]) -> Mat<f64> {
         self.problem.value(self.var(name), x)
+    }
+    /// `(copy, original)` pairs that set each rule's variables equal to those of its first
+    /// twin (`first_twin`, from [`TsModel::first_twin`]). Every condition of Theorems 1, 3, 4
+    /// and 5 depends on a rule only through `(A_i, B_i)` and is posed for every rule, pair
+    /// or triple alike, so the SDP is invariant under swapping twins' variables, and tying
+    /// them keeps its optimum (theory.md §1, "Duplicate rules").
+    pub fn twin_ties(&self, first_twin: &[usize]) -> Vec<(VarId, VarId)> {
+        if first_twin.len() != self.rule_vars.len() {
+            return Vec::new();
+        }
+        first_twin
+            .iter()
+            .enumerate()
+            .filter(|&(i, &j)| i != j)
+            .flat_map(|(i, &j)| self.rule_vars[i].iter().copied().zip(self.rule_vars[j].iter().copied()))
+            .collect()
     }
 }
 

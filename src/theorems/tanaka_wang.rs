@@ -95,6 +95,7 @@ pub(crate) fn build_base(
         lmis,
         pairs_dropped,
         scale_bound,
+        rule_vars: mv.iter().map(|v| vec![*v]).collect(),
     }
 }
 

@@ -146,22 +146,32 @@ fn model_line(d: &DesignResult) -> String {
 
 fn solver_line(d: &DesignResult) -> String {
     let s = &d.solver;
+    let mut notes = String::new();
+    if s.pairs_dropped > 0 {
+        let _ = write!(
+            notes,
+            "; {} pair conditions implied by the common B and dropped",
+            s.pairs_dropped
+        );
+    }
+    if let Some(t) = &s.tied {
+        let _ = write!(
+            notes,
+            "; solved as {} LMIs, {} variables with the twin rules' variables shared ({} distinct of {} rules; answer checked on the SDP as built)",
+            t.lmis,
+            t.variables,
+            t.rules,
+            d.rules.len()
+        );
+    }
     format!(
-        "  solver: {} {} after {} iterations in {:.1} ms ({} LMIs, {} variables{})\n",
+        "  solver: {} {} after {} iterations in {:.1} ms ({} LMIs, {} variables{notes})\n",
         s.name,
         s.status.as_str(),
         s.iterations,
         s.solve_time_s * 1e3,
         s.lmis,
         s.variables,
-        if s.pairs_dropped > 0 {
-            format!(
-                "; {} pair conditions implied by the common B and dropped",
-                s.pairs_dropped
-            )
-        } else {
-            String::new()
-        }
     )
 }
 

@@ -59,6 +59,9 @@ fn a5_zero_makes_dtheta_redundant_and_not_otherwise() {
     assert!(models[1].redundant_premises.is_empty());
     assert!(models[0].common_b());
     assert!(!models[1].common_b());
+    // dtheta is the first premise (slowest): rules 5..8 repeat rules 1..4.
+    assert_eq!(models[0].first_twin(), [0, 1, 2, 3, 0, 1, 2, 3]);
+    assert_eq!(models[1].first_twin(), [0, 1]);
     // an airframe with Ixx != Iyy: a5 != 0, dtheta matters
     let asym = QUAD.replacen("Iyy = 3.82e-3", "Iyy = 4.1e-3", 1);
     let models = quad_models(&asym);
@@ -67,6 +70,7 @@ fn a5_zero_makes_dtheta_redundant_and_not_otherwise() {
         "{:?}",
         models[0].redundant_premises
     );
+    assert_eq!(models[0].first_twin(), (0..8).collect::<Vec<_>>());
 }
 
 #[test]
