@@ -1001,7 +1001,7 @@ fn model_warnings(model: &TsModel, uncontrollable_rules: &[usize]) -> Vec<String
     }
     if !model.redundant_premises.is_empty() {
         warnings.push(format!(
-            "premises {:?} are redundant: the vertex matrices do not depend on them, so the model has duplicate rules",
+            "premises {:?} are redundant: the vertex matrices do not depend on them, so the model has duplicate rules (the SDPs share their variables; without those premises the law and the generated code have fewer rules)",
             model.redundant_premises
         ));
     }
