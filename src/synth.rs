@@ -195,7 +195,9 @@ fn attempt_taking_claims(
 ) -> Result<(Attempt, bool)> {
     crate::linalg::sequential_kernels();
     let built = cond.build(model);
-    let ties = built.twin_ties(&model.first_twin());
+    let twins = model.first_twin();
+    let ties = built.twin_ties(&twins);
+    let tied = tied_sdp(&twins, &built, &ties);
     let take_claims = take_claims && solver.fallback().is_some();
     let solved = solve_design(&built, relax, |p| {
         solve_tied(p, &ties, |q| {
@@ -204,7 +206,7 @@ fn attempt_taking_claims(
     })?;
     let reference_ran = solved.0.by_fallback();
     let stop_check = stopped_certificate(&built, &solved.0.solution, take_claims);
-    let mut first = attempt_of(model, cond, (&built, &ties), solved)?;
+    let mut first = attempt_of(model, cond, (&built, tied), solved)?;
     if !first.verified() && first.infeasibility.is_none() {
         first.infeasibility = stop_check;
     }
@@ -230,7 +232,7 @@ fn attempt_taking_claims(
                     })
                 })
             })?;
-            attempt_of(model, cond, (&built, &ties), solved)?
+            attempt_of(model, cond, (&built, tied), solved)?
         }
         _ => first,
     };
@@ -293,14 +295,11 @@ fn solve_tied<'a>(
 
 /// The certificate of one solve and its independent verification; `tau`: the relaxed
 /// answer's τ, and above 1 its lifted dual point is checked as a Farkas certificate;
-/// `ties`: the twin rules' variables the solver's SDP shared (only its size is reported).
+/// `tied`: the size of the SDP with the twin rules' variables shared, when it ran.
 fn attempt_of(
     model: &TsModel,
     cond: &dyn Condition,
-    (built, ties): (
-        &crate::theorems::BuiltProblem,
-        &[(crate::lmi::VarId, crate::lmi::VarId)],
-    ),
+    (built, tied): (&crate::theorems::BuiltProblem, Option<TiedSdp>),
     (solved, tau): (crate::lmi::auto::Solved<'_>, Option<f64>),
 ) -> Result<Attempt> {
     let exceeded = tau.is_some_and(|t| t > 1.0);
@@ -340,7 +339,7 @@ fn attempt_of(
         variables: built.problem.n_scalars(),
         lmis: built.lmis,
         pairs_dropped: built.pairs_dropped,
-        tied: tied_sdp(model, built, ties),
+        tied,
         cert,
         verification,
         infeasibility,
@@ -355,14 +354,15 @@ fn attempt_of(
     Ok(att)
 }
 
-/// The size of the SDP with twin rules' variables shared, when they share any.
+/// The size of the SDP with twin rules' variables shared (`twins`: each rule's first twin),
+/// when they share any. Tied once more here, for its size, once per attempt (the solve
+/// ties the problem it is given, which a decay probe relaxes first).
 fn tied_sdp(
-    model: &TsModel,
+    twins: &[usize],
     built: &crate::theorems::BuiltProblem,
     ties: &[(crate::lmi::VarId, crate::lmi::VarId)],
 ) -> Option<TiedSdp> {
     let tied = built.problem.tied(ties)?;
-    let twins = model.first_twin();
     Some(TiedSdp {
         rules: twins.iter().enumerate().filter(|&(i, &j)| i == j).count(),
         variables: tied.problem.n_scalars(),

@@ -246,6 +246,14 @@ mod tests {
         Mat::from_fn(1, 1, |_, _| v)
     }
 
+    /// Two scalars `m1`, `m2` and the requirement `m1 ≥ 1`.
+    fn m1_at_least_one() -> (LmiProblem, VarId, VarId) {
+        let mut p = LmiProblem::new();
+        let (m1, m2) = (p.scalar("m1"), p.scalar("m2"));
+        p.require_psd("m1 - 1", p.var(m1).plus_const(&scalar_block(-1.0)));
+        (p, m1, m2)
+    }
+
     fn farkas(
         p: &LmiProblem,
         tied: &Tied,
@@ -270,14 +278,11 @@ mod tests {
     /// problem's exact Farkas certificate stays exact on the original.
     #[test]
     fn a_farkas_certificate_of_a_symmetric_tie_proves_the_original_infeasible() {
-        let mut p = LmiProblem::new();
-        let (m1, m2) = (p.scalar("m1"), p.scalar("m2"));
-        let one = scalar_block(1.0);
-        p.require_psd("m1 - 1", p.var(m1).plus_const(&(&one * faer::Scale(-1.0))));
-        p.require_psd("m2 - 1", p.var(m2).plus_const(&(&one * faer::Scale(-1.0))));
+        let (mut p, m1, m2) = m1_at_least_one();
+        p.require_psd("m2 - 1", p.var(m2).plus_const(&scalar_block(-1.0)));
         p.require_psd(
             "1 - m1 - m2",
-            p.var(m1).plus(&p.var(m2)).scale_by(-1.0).plus_const(&one),
+            p.var(m1).plus(&p.var(m2)).scale_by(-1.0).plus_const(&scalar_block(1.0)),
         );
         let tied = p.tied(&[(m2, m1)]).unwrap();
         assert_eq!(tied.n_constraints(), 2);
@@ -293,14 +298,8 @@ mod tests {
     /// original's solution (1, −1), never the solution itself.
     #[test]
     fn a_tie_that_loses_solutions_cannot_prove_the_original_infeasible() {
-        let mut p = LmiProblem::new();
-        let (m1, m2) = (p.scalar("m1"), p.scalar("m2"));
-        let one = scalar_block(1.0);
-        p.require_psd("m1 - 1", p.var(m1).plus_const(&(&one * faer::Scale(-1.0))));
-        p.require_psd(
-            "-1 - m2",
-            p.var(m2).scale_by(-1.0).plus_const(&(&one * faer::Scale(-1.0))),
-        );
+        let (mut p, m1, m2) = m1_at_least_one();
+        p.require_psd("-1 - m2", p.var(m2).scale_by(-1.0).plus_const(&scalar_block(-1.0)));
         let tied = p.tied(&[(m2, m1)]).unwrap();
         let (on_tied, on_full) = farkas(&p, &tied, vec![scalar_block(1.0), scalar_block(1.0)]);
         assert!(on_tied.proves() && on_tied.residual == 0.0);

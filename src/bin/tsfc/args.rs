@@ -8,13 +8,14 @@ const AFTER_HELP: &str = "Exit codes:
      every design the results file claims verified still verifies from its own matrices),
      every vertex is controllable (check-controllability), every simulated run stayed
      bounded and met its gates (simulate: tolerances, settling, saturation time), the TS
-     models match inside their boxes (validate); sweep-ts,
-     map, merge, model, rules, completions, man done
+     models match inside their boxes (validate); sweep-ts, map, merge, model, rules,
+     completions, man done
   1  some design is infeasible, inconclusive or failed verification (also when simulate or
      codegen is asked to use it; verify: a claimed design fails, or none is claimed); or
      some vertex is uncontrollable; or a simulated run diverged, contradicted its
-     certificate or missed a tolerance, settling or saturation gate; or validate found a mismatch or compared nothing; or (sweep-ts/merge
-     --fail-on-unstable) some point is unstable or its simulation diverged
+     certificate or missed a tolerance, settling or saturation gate; or validate found a
+     mismatch or compared nothing; or (sweep-ts/merge --fail-on-unstable) some point is
+     unstable or its simulation diverged
   2  bad input (malformed spec or results file, unknown key or name, wrong dimensions,
      numbers beyond 1e15, work beyond --max-rows/--max-steps, ...) or an internal failure
   3  simulate: the ODE integrator itself failed (not a verdict on the loop)";
