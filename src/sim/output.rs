@@ -36,11 +36,15 @@ pub fn metrics_table(r: &SimReport) -> String {
         r.duration,
         r.description.as_ref().map(|d| format!(": {d}")).unwrap_or_default()
     );
-    let _ = writeln!(
-        s,
-        "{:<14} {:<8} {:>6} {:>8} {:>8} {:>9} {:>9} {:>10} {:>10}",
-        "run", "output", "t_step", "step_to", "rise_s", "overshoot", "settle_s", "final_err", "IAE"
-    );
+    if r.runs.iter().all(|run| run.metrics.steps.is_empty()) {
+        s += "no reference steps: no step metrics (rise, overshoot, settling, IAE)\n";
+    } else {
+        let _ = writeln!(
+            s,
+            "{:<14} {:<8} {:>6} {:>8} {:>8} {:>9} {:>9} {:>10} {:>10}",
+            "run", "output", "t_step", "step_to", "rise_s", "overshoot", "settle_s", "final_err", "IAE"
+        );
+    }
     let mut unsettled = false;
     for run in &r.runs {
         for st in &run.metrics.steps {
