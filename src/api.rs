@@ -306,11 +306,7 @@ pub fn parse_results(path: &Path, text: &str) -> Result<ResultsFile> {
 /// Re-verifies, from its own matrices and independently of how it was produced, every design
 /// of a results file that claims to be verified; the others are listed as not claimed.
 pub fn verify_results(results: &ResultsFile) -> Result<Vec<crate::results::DesignCheck>> {
-    results
-        .designs
-        .iter()
-        .map(|d| crate::results::reverify(d, results))
-        .collect()
+    crate::results::reverify_all(results)
 }
 
 /// Each design of `results` compared with what `spec` states: its plant with the TS model

@@ -690,7 +690,10 @@ fn simulate_exits_1_when_a_run_misses_a_requirement() {
         .code(1)
         .stdout(predicate::str::contains(
             "requirement MISSED: |x1 - ref| <= 0.000000001",
-        ));
+        ))
+        // a release from rest has no reference step: no empty step table
+        .stdout(predicate::str::contains("no reference steps: no step metrics"))
+        .stdout(predicate::str::contains("t_step").not());
     tsfc()
         .args([
             "simulate",
@@ -1390,6 +1393,107 @@ fn verify_and_codegen_recheck_the_stated_region_and_verification() {
         .stdout(predicate::str::contains(
             "note: the stated verification block is not compared: the file was written by tsfc 0.0.9",
         ));
+}
+
+/// The region's words are claims too: `verify` and `codegen` refuse a file whose region
+/// leaves out an assumption, rewrites its scope, or hides or flips a cascade check (a premise
+/// on another design's states, checked over that design's certified set), and the generated
+/// header states the rebuilt cascade. Another version's wording is not compared, but it may
+/// not state fewer assumptions than the claim needs.
+#[test]
+fn verify_and_codegen_refuse_a_region_that_drops_its_assumptions_or_cascade() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    tsfc()
+        .args([
+            "synth",
+            "specs/quad.toml",
+            "--design",
+            "attitude_tw",
+            "--design",
+            "attitude_wide_tw",
+        ])
+        .args(["--design", "altitude_tw", "-o"])
+        .arg(&good)
+        .assert()
+        .code(0);
+    let read = || -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap() };
+    let r = read();
+    let region = |r: &serde_json::Value, i: usize| r["designs"][i]["certified_region"].clone();
+    assert_eq!(r["designs"][2]["name"], "altitude_tw");
+    assert_eq!(region(&r, 0)["assumptions"].as_array().unwrap().len(), 1);
+    let cascade = region(&r, 2)["cascade"].as_array().unwrap().clone();
+    let verdicts: Vec<(&str, bool)> = (cascade.iter())
+        .map(|c| (c["design"].as_str().unwrap(), c["keeps_inside"].as_bool().unwrap()))
+        .collect();
+    assert_eq!(verdicts, [("attitude_tw", true), ("attitude_wide_tw", false)]);
+    type Edit = fn(&mut serde_json::Value);
+    let cases: [(&str, &str, &str, Edit); 5] = [
+        (
+            "assumption.json",
+            "attitude_tw: FAILED",
+            "certified region: the file leaves out the assumption \"holds while premise Omega_r",
+            |r| r["designs"][0]["certified_region"]["assumptions"] = serde_json::json!([]),
+        ),
+        (
+            "scope.json",
+            "attitude_tw: FAILED",
+            "certified region: the scope is \"every trajectory\" in the file",
+            |r| r["designs"][0]["certified_region"]["scope"] = "every trajectory".into(),
+        ),
+        (
+            "flipped.json",
+            "altitude_tw: FAILED",
+            "over attitude_wide_tw says keeps_inside = true in the file, false from the designs' own claims",
+            |r| r["designs"][2]["certified_region"]["cascade"][1]["keeps_inside"] = true.into(),
+        ),
+        (
+            "hidden.json",
+            "altitude_tw: FAILED",
+            "the file leaves out the cascade check of premise cc over attitude_wide_tw (keeps_inside = false)",
+            |r| {
+                r["designs"][2]["certified_region"]["cascade"]
+                    .as_array_mut()
+                    .unwrap()
+                    .pop();
+            },
+        ),
+        (
+            "older.json",
+            "attitude_tw: FAILED",
+            "certified region: the file states 0 assumptions, its claim needs 1",
+            |r| {
+                r["tsfc_version"] = "0.0.9".into();
+                r["designs"][0]["certified_region"]["assumptions"] = serde_json::json!([]);
+            },
+        ),
+    ];
+    for (file, failed, why, edit) in cases {
+        let mut r = read();
+        edit(&mut r);
+        let bad = write(dir.path(), file, &serde_json::to_string(&r).unwrap());
+        verify_and_codegen_refuse(&bad, failed, why);
+    }
+    let out = dir.path().join("gen");
+    tsfc()
+        .args([
+            "codegen",
+            "--lang",
+            "c",
+            "--design",
+            "altitude_tw",
+            "--period",
+            "0.01",
+            "-o",
+        ])
+        .arg(&out)
+        .arg(&good)
+        .assert()
+        .code(0);
+    let header = std::fs::read_to_string(out.join("altitude_tw.h")).unwrap();
+    let line =
+        "cascade: the certified sets of [attitude_tw] keep the premise in its box; those of [attitude_wide_tw] do not";
+    assert!(header.contains(line), "{header}");
 }
 
 /// An edited sampling period reaches neither `verify` nor generated code: the file states the

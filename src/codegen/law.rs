@@ -101,6 +101,18 @@ fn design_bounds(r: &DesignResult) -> Option<Vec<[f64; 2]>> {
     )
 }
 
+/// Refuses a design that the results file does not state verified.
+pub fn require_verified(r: &DesignResult) -> Result<()> {
+    if r.verdict != Verdict::Feasible || !r.verification.as_ref().is_some_and(|v| v.passed) {
+        return Err(TsfcError::Refused(format!(
+            "design '{}': verdict '{}': only verified designs are turned into code",
+            r.name,
+            r.verdict.as_str()
+        )));
+    }
+    Ok(())
+}
+
 impl PdcLaw {
     /// The law of a verified design. `feedforward` overrides per input (else the MPC design's
     /// own, else 0); `period` is required for a continuous design with integral action (the
@@ -113,12 +125,7 @@ impl PdcLaw {
         period: Option<f64>,
     ) -> Result<Self> {
         let refuse = |m: String| TsfcError::Refused(format!("design '{}': {m}", r.name));
-        if r.verdict != Verdict::Feasible || !r.verification.as_ref().is_some_and(|v| v.passed) {
-            return Err(refuse(format!(
-                "verdict '{}': only verified designs are turned into code",
-                r.verdict.as_str()
-            )));
-        }
+        require_verified(r)?;
         let ni = r.model.integral_outputs.len();
         let na = r.model.actuator.map_or(0, |_| r.inputs.len());
         let states: Vec<String> = r.states[..r.states.len() - ni - na].to_vec();

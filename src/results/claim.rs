@@ -184,6 +184,10 @@ pub struct SpecMatch {
 /// rebuilds its certified region to check
 /// the one the file states ([`crate::results::region_mismatches`]).
 pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignCheck> {
+    reverify_with(d, file, None)
+}
+
+fn reverify_with(d: &DesignResult, file: &super::ResultsFile, regions: Option<&Regions>) -> Result<DesignCheck> {
     let claims_verified = d.verdict == Verdict::Feasible;
     let mut check = DesignCheck {
         design: d.name.clone(),
@@ -234,10 +238,11 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
     check.passed &= beyond.is_empty();
     check.failures.extend(beyond);
     stated_claims(d, &mut check);
-    let mismatches = match super::region_of(d, &file.spec) {
+    let same_version = file.tsfc_version == env!("CARGO_PKG_VERSION");
+    let mismatches = match rebuilt_region(d, file, regions) {
         Ok(rebuilt) => {
             let found = match (&d.certified_region, &rebuilt) {
-                (Some(stated), Some(r)) => super::region_mismatches(stated, r),
+                (Some(stated), Some(r)) => super::region_mismatches(stated, r, same_version),
                 _ => Vec::new(),
             };
             check.region = rebuilt;
@@ -248,6 +253,52 @@ pub fn reverify(d: &DesignResult, file: &super::ResultsFile) -> Result<DesignChe
     check.passed &= mismatches.is_empty();
     check.failures.extend(mismatches);
     Ok(check)
+}
+
+/// The certified regions of a file's designs rebuilt from the file ([`super::region_of`];
+/// `None` for a design without one or whose region cannot be rebuilt), without cascades.
+pub type Regions = Vec<Option<crate::region::CertifiedRegion>>;
+
+fn rebuilt_regions(file: &super::ResultsFile) -> Regions {
+    (file.designs.iter())
+        .map(|o| super::region_of(o, &file.spec).ok().flatten())
+        .collect()
+}
+
+/// The certified region of `d` rebuilt from the file, with its cascade checks over the other
+/// designs' rebuilt regions ([`super::cascade_of`]; `others`: those regions when the caller
+/// has them, else they are rebuilt here when `d` needs them).
+fn rebuilt_region(
+    d: &DesignResult,
+    file: &super::ResultsFile,
+    others: Option<&Regions>,
+) -> std::result::Result<Option<crate::region::CertifiedRegion>, String> {
+    let at = (file.designs.iter().position(|o| std::ptr::eq(o, d)))
+        .or_else(|| file.designs.iter().position(|o| o.name == d.name));
+    let known = others.zip(at).and_then(|(r, i)| r[i].clone());
+    let Some(mut region) = known.map_or_else(|| super::region_of(d, &file.spec), |r| Ok(Some(r)))? else {
+        return Ok(None);
+    };
+    if let Some(i) = at.filter(|_| super::has_cascade(d, &file.spec)) {
+        let built;
+        let regions = match others {
+            Some(r) => r,
+            None => {
+                built = rebuilt_regions(file);
+                &built
+            }
+        };
+        region.cascade = super::cascade_of(i, &file.designs, regions, &file.spec);
+    }
+    Ok(Some(region))
+}
+
+/// [`reverify`] for every design of the file, each design's region rebuilt once.
+pub fn reverify_all(file: &super::ResultsFile) -> Result<Vec<DesignCheck>> {
+    let regions = rebuilt_regions(file);
+    (file.designs.iter())
+        .map(|d| reverify_with(d, file, Some(&regions)))
+        .collect()
 }
 
 /// The claims beside the certificate checked against the file's own matrices

@@ -7,10 +7,10 @@ mod objective;
 mod region;
 mod stated;
 pub use check::check;
-pub use claim::{DesignCheck, SpecMatch, claim_of, reverify};
+pub use claim::{DesignCheck, SpecMatch, claim_of, reverify, reverify_all};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
 pub use objective::objective_mismatches;
-pub use region::{add_regions, region_mismatches, region_of};
+pub use region::{add_regions, cascade_of, has_cascade, region_mismatches, region_of};
 pub use stated::{
     actuator_mismatches, common_b_mismatches, compensation_mismatches, controllability_mismatches, decay_mismatches,
     redundancy_mismatches, sampling_mismatches, verification_mismatches,

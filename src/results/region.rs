@@ -4,7 +4,9 @@
 use super::{DesignResult, ResultsFile, SpecInfo, Verdict, claim_of};
 use crate::expr::Expr;
 use crate::expr::interval::Interval;
-use crate::region::{CertifiedRegion, InputLimit, PremiseInput, RegionInput, cascade_check, certified_region};
+use crate::region::{
+    CascadeCheck, CertifiedRegion, InputLimit, PremiseInput, RegionInput, cascade_check, certified_region,
+};
 
 fn premises(d: &DesignResult, spec: &SpecInfo) -> Result<Vec<PremiseInput>, String> {
     d.premises
@@ -114,11 +116,15 @@ pub fn region_of(d: &DesignResult, spec: &SpecInfo) -> Result<Option<CertifiedRe
 }
 
 /// Where a design's stated certified region is not the one rebuilt from the file's own
-/// claim, premises and limits ([`region_of`]): each number the file states that differs
-/// (level, steps, initial errors, peak inputs, extents; relative 1e-6). Why: the region is a
-/// claim like the certificate; a hand-edited or stale one must not pass `verify` or reach
-/// generated code.
-pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion) -> Vec<String> {
+/// claim, premises and limits ([`region_of`], with [`cascade_of`]): each number the file
+/// states that differs (level, steps, initial errors, peak inputs, extents, the cascade's
+/// ranges; relative 1e-6), and what it says in words: the assumptions, the scope, the binding
+/// constraint and the cascade's verdicts. Why: the region is a claim like the certificate; a
+/// hand-edited or stale one must not pass `verify` or reach generated code, and dropping an
+/// assumption or a cascade that fails claims more than was proved. The words are compared
+/// when `same_version` (another version may word them otherwise); then only the file's
+/// assumptions must be at least as many as the rebuilt ones.
+pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion, same_version: bool) -> Vec<String> {
     let mut out: Vec<String> = differs("the level", stated.level, rebuilt.level).into_iter().collect();
     let groups = [
         ("step", steps(&stated.steps), steps(&rebuilt.steps)),
@@ -129,11 +135,19 @@ pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion) ->
         ),
         ("peak input", peaks(&stated.peak_inputs), peaks(&rebuilt.peak_inputs)),
         ("extent", extents(&stated.extents), extents(&rebuilt.extents)),
+        (
+            "constraint level",
+            levels(&stated.constraints),
+            levels(&rebuilt.constraints),
+        ),
     ];
-    // Only what the file states is compared: an entry it leaves out (an older file without
-    // initial errors, say) claims nothing.
+    // Only the numbers the file states are compared: an entry it leaves out (an older file
+    // without initial errors, say) claims nothing.
     for (what, a, b) in groups {
         for (n, v) in a {
+            if what == "constraint level" && !same_version {
+                continue;
+            }
             out.extend(match b.iter().find(|(m, _)| *m == n) {
                 Some((_, w)) => differs(&format!("the {what} of {n}"), v, *w),
                 None => Some(format!(
@@ -141,6 +155,85 @@ pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion) ->
                 )),
             });
         }
+    }
+    out.extend(cascade_mismatches(&stated.cascade, &rebuilt.cascade, same_version));
+    if same_version {
+        out.extend(wording_mismatches(stated, rebuilt));
+    } else if stated.assumptions.len() < rebuilt.assumptions.len() {
+        out.push(format!(
+            "certified region: the file states {} assumptions, its claim needs {}",
+            stated.assumptions.len(),
+            rebuilt.assumptions.len()
+        ));
+    }
+    out
+}
+
+/// What the region says in words, compared exactly: every assumption the rebuild needs is
+/// stated (more is stating less), and the scope, the Lyapunov function and the binding
+/// constraint are the rebuilt ones.
+fn wording_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion) -> Vec<String> {
+    let mut out: Vec<String> = (rebuilt.assumptions.iter())
+        .filter(|a| !stated.assumptions.contains(a))
+        .map(|a| format!("certified region: the file leaves out the assumption \"{a}\""))
+        .collect();
+    let texts = [
+        ("scope", Some(&stated.scope), Some(&rebuilt.scope)),
+        ("Lyapunov function", Some(&stated.lyapunov), Some(&rebuilt.lyapunov)),
+        ("binding constraint", stated.binding.as_ref(), rebuilt.binding.as_ref()),
+    ];
+    for (what, a, b) in texts {
+        if a != b {
+            let shown = |t: Option<&String>| t.map_or("none".to_string(), |t| format!("\"{t}\""));
+            out.push(format!(
+                "certified region: the {what} is {} in the file, {} from its own claim",
+                shown(a),
+                shown(b)
+            ));
+        }
+    }
+    out
+}
+
+/// The cascade checks the file states against the rebuilt ones, by premise and design: the
+/// range (relative 1e-6) and the verdict; with `complete`, also every rebuilt check must be
+/// stated (leaving out a design whose set does not keep the premise in its box hides it).
+fn cascade_mismatches(stated: &[CascadeCheck], rebuilt: &[CascadeCheck], complete: bool) -> Vec<String> {
+    let key = |c: &CascadeCheck| (c.premise.clone(), c.design.clone());
+    let mut out = Vec::new();
+    for c in stated {
+        let name = format!("the cascade check of premise {} over {}", c.premise, c.design);
+        let Some(r) = rebuilt.iter().find(|r| key(r) == key(c)) else {
+            out.push(format!(
+                "certified region: the file states {name}, which its claim does not give"
+            ));
+            continue;
+        };
+        if c.keeps_inside != r.keeps_inside {
+            out.push(format!(
+                "certified region: {name} says keeps_inside = {} in the file, {} from the designs' own claims",
+                c.keeps_inside, r.keeps_inside
+            ));
+        }
+        for k in 0..2 {
+            out.extend(differs(
+                &format!("{name}'s range [{k}]"),
+                c.range.map(|v| v[k]),
+                r.range.map(|v| v[k]),
+            ));
+        }
+    }
+    if complete {
+        out.extend(
+            (rebuilt.iter())
+                .filter(|r| !stated.iter().any(|c| key(c) == key(r)))
+                .map(|r| {
+                    format!(
+                        "certified region: the file leaves out the cascade check of premise {} over {} (keeps_inside = {})",
+                        r.premise, r.design, r.keeps_inside
+                    )
+                }),
+        );
     }
     out
 }
@@ -174,6 +267,10 @@ fn extents(v: &[crate::region::StateExtent]) -> Vec<(String, Option<f64>)> {
     v.iter().map(|e| (e.state.clone(), e.max_abs)).collect()
 }
 
+fn levels(v: &[crate::region::LevelConstraint]) -> Vec<(String, Option<f64>)> {
+    v.iter().map(|c| (c.constraint.clone(), c.level)).collect()
+}
+
 fn peaks(v: &[crate::region::PeakInput]) -> Vec<(String, Option<f64>)> {
     v.iter().map(|p| (p.input.clone(), p.peak)).collect()
 }
@@ -195,26 +292,48 @@ pub fn add_regions(results: &mut ResultsFile) {
         })
         .collect();
     for i in 0..results.designs.len() {
-        let Ok(ps) = premises(&results.designs[i], &results.spec) else {
-            continue;
-        };
-        let mut checks = Vec::new();
-        for p in &ps {
-            let mut vars = Vec::new();
-            p.node.vars(&mut vars);
-            if vars.iter().all(|v| results.designs[i].states.contains(v)) {
-                continue;
-            }
-            for (j, other) in results.designs.iter().enumerate() {
-                if j != i
-                    && let Some(r) = &regions[j]
-                {
-                    checks.extend(cascade_check(p, &other.name, r));
-                }
-            }
-        }
+        let checks = cascade_of(i, &results.designs, &regions, spec);
         if let Some(r) = results.designs[i].certified_region.as_mut() {
             r.cascade = checks;
         }
     }
+}
+
+/// The cascade checks of design `i`: each of its premises that reads signals other than its
+/// own states, enclosed over every other design's certified set (`regions[j]`; `None`: no
+/// region) along the states it reads.
+pub fn cascade_of(
+    i: usize,
+    designs: &[DesignResult],
+    regions: &[Option<CertifiedRegion>],
+    spec: &SpecInfo,
+) -> Vec<CascadeCheck> {
+    let Ok(ps) = premises(&designs[i], spec) else {
+        return Vec::new();
+    };
+    let mut checks = Vec::new();
+    for p in &ps {
+        if !reads_other_signals(p, &designs[i]) {
+            continue;
+        }
+        for (j, other) in designs.iter().enumerate() {
+            if j != i
+                && let Some(r) = &regions[j]
+            {
+                checks.extend(cascade_check(p, &other.name, r));
+            }
+        }
+    }
+    checks
+}
+
+/// Whether design `d` has a premise that reads signals other than its own states.
+pub fn has_cascade(d: &DesignResult, spec: &SpecInfo) -> bool {
+    premises(d, spec).is_ok_and(|ps| ps.iter().any(|p| reads_other_signals(p, d)))
+}
+
+fn reads_other_signals(p: &PremiseInput, d: &DesignResult) -> bool {
+    let mut vars = Vec::new();
+    p.node.vars(&mut vars);
+    !vars.iter().all(|v| d.states.contains(v))
 }
