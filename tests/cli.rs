@@ -1396,7 +1396,7 @@ fn verify_and_codegen_recheck_the_stated_region_and_verification() {
 }
 
 /// The region's words are claims too: `verify` and `codegen` refuse a file whose region
-/// leaves out an assumption, rewrites its scope, or hides or flips a cascade check (a premise
+/// states a larger step in one direction, leaves out an assumption, rewrites its scope, or hides or flips a cascade check (a premise
 /// on another design's states, checked over that design's certified set), and the generated
 /// header states the rebuilt cascade. Another version's wording is not compared, but it may
 /// not state fewer assumptions than the claim needs.
@@ -1428,7 +1428,16 @@ fn verify_and_codegen_refuse_a_region_that_drops_its_assumptions_or_cascade() {
         .collect();
     assert_eq!(verdicts, [("attitude_tw", true), ("attitude_wide_tw", false)]);
     type Edit = fn(&mut serde_json::Value);
-    let cases: [(&str, &str, &str, Edit); 5] = [
+    let cases: [(&str, &str, &str, Edit); 6] = [
+        (
+            "positive.json",
+            "attitude_tw: FAILED",
+            "certified region: the positive step of phi is",
+            |r| {
+                let s = &mut r["designs"][0]["certified_region"]["steps"][0]["positive"];
+                *s = (1.5 * s.as_f64().unwrap()).into();
+            },
+        ),
         (
             "assumption.json",
             "attitude_tw: FAILED",

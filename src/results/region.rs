@@ -127,7 +127,21 @@ pub fn region_of(d: &DesignResult, spec: &SpecInfo) -> Result<Option<CertifiedRe
 pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion, same_version: bool) -> Vec<String> {
     let mut out: Vec<String> = differs("the level", stated.level, rebuilt.level).into_iter().collect();
     let groups = [
-        ("step", steps(&stated.steps), steps(&rebuilt.steps)),
+        (
+            "step",
+            steps(&stated.steps, |s| s.max_step),
+            steps(&rebuilt.steps, |s| s.max_step),
+        ),
+        (
+            "positive step",
+            steps(&stated.steps, |s| s.positive),
+            steps(&rebuilt.steps, |s| s.positive),
+        ),
+        (
+            "negative step",
+            steps(&stated.steps, |s| s.negative),
+            steps(&rebuilt.steps, |s| s.negative),
+        ),
         (
             "initial error",
             extents(&stated.initial_errors),
@@ -259,8 +273,11 @@ fn shown(v: Option<f64>) -> String {
     v.map_or("unbounded".into(), |x| format!("{x:.6e}"))
 }
 
-fn steps(v: &[crate::region::CertifiedStep]) -> Vec<(String, Option<f64>)> {
-    v.iter().map(|s| (s.state.clone(), s.max_step)).collect()
+fn steps(
+    v: &[crate::region::CertifiedStep],
+    size: fn(&crate::region::CertifiedStep) -> Option<f64>,
+) -> Vec<(String, Option<f64>)> {
+    v.iter().map(|s| (s.state.clone(), size(s))).collect()
 }
 
 fn extents(v: &[crate::region::StateExtent]) -> Vec<(String, Option<f64>)> {
