@@ -907,10 +907,11 @@ fn verify_rechecks_a_results_file_from_its_own_matrices() {
         .code(0)
         .stdout(predicate::str::contains("tw: verified"))
         .stdout(predicate::str::contains("1/1 claimed designs verify"))
-        // the run's optimality bound is not re-proved here, and verify says so
+        // the run's optimality bound and reports are not re-proved here, and verify says so
         .stdout(predicate::str::contains(
             "stated by the run, not re-derived here: the theorem's own rebuild",
-        ));
+        ))
+        .stdout(predicate::str::contains("the solver's report (solved)"));
     // A hand-edited gain (rule 2's K negated): verify names the design and condition, and
     // codegen refuses to turn it into code.
     let mut r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();

@@ -333,8 +333,9 @@ fn stated_claims(d: &DesignResult, check: &mut DesignCheck) {
 
 /// What the file states from the run that `verify` does not re-derive: the theorem's own
 /// rebuild of its conditions (it needs the theorem code, which verification shares nothing
-/// with) and the optimality bound's dual point (not stored; its arithmetic is checked in
-/// [`super::objective_mismatches`]).
+/// with), the optimality bound's dual point (not stored; its arithmetic is checked in
+/// [`super::objective_mismatches`]), and the run's reports (the model's sampled exactness,
+/// the solver's status, the warnings): a file that drops a warning still verifies.
 fn stated_only(d: &DesignResult) -> Vec<String> {
     let mut parts = Vec::new();
     if let Some(r) = d.verification.as_ref().and_then(|v| v.theorem_rebuild.as_ref()) {
@@ -346,5 +347,14 @@ fn stated_only(d: &DesignResult) -> Vec<String> {
             o.minimized, o.lower_bound
         ));
     }
+    let warnings = match d.warnings.len() {
+        0 => String::new(),
+        n => format!(" and the run's warnings ({n})"),
+    };
+    parts.push(format!(
+        "the model's exactness at random points ({:.1e}), the solver's report ({}){warnings}",
+        d.model.exactness_max_rel_error,
+        d.solver.status.as_str()
+    ));
     parts
 }
