@@ -694,13 +694,13 @@ pub fn generate(
             )));
         }
     }
-    // Every selected design is re-verified from the file's own matrices before anything is
-    // generated: a hand-edited gain or a stale file never becomes embedded code.
     // An unverified design is refused for what it is, before a re-check that would name a
     // consequence (another design's cascade over it, say).
     for d in &selected {
         law::require_verified(d)?;
     }
+    // Every selected design is re-verified from the file's own matrices before anything is
+    // generated: a hand-edited gain or a stale file never becomes embedded code.
     let mut checks = Vec::new();
     for d in &selected {
         let check = crate::results::reverify(d, results)?;

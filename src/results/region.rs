@@ -149,19 +149,18 @@ pub fn region_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion, sa
         ),
         ("peak input", peaks(&stated.peak_inputs), peaks(&rebuilt.peak_inputs)),
         ("extent", extents(&stated.extents), extents(&rebuilt.extents)),
-        (
-            "constraint level",
-            levels(&stated.constraints),
-            levels(&rebuilt.constraints),
-        ),
     ];
+    // the constraints are named in words, which another version may choose otherwise
+    let levels = (
+        "constraint level",
+        levels(&stated.constraints),
+        levels(&rebuilt.constraints),
+    );
+    let groups = groups.into_iter().chain(same_version.then_some(levels));
     // Only the numbers the file states are compared: an entry it leaves out (an older file
     // without initial errors, say) claims nothing.
     for (what, a, b) in groups {
         for (n, v) in a {
-            if what == "constraint level" && !same_version {
-                continue;
-            }
             out.extend(match b.iter().find(|(m, _)| *m == n) {
                 Some((_, w)) => differs(&format!("the {what} of {n}"), v, *w),
                 None => Some(format!(
