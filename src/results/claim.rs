@@ -211,13 +211,15 @@ fn reverify_with(d: &DesignResult, file: &super::ResultsFile, regions: Option<&R
             return Ok(check);
         }
     };
+    // Another version may form other conditions or word its claims otherwise: its
+    // verification block and the region's words are not compared.
+    let same_version = file.tsfc_version == env!("CARGO_PKG_VERSION");
     match verify(&claim, None) {
         Ok(v) => {
             check.passed = v.passed;
             check.failures = v.failures();
             match &d.verification {
-                // Another version may form other conditions (or word them otherwise).
-                Some(_) if file.tsfc_version != env!("CARGO_PKG_VERSION") => check.notes.push(format!(
+                Some(_) if !same_version => check.notes.push(format!(
                     "the stated verification block is not compared: the file was written by tsfc {}, this is tsfc {}",
                     file.tsfc_version,
                     env!("CARGO_PKG_VERSION")
@@ -238,7 +240,6 @@ fn reverify_with(d: &DesignResult, file: &super::ResultsFile, regions: Option<&R
     check.passed &= beyond.is_empty();
     check.failures.extend(beyond);
     stated_claims(d, &mut check);
-    let same_version = file.tsfc_version == env!("CARGO_PKG_VERSION");
     let mismatches = match rebuilt_region(d, file, regions) {
         Ok(rebuilt) => {
             let found = match (&d.certified_region, &rebuilt) {

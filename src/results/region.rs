@@ -212,11 +212,11 @@ fn wording_mismatches(stated: &CertifiedRegion, rebuilt: &CertifiedRegion) -> Ve
 /// range (relative 1e-6) and the verdict; with `complete`, also every rebuilt check must be
 /// stated (leaving out a design whose set does not keep the premise in its box hides it).
 fn cascade_mismatches(stated: &[CascadeCheck], rebuilt: &[CascadeCheck], complete: bool) -> Vec<String> {
-    let key = |c: &CascadeCheck| (c.premise.clone(), c.design.clone());
+    let same = |a: &CascadeCheck, b: &CascadeCheck| a.premise == b.premise && a.design == b.design;
     let mut out = Vec::new();
     for c in stated {
         let name = format!("the cascade check of premise {} over {}", c.premise, c.design);
-        let Some(r) = rebuilt.iter().find(|r| key(r) == key(c)) else {
+        let Some(r) = rebuilt.iter().find(|r| same(r, c)) else {
             out.push(format!(
                 "certified region: the file states {name}, which its claim does not give"
             ));
@@ -239,7 +239,7 @@ fn cascade_mismatches(stated: &[CascadeCheck], rebuilt: &[CascadeCheck], complet
     if complete {
         out.extend(
             (rebuilt.iter())
-                .filter(|r| !stated.iter().any(|c| key(c) == key(r)))
+                .filter(|r| !stated.iter().any(|c| same(c, r)))
                 .map(|r| {
                     format!(
                         "certified region: the file leaves out the cascade check of premise {} over {} (keeps_inside = {})",
