@@ -755,6 +755,7 @@ fn refuse_unusable(spec: &Spec, design: &DesignSpec, model: &TsModel, cap: usize
             ),
         });
     }
+    refuse_offset_feedforward(spec, design, model)?;
     if let TheoremSpec::FengMpc(m) = &design.theorem
         && let Err(msg) = FengMpc::new(m).weights_ok()
     {
@@ -766,6 +767,43 @@ fn refuse_unusable(spec: &Spec, design: &DesignSpec, model: &TsModel, cap: usize
         });
     }
     Ok(())
+}
+
+/// A feedforward that holds the plant at `x = 0` in no blend of the rules, in a design
+/// without integral action: the law would hold its reference off, and the certificate (about
+/// `x → 0` of the model without its constant term) would not cover the plant it runs on.
+fn refuse_offset_feedforward(spec: &Spec, design: &DesignSpec, model: &TsModel) -> Result<()> {
+    let m = model.inputs.len();
+    let ff = match &design.theorem {
+        TheoremSpec::FengMpc(mpc) => mpc.feedforward.clone(),
+        t => {
+            let mut ff = vec![0.0; m];
+            for b in t.constraints().map_or(&[][..], |c| &c.input_bounds) {
+                ff[b.input] = b.feedforward;
+            }
+            ff
+        }
+    };
+    if !model.integral_outputs.is_empty() || ff.len() != m || ff.iter().all(|&v| v == 0.0) {
+        return Ok(());
+    }
+    let Some(row) = model.feedforward_offset(&ff) else {
+        return Ok(());
+    };
+    let needed = model
+        .equilibrium_input()
+        .map_or("0: the model has no constant term".to_string(), |e| {
+            format!("by rule {e:?}")
+        });
+    Err(TsfcError::Spec {
+        file: spec.file.clone(),
+        key: format!("designs.{}.feedforward", design.name),
+        location: None,
+        message: format!(
+            "{ff:?} holds the plant at x = 0 in no blend of the rules (row {} of B_i u_ff + c_i has one sign in every rule), and the design has no integral action: the law would hold its reference off; give the input that holds x = 0 ({needed}) or add integral action",
+            model.states[row]
+        ),
+    })
 }
 
 /// The theorem spec with another decay rate (Theorems 1 and 3).

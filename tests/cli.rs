@@ -18,6 +18,16 @@ fn synth_ok(spec: &str, out: &Path) {
     tsfc().args(["synth", spec, "-o"]).arg(out).assert().code(0);
 }
 
+/// `synth specs/quad.toml` for the named designs only, into `out`.
+fn synth_quad_designs(designs: &[&str], out: &Path) {
+    let mut cmd = tsfc();
+    cmd.args(["synth", "specs/quad.toml"]);
+    for d in designs {
+        cmd.args(["--design", d]);
+    }
+    cmd.arg("-o").arg(out).assert().code(0);
+}
+
 fn quad_with(from: &str, to: &str) -> String {
     let src = std::fs::read_to_string("specs/quad.toml").unwrap();
     assert!(src.contains(from), "test bug: '{from}' not in quad.toml");
@@ -1405,19 +1415,7 @@ fn verify_and_codegen_recheck_the_stated_region_and_verification() {
 fn verify_and_codegen_refuse_a_region_that_drops_its_assumptions_or_cascade() {
     let dir = tempfile::tempdir().unwrap();
     let good = dir.path().join("good.json");
-    tsfc()
-        .args([
-            "synth",
-            "specs/quad.toml",
-            "--design",
-            "attitude_tw",
-            "--design",
-            "attitude_wide_tw",
-        ])
-        .args(["--design", "altitude_tw", "-o"])
-        .arg(&good)
-        .assert()
-        .code(0);
+    synth_quad_designs(&["attitude_tw", "attitude_wide_tw", "altitude_tw"], &good);
     let read = || -> serde_json::Value { serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap() };
     let r = read();
     let region = |r: &serde_json::Value, i: usize| r["designs"][i]["certified_region"].clone();
@@ -1518,6 +1516,33 @@ fn verify_and_codegen_refuse_an_edited_sampling_period() {
     let bad = write(dir.path(), "period.json", &serde_json::to_string(&r).unwrap());
     let why = "from its continuous vertex sampled (euler) at period 0.1";
     verify_and_codegen_refuse(&bad, "pdlf: FAILED", why);
+}
+
+/// An MPC design without input bounds states a feedforward that nothing else depends on;
+/// an edited one would be added to every command of the generated law. It is checked against
+/// the rules' stated constant term (none for the attitude): `B_i u_ff + c_i` must vanish in
+/// some blend. The hover thrust stated as the altitude's equilibrium input is checked too.
+#[test]
+fn verify_and_codegen_refuse_an_edited_feedforward_or_equilibrium_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("good.json");
+    synth_quad_designs(&["attitude_mpc", "altitude_tw"], &good);
+    let r: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&good).unwrap()).unwrap();
+    assert_eq!(
+        r["designs"][0]["mpc"]["feedforward"],
+        serde_json::json!([0.0, 0.0, 0.0])
+    );
+    let mut ff = r.clone();
+    ff["designs"][0]["mpc"]["feedforward"] = serde_json::json!([0.5, 0.0, 0.0]);
+    let bad = write(dir.path(), "ff.json", &serde_json::to_string(&ff).unwrap());
+    let why = "mpc.feedforward [0.5, 0.0, 0.0] holds x = 0 in no blend of the rules: row dphi";
+    verify_and_codegen_refuse(&bad, "attitude_mpc: FAILED", why);
+    let mut eq = r.clone();
+    let hover = &mut eq["designs"][1]["model"]["equilibrium_input"][0][0];
+    *hover = (0.5 * hover.as_f64().unwrap()).into();
+    let bad = write(dir.path(), "eq.json", &serde_json::to_string(&eq).unwrap());
+    let why = "model.equilibrium_input for rule 1";
+    verify_and_codegen_refuse(&bad, "altitude_tw: FAILED", why);
 }
 
 /// `verify` exits 1 on `bad` saying `failed` and `why`, and `codegen` exits 1 saying `why`

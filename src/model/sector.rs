@@ -712,6 +712,30 @@ impl TsModel {
             .collect::<Option<Vec<_>>>()
             .filter(|us| us.iter().flatten().all(|v| v.is_finite()))
     }
+    /// A state row where `B_eff,i u_ff + c_i` has one strict sign in every rule: then no blend
+    /// of the rules holds the plant at `x = 0` with the feedforward `u_ff` (the row is a
+    /// separating hyperplane, theory.md §3). `None` when some blend may.
+    pub fn feedforward_offset(&self, ff: &[f64]) -> Option<usize> {
+        let (n, m) = (self.n_plant(), self.inputs.len());
+        let u = Mat::from_fn(m, 1, |k, _| ff[k]);
+        let rows: Vec<Vec<f64>> = (self.rules.iter())
+            .map(|r| {
+                let (_, b, c) = r.plant_rows(n, m, self.actuator);
+                let bu = &b * &u;
+                let scale =
+                    b.norm_l2() * u.norm_l2() + c.as_ref().map_or(0.0, |c| c.iter().map(|v| v * v).sum::<f64>().sqrt());
+                let tol = 1e-9 * scale;
+                (0..n)
+                    .map(|i| {
+                        let v = bu[(i, 0)] + c.as_ref().map_or(0.0, |c| c[i]);
+                        if v.abs() > tol { v.signum() } else { 0.0 }
+                    })
+                    .collect()
+            })
+            .collect();
+        (0..n).find(|&i| rows[0][i] != 0.0 && rows.iter().all(|r| r[i] == rows[0][i]))
+    }
+
     /// A model from given vertex matrices (for benchmarks, tests and tools that produce
     /// vertices themselves). `vertices.len()` must be a power of two; the premises are
     /// synthetic `z1..zp` on `[0, 1]`, and the exactness check is vacuous (reported as 0 points).

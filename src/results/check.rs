@@ -53,6 +53,9 @@ fn check_design(d: &DesignResult) -> Result<(), String> {
         corners(rule, &d.premises, i).map_err(|e| at(&e))?;
         shape(&rule.a, n, n).map_err(|e| at(&format!("A {e}")))?;
         shape(&rule.b, n, m).map_err(|e| at(&format!("B {e}")))?;
+        if let Some(c) = &rule.c {
+            shape(&vec![c.clone()], 1, n).map_err(|e| at(&format!("c (one entry per state) {e}")))?;
+        }
         if let Some(c) = &rule.continuous {
             let nc = n.saturating_sub(d.model.integral_outputs.len());
             shape(&c.a, nc, nc).map_err(|e| at(&format!("continuous A {e}")))?;

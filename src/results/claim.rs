@@ -236,7 +236,8 @@ fn reverify_with(d: &DesignResult, file: &super::ResultsFile, regions: Option<&R
         Err(TsfcError::Usage(m)) => check.failures.push(m),
         Err(e) => return Err(e),
     }
-    let beyond = super::objective_mismatches(d, &claim);
+    let mut beyond = super::objective_mismatches(d, &claim);
+    beyond.extend(super::equilibrium_mismatches(d, same_version));
     check.passed &= beyond.is_empty();
     check.failures.extend(beyond);
     stated_claims(d, &mut check);

@@ -3,12 +3,14 @@
 mod check;
 mod claim;
 mod constraints;
+mod equilibrium;
 mod objective;
 mod region;
 mod stated;
 pub use check::check;
 pub use claim::{DesignCheck, SpecMatch, claim_of, reverify, reverify_all};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
+pub use equilibrium::equilibrium_mismatches;
 pub use objective::objective_mismatches;
 pub use region::{add_regions, cascade_of, has_cascade, region_mismatches, region_of};
 pub use stated::{
@@ -119,6 +121,12 @@ pub struct RuleResult {
     /// `B_i`, states × inputs.
     #[serde(rename = "B")]
     pub b: Rows,
+    /// The constant term `c_i` of the design model (states; 0 on the actuator and integral
+    /// states), absent when the model has none: `verify` checks `model.equilibrium_input`
+    /// and a stated feedforward against it (theory.md §3). Absent in files written before it
+    /// was stated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub c: Option<Vec<f64>>,
     /// Gain for `u = −Σ h_i K_i x`; absent when no verified design exists.
     #[serde(rename = "K")]
     pub k: Option<Rows>,
@@ -151,6 +159,7 @@ impl RuleResult {
             a: to_rows(v.a.as_ref()),
             b: to_rows(v.b.as_ref()),
             k,
+            c: v.c.clone(),
             continuous: v.continuous.as_ref().map(|(a, b)| ContinuousVertex {
                 a: to_rows(a.as_ref()),
                 b: to_rows(b.as_ref()),

@@ -404,6 +404,10 @@ fn same_vertex(d: &DesignResult, i: usize, k: usize) -> bool {
     let eq = |r: usize| d.model.equilibrium_input.as_ref().and_then(|e| e.get(r));
     same(&x.a, &y.a)
         && same(&x.b, &y.b)
+        && match (&x.c, &y.c) {
+            (Some(p), Some(q)) => same(std::slice::from_ref(p), std::slice::from_ref(q)),
+            (p, q) => p.is_none() && q.is_none(),
+        }
         && match (g(i), g(k)) {
             (Some(p), Some(q)) => same(p, q),
             _ => true,
@@ -642,6 +646,7 @@ mod tests {
             corner_side: Default::default(),
             a: vec![vec![0.0, 1.0], vec![0.0, 0.0]],
             b: vec![vec![0.0], vec![b]],
+            c: None,
             k: None,
             continuous: None,
         };
