@@ -1543,6 +1543,27 @@ fn verify_and_codegen_refuse_an_edited_feedforward_or_equilibrium_input() {
     let bad = write(dir.path(), "eq.json", &serde_json::to_string(&eq).unwrap());
     let why = "model.equilibrium_input for rule 1";
     verify_and_codegen_refuse(&bad, "altitude_tw: FAILED", why);
+    // the same feedforward given to codegen: the user's choice, generated with a warning
+    let out = dir.path().join("gen");
+    let warn = "the law's feedforward [0.5, 0.0, 0.0] holds x = 0 in no blend of the rules: row dphi";
+    tsfc()
+        .args([
+            "codegen",
+            "--lang",
+            "c",
+            "--design",
+            "attitude_mpc",
+            "--feedforward",
+            "U2=0.5",
+            "-o",
+        ])
+        .arg(&out)
+        .arg(&good)
+        .assert()
+        .code(0)
+        .stdout(predicates::str::contains(warn));
+    let header = std::fs::read_to_string(out.join("attitude_mpc.h")).unwrap();
+    assert!(header.contains(warn), "{header}");
 }
 
 /// `verify` exits 1 on `bad` saying `failed` and `why`, and `codegen` exits 1 saying `why`

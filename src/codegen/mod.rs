@@ -666,6 +666,21 @@ fn missing_feedforward(d: &crate::results::DesignResult, law: &PdcLaw) -> Vec<St
         .collect()
 }
 
+/// A nonzero law feedforward (the design's, or one given with `--feedforward`) that holds
+/// `x = 0` in no blend of the rules, in a law without integral action (theory.md §3): the
+/// controller would hold its reference off.
+fn offset_feedforward(results: &ResultsFile, d: &crate::results::DesignResult, law: &PdcLaw) -> Option<String> {
+    if !law.integral.is_empty() || law.feedforward.iter().all(|&v| v == 0.0) {
+        return None;
+    }
+    let same_version = results.tsfc_version == env!("CARGO_PKG_VERSION");
+    let row = crate::results::feedforward_offset(d, &law.feedforward, same_version)?;
+    Some(format!(
+        "design '{}': the law's feedforward {:?} holds x = 0 in no blend of the rules: {row}; the law has no integral action, so it will hold the reference off",
+        d.name, law.feedforward
+    ))
+}
+
 /// Code for the named designs (all when empty) of a results file, plus the rotor allocation
 /// of every rotor chain in the spec. Unverified designs are refused (exit 1).
 pub fn generate(
@@ -728,7 +743,8 @@ pub fn generate(
         if let Some(m) = margin {
             law.worst_relative_margin = m;
         }
-        let warnings = missing_feedforward(d, &law);
+        let mut warnings = missing_feedforward(d, &law);
+        warnings.extend(offset_feedforward(results, d, &law));
         law.notes.extend(warnings.iter().map(|w| format!("WARNING: {w}")));
         if let Some(r) = &check.region {
             law.region = std::iter::once(r.summary()).chain(r.conditions()).collect();

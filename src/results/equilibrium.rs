@@ -50,10 +50,27 @@ pub fn equilibrium_mismatches(d: &DesignResult, same_version: bool) -> Vec<Strin
     }
     // With integral action the integral state makes up a constant offset; without it the
     // feedforward must hold x = 0 in some blend of the rules.
-    if d.model.integral_outputs.is_empty() && known_c {
-        out.extend(feedforward_mismatch(d, &rows));
+    if let Some((key, ff)) = stated_feedforward(d).filter(|_| d.model.integral_outputs.is_empty() && known_c) {
+        out.extend(one_signed_row(d, &rows, &ff).map(|row| {
+            format!(
+                "{key} {ff:?} holds x = 0 in no blend of the rules: {row}, and without integral action the law holds its reference off, which the certificate (x -> 0 of the model without c) does not cover"
+            )
+        }));
     }
     out
+}
+
+/// Whether the feedforward `ff` holds `x = 0` in no blend of `d`'s stated rules: the row of
+/// `B_i u_ff + c_i` that proves it, in words; `None` when some blend may hold it, or when
+/// the file does not say what `c` is (another version's file without `c` but with a stated
+/// equilibrium input, or with rules that state `c` only in part).
+pub fn feedforward_offset(d: &DesignResult, ff: &[f64], same_version: bool) -> Option<String> {
+    let rows = plant_rows(d).ok()?;
+    let stated = rows.iter().filter(|r| r.c_stated).count();
+    let known_c = stated == rows.len() || (stated == 0 && same_version && d.model.equilibrium_input.is_none());
+    (known_c && ff.len() == d.inputs.len())
+        .then(|| one_signed_row(d, &rows, ff))
+        .flatten()
 }
 
 /// Each rule's plant rows; `c = 0` where the rule states none.
@@ -124,21 +141,21 @@ fn equilibrium_input_mismatch(eq: &[Vec<f64>], rows: &[PlantRows]) -> Option<Str
 
 /// A state row where `B_i u_ff + c_i` has the same strict sign in every rule proves that no
 /// blend of the rules holds `x = 0` with this feedforward (a separating hyperplane).
-fn feedforward_mismatch(d: &DesignResult, rows: &[PlantRows]) -> Option<String> {
-    let (key, ff) = stated_feedforward(d)?;
+fn one_signed_row(d: &DesignResult, rows: &[PlantRows], ff: &[f64]) -> Option<String> {
     let res: Vec<(Vec<f64>, f64)> = (rows.iter())
-        .map(|r| (residual(r, &ff), norm(&r.c) + norm_b(&r.b) * norm(&ff)))
+        .map(|r| (residual(r, ff), norm(&r.c) + norm_b(&r.b) * norm(ff)))
         .collect();
     let n = rows.first()?.c.len();
     (0..n).find_map(|s| {
-        let signs: Vec<f64> = res.iter().map(|(r, scale)| if r[s].abs() > 1e-9 * scale { r[s].signum() } else { 0.0 }).collect();
-        let one_sign = signs[0] != 0.0 && signs.iter().all(|&x| x == signs[0]);
+        let sign = |(r, scale): &(Vec<f64>, f64)| if r[s].abs() > 1e-9 * scale { r[s].signum() } else { 0.0 };
+        let first = sign(&res[0]);
+        let one_sign = first != 0.0 && res.iter().all(|x| sign(x) == first);
         let least = res.iter().map(|(r, _)| r[s].abs()).fold(f64::INFINITY, f64::min);
         one_sign.then(|| {
             format!(
-                "{key} {ff:?} holds x = 0 in no blend of the rules: row {} of B_i u_ff + c_i is {} in every rule (at least {least:.3e} in size), and without integral action the law holds its reference off, which the certificate (x -> 0 of the model without c) does not cover",
+                "row {} of B_i u_ff + c_i is {} in every rule (at least {least:.3e} in size)",
                 d.states[s],
-                if signs[0] > 0.0 { "positive" } else { "negative" }
+                if first > 0.0 { "positive" } else { "negative" }
             )
         })
     })

@@ -10,7 +10,7 @@ mod stated;
 pub use check::check;
 pub use claim::{DesignCheck, SpecMatch, claim_of, reverify, reverify_all};
 pub use constraints::{AlphaSearch, ConstraintsInfo, FaceInfo, InputBoundInfo, StepInfo};
-pub use equilibrium::equilibrium_mismatches;
+pub use equilibrium::{equilibrium_mismatches, feedforward_offset};
 pub use objective::objective_mismatches;
 pub use region::{add_regions, cascade_of, has_cascade, region_mismatches, region_of};
 pub use stated::{
