@@ -42,6 +42,17 @@ def test_design_result_arrays(root):
     assert o["lower_bound"] <= o["objective"] and 0 <= o["relative_gap"] < 1e-5
 
 
+def test_constant_term_and_equilibrium_input(root):
+    res = tsfc.synth(tsfc.load(root / "specs/quad.toml"), designs=["attitude_tw", "altitude_tw"])
+    assert res["attitude_tw"].c is None and res["attitude_tw"].equilibrium_input is None
+    d = res["altitude_tw"]
+    assert d.c.shape == (2, 3) and d.equilibrium_input.shape == (2, 1)
+    # the hover thrust holds z'' = -cc U1 / m + g at x = 0 in each rule (plant rows z, dz)
+    for i in range(2):
+        np.testing.assert_allclose(d.B[i][:2] @ d.equilibrium_input[i] + d.c[i][:2], 0, atol=1e-12)
+    assert d.equilibrium_input[0, 0] == pytest.approx(0.486 * 9.81, rel=1e-12)
+
+
 def test_infeasible_is_a_verdict_not_an_exception(root):
     res = tsfc.synth(tsfc.load(root / "examples/input_flip_infeasible.toml"))
     assert len(res) > 0

@@ -45,6 +45,9 @@ class DesignResult:
         K: the gains, shape ``(rules, m, n)``, for ``u = -sum_i h_i K_i x`` (``None`` without
             a design).
         A, B: the vertex matrices the design was made for.
+        c: the constant terms ``c_i`` of the design model, shape ``(rules, n)``, or ``None``
+            when the model has none; ``equilibrium_input``: per rule, the input that holds
+            the plant at ``x = 0`` against it, shape ``(rules, m)``, or ``None``.
         lyapunov: certificate matrices by name (e.g. ``"X"``, ``"P"``, ``"Q_1"``).
         certified_region: where the verdict holds (level set, binding constraint, scope,
             assumptions on external signals), or ``None``.
@@ -77,6 +80,15 @@ class DesignResult:
         n, m, rules = len(self.states), len(self.inputs), raw["rules"]
         self.A = np.array([r["A"] for r in rules], dtype=float).reshape(len(rules), n, n)
         self.B = np.array([r["B"] for r in rules], dtype=float).reshape(len(rules), n, m)
+        self.c: Optional[np.ndarray] = (
+            np.array([r["c"] for r in rules], dtype=float).reshape(len(rules), n)
+            if rules and all(r.get("c") is not None for r in rules)
+            else None
+        )
+        eq = raw["model"].get("equilibrium_input")
+        self.equilibrium_input: Optional[np.ndarray] = (
+            None if eq is None else np.array(eq, dtype=float).reshape(len(rules), m)
+        )
         gains = [r.get("K") for r in rules]
         self.K: Optional[np.ndarray] = (
             np.array(gains, dtype=float).reshape(len(rules), m, n)
