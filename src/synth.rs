@@ -635,6 +635,7 @@ fn synthesize_capped(
     let mut warnings = att.notes.clone();
     warnings.extend(model_warnings(model, &uncontrollable_rules));
     warnings.extend(answer_warnings(design, &att, period));
+    warnings.extend(cap_warning(&theorem, model, cert));
     if compensation.as_ref().is_some_and(|c| !c.exact_for_blend) {
         warnings
             .push("B differs between rules: the blended compensation cancels G exactly only at the vertices".into());
@@ -1093,6 +1094,30 @@ fn answer_warnings(design: &DesignSpec, att: &Attempt, period: Option<f64>) -> V
         ));
     }
     warnings
+}
+
+/// A constrained design whose certified shape reaches the SDP's size cap
+/// ([`crate::theorems::ellipsoid::size_cap`]): its largest step or scale was set by that cap,
+/// not by the design's limits, which leave the ellipsoid unbounded in some direction.
+fn cap_warning(theorem: &TheoremSpec, model: &TsModel, cert: Option<&Certificate>) -> Option<String> {
+    use crate::theorems::ellipsoid;
+    let e = ellipsoid::design_of(theorem.constraints()?, model)?;
+    let shapes: Vec<&faer::Mat<f64>> = match &cert?.lyapunov {
+        Lyapunov::Quadratic { x } => vec![x],
+        Lyapunov::Pdlf { q, .. } => q.iter().collect(),
+        Lyapunov::Mpc { .. } => return None,
+    };
+    let cap = ellipsoid::size_cap(&e);
+    let largest = shapes
+        .iter()
+        .filter_map(|s| crate::linalg::sym_eigenvalues(s.as_ref()).ok())
+        .flatten()
+        .fold(0.0, f64::max);
+    (largest >= 0.99 * cap).then(|| {
+        format!(
+            "the ellipsoid reaches the SDP's size cap (largest eigenvalue of the shape {largest:.4e}, cap {cap:.4e} = 1e6 times the data's squared length scale): the design's limits leave it unbounded in some direction, so the certified step or scale above was set by tsfc's cap, not by the limits (larger ones may be certifiable; a decay rate, decay_search, or limits on more states bound it)"
+        )
+    })
 }
 
 /// The certificate's matrices by name, with `P = X⁻¹` for a quadratic certificate.

@@ -1518,6 +1518,30 @@ fn verify_and_codegen_refuse_an_edited_sampling_period() {
     verify_and_codegen_refuse(&bad, "pdlf: FAILED", why);
 }
 
+/// Without a decay rate the quad's attitude limits (rate faces, input room) leave the
+/// ellipsoid unbounded along the angles, so the largest common scale of the steps is set by
+/// the SDP's size cap `X ⪯ 1e6 L² I`; `synth` says so rather than report the cap's answer as
+/// the limits' (the shipped design, with its decay search, does not reach the cap).
+#[test]
+fn synth_says_when_the_size_cap_sets_the_certified_scale() {
+    let dir = tempfile::tempdir().unwrap();
+    let from = "steps = { phi = 1.0, theta = 0.5, psi = 0.35 }\ndecay_search = true\n\n[designs.altitude_fly]";
+    let to = "steps = { phi = 1.0, theta = 0.5, psi = 0.35 }\n\n[designs.altitude_fly]";
+    let spec = write(dir.path(), "nodecay.toml", &quad_with(from, to));
+    let cap = "the ellipsoid reaches the SDP's size cap";
+    tsfc()
+        .args(["synth", "--design", "attitude_fly"])
+        .arg(&spec)
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains(cap).and(predicate::str::contains("set by tsfc's cap, not by the limits")));
+    tsfc()
+        .args(["synth", "specs/quad.toml", "--design", "attitude_fly"])
+        .assert()
+        .code(0)
+        .stdout(predicate::str::contains(cap).not());
+}
+
 /// An MPC design without input bounds states a feedforward that nothing else depends on;
 /// an edited one would be added to every command of the generated law. It is checked against
 /// the rules' stated constant term (none for the attitude): `B_i u_ff + c_i` must vanish in

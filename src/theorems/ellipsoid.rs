@@ -69,6 +69,12 @@ fn length_scale_sq(e: &EllipsoidDesign) -> f64 {
     if l > 0.0 { l } else { 1.0 }
 }
 
+/// The bound `S ⪯ cap I` on every shape of the SDP, `1e6 L²`: it keeps the optimum attained
+/// where the limits leave the ellipsoid unbounded, and is no limit of the design itself.
+pub fn size_cap(e: &EllipsoidDesign) -> f64 {
+    1e6 * length_scale_sq(e)
+}
+
 /// The strictness margin of the Lyapunov conditions: `⪯ −margin I`. Unconstrained designs
 /// use 1 (the problem is homogeneous, §4); constrained ones a margin relative to the data,
 /// `1e-6 (1 + max_i ‖A_i‖) L²`, far below the conditions' own size and far above round-off.
@@ -199,7 +205,7 @@ pub(crate) fn add(
             p.require_psd("objective: [tau, v'; v, S] >= 0", blk);
             lmis += 1;
         }
-        let cap = 1e6 * length_scale_sq(e);
+        let cap = size_cap(e);
         p.require_psd(
             format!("S <= {cap:.3e} I"),
             AffineMat::constant(Mat::<f64>::identity(n, n) * faer::Scale(cap)).minus(se),
