@@ -1115,7 +1115,7 @@ fn cap_warning(theorem: &TheoremSpec, model: &TsModel, cert: Option<&Certificate
         .fold(0.0, f64::max);
     (largest >= 0.99 * cap).then(|| {
         format!(
-            "the ellipsoid reaches the SDP's size cap (largest eigenvalue of the shape {largest:.4e}, cap {cap:.4e} = 1e6 times the data's squared length scale): the design's limits leave it unbounded in some direction, so the certified step or scale above was set by tsfc's cap, not by the limits (larger ones may be certifiable; a decay rate, decay_search, or limits on more states bound it)"
+            "the ellipsoid reaches the SDP's size cap (largest eigenvalue of the shape {largest:.4e}, cap {cap:.4e} = 1e6 times the data's squared length scale): the design's limits leave it unbounded in some direction, so the certified step or scale was set by tsfc's cap, not by the limits (larger ones may be certifiable; a decay rate, decay_search, or limits on more states bound it)"
         )
     })
 }
