@@ -194,17 +194,7 @@ impl PdcLaw {
             .compensation
             .as_ref()
             .map(|c| c.rules.iter().map(|g| g.gamma.clone()).collect());
-        let m = r.inputs.len();
-        let mut ff = match &r.mpc {
-            Some(mpc) if mpc.feedforward.len() == m => mpc.feedforward.clone(),
-            _ => vec![0.0; m],
-        };
-        // A constrained design's bounds are around its own feedforward.
-        for b in r.constraints.iter().flat_map(|c| &c.input_bounds) {
-            if let Some(k) = r.inputs.iter().position(|u| *u == b.input) {
-                ff[k] = b.feedforward;
-            }
-        }
+        let mut ff = r.feedforward();
         // Overrides for inputs this design does not drive belong to another design.
         for (name, v) in feedforward {
             if let Some(k) = r.inputs.iter().position(|u| u == name) {

@@ -673,8 +673,7 @@ fn offset_feedforward(results: &ResultsFile, d: &crate::results::DesignResult, l
     if !law.integral.is_empty() || law.feedforward.iter().all(|&v| v == 0.0) {
         return None;
     }
-    let same_version = results.tsfc_version == env!("CARGO_PKG_VERSION");
-    let row = crate::results::feedforward_offset(d, &law.feedforward, same_version)?;
+    let row = crate::results::feedforward_offset(d, &law.feedforward, results.written_by_this_version())?;
     Some(format!(
         "design '{}': the law's feedforward {:?} holds x = 0 in no blend of the rules: {row}; the law has no integral action, so it will hold the reference off",
         d.name, law.feedforward

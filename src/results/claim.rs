@@ -213,7 +213,7 @@ fn reverify_with(d: &DesignResult, file: &super::ResultsFile, regions: Option<&R
     };
     // Another version may form other conditions or word its claims otherwise: its
     // verification block and the region's words are not compared.
-    let same_version = file.tsfc_version == env!("CARGO_PKG_VERSION");
+    let same_version = file.written_by_this_version();
     match verify(&claim, None) {
         Ok(v) => {
             check.passed = v.passed;

@@ -161,22 +161,16 @@ fn one_signed_row(d: &DesignResult, rows: &[PlantRows], ff: &[f64]) -> Option<St
     })
 }
 
-/// The feedforward the law adds, and the key it is stated under (none when all zero and
-/// the design states none).
+/// The feedforward the law adds ([`DesignResult::feedforward`]) and the key it is stated
+/// under; none when it is 0 on every input.
 fn stated_feedforward(d: &DesignResult) -> Option<(&'static str, Vec<f64>)> {
-    let m = d.inputs.len();
-    let ff = if let Some(mpc) = d.mpc.as_ref().filter(|x| x.feedforward.len() == m) {
-        ("mpc.feedforward", mpc.feedforward.clone())
+    let key = if d.mpc.is_some() {
+        "mpc.feedforward"
     } else {
-        let bounds = &d.constraints.as_ref()?.input_bounds;
-        let mut ff = vec![0.0; m];
-        for b in bounds {
-            let k = d.inputs.iter().position(|x| *x == b.input)?;
-            ff[k] = b.feedforward;
-        }
-        ("constraints.input_bounds feedforward", ff)
+        "constraints.input_bounds feedforward"
     };
-    ff.1.iter().any(|&v| v != 0.0).then_some(ff)
+    let ff = d.feedforward();
+    ff.iter().any(|&v| v != 0.0).then_some((key, ff))
 }
 
 fn residual(r: &PlantRows, u: &[f64]) -> Vec<f64> {

@@ -168,6 +168,32 @@ impl RuleResult {
     }
 }
 
+impl ResultsFile {
+    /// Whether this tsfc version wrote the file: another version may form its conditions,
+    /// word its claims or state its fields otherwise.
+    pub fn written_by_this_version(&self) -> bool {
+        self.tsfc_version == env!("CARGO_PKG_VERSION")
+    }
+}
+
+impl DesignResult {
+    /// The feedforward the design's law adds to each input: the MPC design's, and a
+    /// constrained design's input-bound feedforward (its bounds are around it); 0 elsewhere.
+    pub fn feedforward(&self) -> Vec<f64> {
+        let m = self.inputs.len();
+        let mut ff = match &self.mpc {
+            Some(mpc) if mpc.feedforward.len() == m => mpc.feedforward.clone(),
+            _ => vec![0.0; m],
+        };
+        for b in self.constraints.iter().flat_map(|c| &c.input_bounds) {
+            if let Some(k) = self.inputs.iter().position(|u| *u == b.input) {
+                ff[k] = b.feedforward;
+            }
+        }
+        ff
+    }
+}
+
 /// How a discrete design model was obtained.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 pub enum DiscretizationInfo {
